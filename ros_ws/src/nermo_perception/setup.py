@@ -1,0 +1,28 @@
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = 'nermo_perception'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name + '/config', glob('config/*')),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=False,
+    maintainer='NeRmo stack developers',
+    maintainer_email='dev@nermo-stack.org',
+    description='Stride-windowed FFT features of the IMU stream (the paper Env vectors), as a numpy library and a node.',
+    license='Apache-2.0',
+    tests_require=['pytest'],
+    entry_points={
+        'console_scripts': [
+            'perception_node = nermo_perception.perception_node:main',
+        ],
+    },
+)

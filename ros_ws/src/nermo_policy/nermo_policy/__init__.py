@@ -1,0 +1,1 @@
+"""Foot-polar action decoder (gait clock + leg IK), Gymnasium environment, multifunctional reward, PPO training/evaluation and the policy node."""

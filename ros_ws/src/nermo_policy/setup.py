@@ -1,0 +1,29 @@
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = 'nermo_policy'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name + '/config', glob('config/*')),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=False,
+    maintainer='NeRmo stack developers',
+    maintainer_email='dev@nermo-stack.org',
+    description='Foot-polar action decoder (gait clock + leg IK), Gymnasium environment, multifunctional reward, PPO training/evaluation and the policy node.',
+    license='Apache-2.0',
+    tests_require=['pytest'],
+    entry_points={
+        'console_scripts': [
+            'decoder_node = nermo_policy.decoder_node:main',
+            'policy_node = nermo_policy.policy_node:main',
+        ],
+    },
+)

@@ -1,0 +1,29 @@
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = 'nermo_sim'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name + '/config', glob('config/*')),
+    ],
+    package_data={package_name: ['models/*/*']},
+    install_requires=['setuptools'],
+    zip_safe=False,
+    maintainer='NeRmo stack developers',
+    maintainer_email='dev@nermo-stack.org',
+    description='MuJoCo digital twin of the NeRmo rat robot: robot model, terrains, GY-521 IMU noise model, the sim node and the serial bridge to the real robot.',
+    license='Apache-2.0',
+    tests_require=['pytest'],
+    entry_points={
+        'console_scripts': [
+            'sim_node = nermo_sim.sim_node:main',
+        ],
+    },
+)

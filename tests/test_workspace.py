@@ -1,0 +1,67 @@
+"""The workspace is a normal colcon workspace: `ros2 run` would find every console script,
+and `./nermo run` behaves like it, with one-line errors for bad input."""
+import ast
+import os
+import subprocess
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+SRC = ROOT / "ros_ws" / "src"
+INSTALL = ROOT / "ros_ws" / "install"
+PYTHON_PACKAGES = ["nermo_sim", "nermo_perception", "nermo_policy"]
+
+
+def console_scripts(setup_py: Path) -> list[str]:
+    """Names of the console scripts declared in a setup.py, read from its syntax tree."""
+    tree = ast.parse(setup_py.read_text())
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Dict):
+            for key, value in zip(node.keys, node.values):
+                if isinstance(key, ast.Constant) and key.value == "console_scripts":
+                    return [ast.literal_eval(e).split("=")[0].strip() for e in value.elts]
+    return []
+
+
+@pytest.mark.parametrize("package", PYTHON_PACKAGES)
+def test_console_scripts_installed_where_ros2_run_looks(package):
+    scripts = console_scripts(SRC / package / "setup.py")
+    assert scripts, f"{package}/setup.py declares no console scripts"
+    for name in scripts:
+        path = INSTALL / package / "lib" / package / name
+        assert path.is_file(), f"{path} missing: `ros2 run {package} {name}` would fail"
+        assert os.access(path, os.X_OK), f"{path} is not executable"
+
+
+@pytest.mark.parametrize("package", PYTHON_PACKAGES + ["nermo_msgs"])
+def test_package_registered_in_ament_index(package):
+    marker = INSTALL / package / "share" / "ament_index" / "resource_index" / "packages" / package
+    assert marker.exists()
+    assert (INSTALL / package / "share" / package / "package.xml").is_file()
+
+
+def nermo(*args, timeout=60):
+    return subprocess.run([str(ROOT / "nermo"), *args], capture_output=True, text=True, timeout=timeout)
+
+
+def test_run_unknown_package_names_what_exists():
+    r = nermo("run", "no_such_pkg", "sim_node")
+    assert r.returncode != 0
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1, r.stderr
+    assert "no_such_pkg" in lines[0] and "nermo_sim" in lines[0] and "nermo_policy" in lines[0]
+
+
+def test_run_unknown_executable_names_what_exists():
+    r = nermo("run", "nermo_policy", "no_such_node")
+    assert r.returncode != 0
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1, r.stderr
+    assert "no_such_node" in lines[0] and "decoder_node" in lines[0] and "policy_node" in lines[0]
+
+
+def test_help_lists_verbs():
+    r = nermo("--help")
+    assert r.returncode == 0
+    assert "run" in r.stdout
