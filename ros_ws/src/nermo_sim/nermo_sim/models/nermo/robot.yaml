@@ -43,7 +43,6 @@ leg:
   thigh_mass: 0.008
   shank_mass: 0.004
   neutral_radius: 0.052             # hip-to-foot distance of the standing pose [m]
-  knee_bend: backward               # +1: knee points backward (fore and hind alike)
 legs:                               # hip positions in the trunk frame [m]; order is LF, RF, LH, RH
   LF: {hip: [ 0.058,  0.040, -0.012]}
   RF: {hip: [ 0.058, -0.040, -0.012]}
@@ -51,18 +50,22 @@ legs:                               # hip positions in the trunk frame [m]; orde
   RH: {hip: [-0.058, -0.040, -0.012]}
 
 # Joint order is the order of servo channels on the wire and in JointState messages.
-# Limits in rad. Hip pitch angle is measured from the downward vertical, positive
-# swings the foot forward (a positive rotation about -y ... see nermo_sim.model for the
-# sign convention used in MuJoCo). Knee angle 0 = straight leg.
+# Limits in rad. Sign conventions (used by the MJCF generator and nermo_sim.kinematics):
+#   hip  q1: angle of the thigh from the downward vertical, positive swings the foot
+#            forward (+x); in MuJoCo a hinge about the body's -y axis.
+#   knee q2: 0 = straight leg, positive folds the shank forward relative to the thigh,
+#            so the knee lies behind the hip-foot line; also a hinge about -y.
+#   foot in the leg's sagittal plane: x = l1 sin q1 + l2 sin(q1+q2),
+#                                     z = -(l1 cos q1 + l2 cos(q1+q2)).
 joints:
-  - {name: lf_hip,     leg: LF, kind: hip,  range: [-1.05, 1.05]}
-  - {name: lf_knee,    leg: LF, kind: knee, range: [0.0, 2.4]}
-  - {name: rf_hip,     leg: RF, kind: hip,  range: [-1.05, 1.05]}
-  - {name: rf_knee,    leg: RF, kind: knee, range: [0.0, 2.4]}
-  - {name: lh_hip,     leg: LH, kind: hip,  range: [-1.05, 1.05]}
-  - {name: lh_knee,    leg: LH, kind: knee, range: [0.0, 2.4]}
-  - {name: rh_hip,     leg: RH, kind: hip,  range: [-1.05, 1.05]}
-  - {name: rh_knee,    leg: RH, kind: knee, range: [0.0, 2.4]}
+  - {name: lf_hip,     leg: LF, kind: hip,  range: [-2.15, 0.95]}
+  - {name: lf_knee,    leg: LF, kind: knee, range: [0.0, 2.6]}
+  - {name: rf_hip,     leg: RF, kind: hip,  range: [-2.15, 0.95]}
+  - {name: rf_knee,    leg: RF, kind: knee, range: [0.0, 2.6]}
+  - {name: lh_hip,     leg: LH, kind: hip,  range: [-2.15, 0.95]}
+  - {name: lh_knee,    leg: LH, kind: knee, range: [0.0, 2.6]}
+  - {name: rh_hip,     leg: RH, kind: hip,  range: [-2.15, 0.95]}
+  - {name: rh_knee,    leg: RH, kind: knee, range: [0.0, 2.6]}
   - {name: spine_flex, kind: spine, range: [-0.5, 0.5]}    # lateral flexion, + bends left
   - {name: spine_tilt, kind: spine, range: [-0.3, 0.3]}    # second spine servo (tendon pre-tension / pitch), held at 0
   - {name: head_yaw,   kind: head,  range: [-0.8, 0.8]}
