@@ -19,7 +19,7 @@ $(VENV_STAMP): requirements/python.txt requirements/ros-jazzy-wheels.txt scripts
 	scripts/setup.sh venv
 
 $(BUILD_STAMP): $(VENV_STAMP) $(WS_SOURCES)
-	scripts/setup.sh build
+	flock /tmp/nermo-colcon-build.lock scripts/setup.sh build
 
 setup: $(BUILD_STAMP)
 
