@@ -64,7 +64,7 @@ do_build() {
   source scripts/env.sh
   set -u
   echo "[setup] colcon build of ros_ws"
-  (cd ros_ws && colcon --log-base log build --symlink-install --event-handlers console_cohesion- summary+ \
+  (cd ros_ws && colcon --log-base log build --symlink-install --event-handlers console_stderr- console_cohesion- summary- \
       --cmake-args -DBUILD_TESTING=OFF -DPython3_EXECUTABLE="$VIRTUAL_ENV/bin/python" >/dev/null) || {
     echo "error: colcon build failed; see ros_ws/log/latest_build" >&2; exit 1; }
   touch ros_ws/install/.nermo-built

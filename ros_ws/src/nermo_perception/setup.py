@@ -19,7 +19,6 @@ setup(
     maintainer_email='dev@nermo-stack.org',
     description='Stride-windowed FFT features of the IMU stream (the paper Env vectors), as a numpy library and a node.',
     license='Apache-2.0',
-    tests_require=['pytest'],
     entry_points={
         'console_scripts': [
             'perception_node = nermo_perception.perception_node:main',

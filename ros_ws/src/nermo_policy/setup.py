@@ -19,7 +19,6 @@ setup(
     maintainer_email='dev@nermo-stack.org',
     description='Foot-polar action decoder (gait clock + leg IK), Gymnasium environment, multifunctional reward, PPO training/evaluation and the policy node.',
     license='Apache-2.0',
-    tests_require=['pytest'],
     entry_points={
         'console_scripts': [
             'decoder_node = nermo_policy.decoder_node:main',

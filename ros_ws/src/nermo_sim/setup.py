@@ -20,7 +20,6 @@ setup(
     maintainer_email='dev@nermo-stack.org',
     description='MuJoCo digital twin of the NeRmo rat robot: robot model, terrains, GY-521 IMU noise model, the sim node and the serial bridge to the real robot.',
     license='Apache-2.0',
-    tests_require=['pytest'],
     entry_points={
         'console_scripts': [
             'sim_node = nermo_sim.sim_node:main',
