@@ -8,6 +8,8 @@ cd "$ROOT"
 step="${1:-all}"
 
 find_python() {
+  # A system ROS 2 Jazzy (Ubuntu 24.04) brings its own interpreter; use that one.
+  if system_ros; then command -v python3; return 0; fi
   for py in python3.11 python3; do
     if command -v "$py" >/dev/null && "$py" -c 'import sys; sys.exit(sys.version_info[:2] != (3, 11))'; then
       command -v "$py"; return 0

@@ -1,0 +1,26 @@
+# The NeRmo stack on the official ROS 2 Jazzy image (Ubuntu 24.04, Python 3.12).
+# NOT built on the development machines (they have no Docker engine); written for
+# users with Docker. Build from the repo root:
+#   docker build -f docker/Dockerfile -t nermo-stack .
+FROM ros:jazzy-ros-base
+
+ENV DEBIAN_FRONTEND=noninteractive \
+    ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST \
+    MUJOCO_GL=egl
+RUN apt-get update && apt-get install -y --no-install-recommends \
+        python3-venv python3-pip python3-colcon-common-extensions \
+        libegl1 libgl1-mesa-dri libegl-mesa0 make \
+    && rm -rf /var/lib/apt/lists/*
+
+WORKDIR /opt/nermo
+COPY . /opt/nermo
+# CPU build of torch first (PyPI's default torch is a multi-GB CUDA build), then the
+# project's own set-up, which sees /opt/ros/jazzy and uses it instead of the PyPI wheels.
+RUN python3 -m venv --system-site-packages .venv \
+    && .venv/bin/pip install --no-cache-dir torch==2.13.0 --index-url https://download.pytorch.org/whl/cpu \
+    && make setup
+
+# `./nermo` sources the environment itself; on this image `ros2 run` works too after
+# `source /opt/nermo/ros_ws/install/setup.bash`.
+ENTRYPOINT ["/opt/nermo/nermo"]
+CMD ["up", "--terrain", "ramp:slope_deg=10"]

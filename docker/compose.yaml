@@ -1,0 +1,26 @@
+# One container per node, as on a real robot stack; DDS between containers on the
+# host network. Not run on the development machines (no Docker engine there).
+#   docker compose -f docker/compose.yaml up
+x-nermo: &nermo
+  image: nermo-stack
+  build: {context: .., dockerfile: docker/Dockerfile}
+  network_mode: host
+  ipc: host
+  environment:
+    ROS_DOMAIN_ID: "42"
+    ROS_AUTOMATIC_DISCOVERY_RANGE: LOCALHOST
+
+services:
+  sim:
+    <<: *nermo
+    command: [run, nermo_sim, sim_node, --ros-args, -p, "terrain:=ramp:slope_deg=10"]
+  perception:
+    <<: *nermo
+    command: [run, nermo_perception, perception_node, --ros-args, -p, use_sim_time:=true]
+  decoder:
+    <<: *nermo
+    command: [run, nermo_policy, decoder_node, --ros-args, -p, use_sim_time:=true]
+  policy:
+    <<: *nermo
+    command: [run, nermo_policy, policy_node, --ros-args, -p, use_sim_time:=true,
+              -p, "policy:=/opt/nermo/policies/ramp_10deg/model.zip"]
