@@ -1,0 +1,14 @@
+# Bounds of the foot-polar action (paper Section IV-A), THE one table of them.
+# Read by nermo_policy.decoder (clipping, the normalised [-1, 1]^12 policy action space)
+# and therefore by decoder_node, the Gymnasium env and training. See docs/decoder.md.
+#
+# Physical check against robot.yaml (thigh 35 mm, shank 40 mm, neutral radius 52 mm,
+# hip [-2.15, 0.95] rad, knee [0, 2.6] rad), checked by test_decoder_bounds.py:
+#   theta 0.7 rad at r = 52 mm  -> hip q1 in [-1.58, -0.18], knee 1.61: inside the limits;
+#   foot sweep 2 * 0.052 * sin(0.7) = 67 mm per stride (>= 5 cm needed for 3 m / 60 strides);
+#   rho 25 mm (r = 27 mm at mid-swing) -> knee 2.42 rad (< 2.6), hip >= -2.08 (> -2.15);
+#   lift 25 mm >= the 15 mm step of the hardest stairs.
+rho:       {low: 0.0, high: 0.025}   # [m]   radius shortening at mid-swing (foot lift)
+theta:     {low: 0.0, high: 0.7}     # [rad] sweep half-amplitude around the neutral angle
+frequency: {low: 0.5, high: 2.0}     # [Hz]  stride frequency f'
+neutral_angle: 0.0                   # [rad] psi0, the sweep centre (0 = foot under the hip)

@@ -1,0 +1,342 @@
+"""Foot-polar action decoder: gait clock + foot trajectories + leg IK -> 13 servo targets.
+
+The paper's action (Section IV-A) per leg: rho (foot lift), theta (sweep half-amplitude,
+i.e. step length) and f' (stride frequency); legs in the order LF, RF, LH, RH (the order
+of nermo_msgs/FootPolarAction). The interpretation implemented here is written down in
+docs/decoder.md. numpy only (no rclpy): decoder_node, the Gymnasium env, the tests and the
+benchmarks all run this code.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from nermo_sim.kinematics import LegKinematics, standing_pose
+from nermo_sim.robot import LEG_ORDER, RobotDescription, load_description
+
+from nermo_policy.paths import config_dir
+
+CONTROL_DT = 0.01                       # [s] the robot's (and the sim's) 100 Hz control tick
+N_LEGS = 4
+ACTION_SIZE = 12                        # [rho x4, theta x4, frequency x4]
+PARAMETERS = ("rho", "theta", "frequency")
+#: Trot: the diagonal pairs LF+RH and RF+LH move together, the pairs half a stride apart.
+TROT_PHASE_OFFSETS = np.array([0.0, math.pi, math.pi, 0.0])   # LF, RF, LH, RH
+
+
+class ActionBoundsError(ValueError):
+    """The action bounds file is missing a key or holds a bad value."""
+
+
+@dataclass(frozen=True)
+class PolarAction:
+    """One stride's action in physical units; arrays of 4 in the leg order LF, RF, LH, RH."""
+    rho: np.ndarray          # [m]
+    theta: np.ndarray        # [rad]
+    frequency: np.ndarray    # [Hz]
+
+    @staticmethod
+    def uniform(rho: float, theta: float, frequency: float) -> "PolarAction":
+        return PolarAction(np.full(4, float(rho)), np.full(4, float(theta)), np.full(4, float(frequency)))
+
+    @staticmethod
+    def from_vector(v) -> "PolarAction":
+        v = np.asarray(v, dtype=float).reshape(ACTION_SIZE)
+        return PolarAction(v[0:4].copy(), v[4:8].copy(), v[8:12].copy())
+
+    def as_vector(self) -> np.ndarray:
+        return np.concatenate([np.asarray(self.rho, float), np.asarray(self.theta, float),
+                               np.asarray(self.frequency, float)])
+
+    @property
+    def stride_frequency(self) -> float:
+        """The one frequency the gait clock runs at: the mean of the legs' f' (docs/decoder.md)."""
+        return float(np.mean(self.frequency))
+
+
+#: The no-learning baseline: a hand-made open-loop trot, the same for every leg.
+OPEN_LOOP_TROT = PolarAction.uniform(rho=0.015, theta=0.5, frequency=1.25)
+#: Zero lift and zero sweep: every foot stays under its hip at the neutral radius, i.e.
+#: exactly nermo_sim.kinematics.standing_pose(); the clock keeps running at the baseline rate.
+STAND = PolarAction.uniform(rho=0.0, theta=0.0, frequency=OPEN_LOOP_TROT.stride_frequency)
+
+
+@dataclass(frozen=True)
+class ActionBounds:
+    """The action bounds table (config/action_bounds.yaml) and the affine map between the
+    physical action and the policy's normalised action in [-1, 1]^12."""
+    low: np.ndarray              # (12,)
+    high: np.ndarray             # (12,)
+    neutral_angle: float = 0.0
+    source: str = ""
+
+    @staticmethod
+    def load(path: str | Path | None = None) -> "ActionBounds":
+        p = Path(path) if path else config_dir() / "action_bounds.yaml"
+        try:
+            raw = yaml.safe_load(p.read_text())
+        except (OSError, yaml.YAMLError) as exc:
+            raise ActionBoundsError(f"cannot read action bounds {p}: {exc}") from exc
+        allowed = set(PARAMETERS) | {"neutral_angle"}
+        if not isinstance(raw, dict):
+            raise ActionBoundsError(f"{p}: expected a mapping with keys {sorted(allowed)}")
+        unknown = set(raw) - allowed
+        if unknown:
+            raise ActionBoundsError(f"{p}: unknown key(s) {sorted(unknown)}; allowed keys: {sorted(allowed)}")
+        low, high = [], []
+        for name in PARAMETERS:
+            entry = raw.get(name)
+            if not isinstance(entry, dict) or set(entry) != {"low", "high"}:
+                raise ActionBoundsError(f"{p}: key '{name}' must be a mapping {{low: NUMBER, high: NUMBER}}, got {entry!r}")
+            lo, hi = entry["low"], entry["high"]
+            if not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in (lo, hi)) or not lo < hi:
+                raise ActionBoundsError(f"{p}: '{name}' needs numbers with low < high, got low={lo!r} high={hi!r}")
+            low += [float(lo)] * 4
+            high += [float(hi)] * 4
+        neutral = raw.get("neutral_angle", 0.0)
+        if not isinstance(neutral, (int, float)) or isinstance(neutral, bool):
+            raise ActionBoundsError(f"{p}: 'neutral_angle' must be a number [rad], got {neutral!r}")
+        if low[8] <= 0.0:
+            raise ActionBoundsError(f"{p}: frequency.low must be > 0 Hz, got {low[8]}")
+        return ActionBounds(np.array(low), np.array(high), float(neutral), str(p))
+
+    # -- the one affine map, both ways -------------------------------------------------
+    def to_physical(self, normalised) -> np.ndarray:
+        """[-1, 1]^12 -> physical (12,) (values outside [-1, 1] are clipped first)."""
+        a = np.clip(np.asarray(normalised, dtype=float).reshape(ACTION_SIZE), -1.0, 1.0)
+        return self.low + (a + 1.0) * 0.5 * (self.high - self.low)
+
+    def to_normalised(self, physical) -> np.ndarray:
+        """physical (12,) -> [-1, 1]^12 (the exact inverse of to_physical inside the bounds)."""
+        p = np.asarray(physical, dtype=float).reshape(ACTION_SIZE)
+        return 2.0 * (p - self.low) / (self.high - self.low) - 1.0
+
+    def clip(self, physical) -> tuple[np.ndarray, int]:
+        """Clip a physical action into the bounds; returns (clipped, number of values clipped)."""
+        p = np.asarray(physical, dtype=float).reshape(ACTION_SIZE)
+        c = np.clip(p, self.low, self.high)
+        return c, int(np.count_nonzero(c != p))
+
+
+def foot_polar(phase, rho, theta, r0: float, psi0: float = 0.0):
+    """Foot position (r, psi) of legs at their own stride phase in [0, 2 pi).
+
+    stance [0, pi): psi goes linearly from psi0 + theta to psi0 - theta at r = r0 (the foot
+                    moves backwards under the hip, so the body moves forwards);
+    swing [pi, 2 pi): psi returns as a half cosine from psi0 - theta to psi0 + theta while
+                    r = r0 - rho * sin(phase - pi) (the foot lifts by up to rho).
+    Vectorised over legs (all arguments broadcast).
+    """
+    phase = np.mod(np.asarray(phase, dtype=float), 2.0 * math.pi)
+    rho = np.asarray(rho, dtype=float)
+    theta = np.asarray(theta, dtype=float)
+    stance = phase < math.pi
+    s_stance = phase / math.pi
+    s_swing = (phase - math.pi) / math.pi
+    psi = np.where(stance, theta * (1.0 - 2.0 * s_stance), -theta * np.cos(math.pi * s_swing)) + psi0
+    r = np.where(stance, r0, r0 - rho * np.sin(phase - math.pi))
+    return r, psi
+
+
+class GaitClock:
+    """The one clock of the gait: owns the stride boundaries.
+
+    The stride period is T = 1/f rounded to a whole number of control ticks (so every
+    stride starts exactly on a tick and perception's windows align with the IMU samples).
+    The frequency is fixed during a stride: set_frequency() takes effect at the next
+    boundary. The phase is 2 pi * k / n at the k-th tick of an n-tick stride, so it is
+    continuous across a boundary (2 pi == 0) whatever the new frequency.
+    """
+
+    def __init__(self, frequency: float, dt: float = CONTROL_DT):
+        self.dt = float(dt)
+        self._pending_frequency = float(frequency)
+        self.stride_index = -1          # no stride has started before the first tick
+        self.ticks_per_stride = 0
+        self.tick_in_stride = 0
+        self.stride_start = math.nan
+        self.previous_start = math.nan
+
+    def set_frequency(self, frequency: float) -> None:
+        if not (math.isfinite(frequency) and frequency > 0.0):
+            raise ValueError(f"stride frequency must be finite and > 0 Hz, got {frequency}")
+        self._pending_frequency = float(frequency)
+
+    @property
+    def frequency(self) -> float:
+        """The frequency of the stride in progress (effective, after rounding to ticks)."""
+        return 1.0 / self.period if self.ticks_per_stride else self._pending_frequency
+
+    @property
+    def period(self) -> float:
+        return self.ticks_per_stride * self.dt
+
+    @property
+    def phase(self) -> float:
+        """Phase of the current tick, in [0, 2 pi)."""
+        return 2.0 * math.pi * self.tick_in_stride / self.ticks_per_stride if self.ticks_per_stride else 0.0
+
+    def ticks_for(self, frequency: float) -> int:
+        return max(2, int(round(1.0 / (frequency * self.dt))))
+
+    def tick(self, now: float) -> bool:
+        """Advance to the next control tick at time `now`; True if a new stride starts at it."""
+        if self.ticks_per_stride and self.tick_in_stride + 1 < self.ticks_per_stride:
+            self.tick_in_stride += 1
+            return False
+        self.stride_index += 1
+        self.tick_in_stride = 0
+        self.ticks_per_stride = self.ticks_for(self._pending_frequency)
+        self.previous_start = self.stride_start
+        self.stride_start = float(now)
+        return True
+
+
+@dataclass
+class StrideInfo:
+    """What decoder_node publishes as nermo_msgs/StrideEvent at a boundary."""
+    stride_index: int
+    start: float               # [s] start of the new stride
+    period: float              # [s] planned duration of the new stride
+    previous_start: float      # [s] start of the stride that just ended (NaN for stride 0)
+    action: PolarAction        # the action in force at the boundary
+
+
+@dataclass
+class DecoderTick:
+    targets: np.ndarray                   # (13,) servo targets in robot.yaml joint order [rad]
+    stride: StrideInfo | None = None      # set when a new stride starts at this tick
+    standing: bool = False
+    clipped_joints: int = 0               # joint targets clipped at this tick
+
+
+@dataclass
+class DecoderCounters:
+    actions_received: int = 0
+    actions_rejected: int = 0             # non-finite values: the whole action is dropped
+    action_values_clipped: int = 0        # values outside the bounds (clipped, action kept)
+    joint_targets_clipped: int = 0        # joint targets clipped to the servo limits
+    timeouts: int = 0                     # times the robot was brought to the standing pose
+
+
+class Decoder:
+    """Gait clock + trot + foot trajectories + IK. One instance per robot.
+
+    submit() hands in a new action; it takes effect at the next tick() (the real robot's
+    one-tick delay): rho and theta from that tick on, the frequency at the next stride
+    boundary (the frequency is fixed within a stride). If no action arrives during
+    `keep_walking_strides` strides the decoder keeps walking on the last one (and says so
+    in `stale`); after `stand_after_strides` it commands the standing pose until an action
+    comes. start_mode 'stand' stands until the first action, 'open_loop' walks
+    OPEN_LOOP_TROT until the first action (and never times out before it).
+    """
+
+    START_MODES = ("stand", "open_loop")
+
+    def __init__(self, description: RobotDescription | None = None, bounds: ActionBounds | None = None,
+                 start_mode: str = "stand", dt: float = CONTROL_DT,
+                 keep_walking_strides: int = 2, stand_after_strides: int = 4):
+        if start_mode not in self.START_MODES:
+            raise ValueError(f"start_mode must be one of {self.START_MODES}, got {start_mode!r}")
+        self.description = description or load_description()
+        self.bounds = bounds or ActionBounds.load()
+        self.kin = LegKinematics(self.description)
+        self.r0 = float(self.description.leg.neutral_radius)
+        self.joint_names = self.description.joint_names
+        self.hip_idx = np.array([self.joint_names.index(self.description.leg_joints(l)[0]) for l in LEG_ORDER])
+        self.knee_idx = np.array([self.joint_names.index(self.description.leg_joints(l)[1]) for l in LEG_ORDER])
+        self.lower = np.array([j.lower for j in self.description.joints])
+        self.upper = np.array([j.upper for j in self.description.joints])
+        pose = standing_pose(self.description)
+        self.standing_targets = np.array([pose[n] for n in self.joint_names])
+        self.start_mode = start_mode
+        self.keep_walking_strides = int(keep_walking_strides)
+        self.stand_after_strides = int(stand_after_strides)
+        self.counters = DecoderCounters()
+        self.dt = float(dt)
+        self.reset()
+
+    def reset(self) -> None:
+        """Back to the start mode and stride -1 (the next tick starts stride 0); counters are kept."""
+        first = OPEN_LOOP_TROT if self.start_mode == "open_loop" else STAND
+        self.action = first                      # in force now (rho/theta)
+        self._pending: PolarAction | None = None
+        self.clock = GaitClock(first.stride_frequency, self.dt)
+        self.have_action = False                 # an action has arrived since reset
+        self._arrived_this_stride = False
+        self.strides_without_action = 0
+        self.standing = self.start_mode == "stand"
+        self.stale = False
+        self.timed_out = False
+
+    # -- input ---------------------------------------------------------------------------
+    def submit(self, action: PolarAction | np.ndarray) -> bool:
+        """A new physical action (PolarAction or (12,) array). Non-finite -> rejected
+        (counted, False); out-of-bounds values -> clipped (counted). Latest one wins."""
+        vec = action.as_vector() if isinstance(action, PolarAction) else np.asarray(action, dtype=float).reshape(-1)
+        self.counters.actions_received += 1
+        if vec.shape != (ACTION_SIZE,) or not np.all(np.isfinite(vec)):
+            self.counters.actions_rejected += 1
+            return False
+        clipped, n = self.bounds.clip(vec)
+        self.counters.action_values_clipped += n
+        self._pending = PolarAction.from_vector(clipped)
+        return True
+
+    def submit_normalised(self, normalised) -> bool:
+        a = np.asarray(normalised, dtype=float).reshape(-1)
+        if a.shape != (ACTION_SIZE,) or not np.all(np.isfinite(a)):
+            self.counters.actions_received += 1
+            self.counters.actions_rejected += 1
+            return False
+        return self.submit(self.bounds.to_physical(a))
+
+    # -- output --------------------------------------------------------------------------
+    def targets_at(self, phase: float, action: PolarAction) -> tuple[np.ndarray, int]:
+        """13 servo targets for the clock phase `phase` under `action`; (targets, n clipped)."""
+        r, psi = foot_polar(phase + TROT_PHASE_OFFSETS, action.rho, action.theta, self.r0, self.bounds.neutral_angle)
+        q1, q2 = self.kin.inverse(r, psi)
+        q = self.standing_targets.copy()
+        q[self.hip_idx] = q1
+        q[self.knee_idx] = q2
+        c = np.clip(q, self.lower, self.upper)
+        return c, int(np.count_nonzero(c != q))
+
+    def tick(self, now: float) -> DecoderTick:
+        """One control tick at time `now` [s]: apply a pending action, advance the clock,
+        return the servo targets (and the StrideInfo when a stride starts)."""
+        if self._pending is not None:
+            self.action = self._pending
+            self._pending = None
+            self.clock.set_frequency(self.action.stride_frequency)
+            self.have_action = True
+            self._arrived_this_stride = True
+            self.standing = False
+            self.stale = False
+            self.timed_out = False
+            self.strides_without_action = 0
+        new_stride = self.clock.tick(now)
+        info = None
+        if new_stride:
+            if self.clock.stride_index > 0 and self.have_action:
+                self.strides_without_action = 0 if self._arrived_this_stride else self.strides_without_action + 1
+                self.stale = self.strides_without_action >= self.keep_walking_strides
+                if self.strides_without_action >= self.stand_after_strides and not self.standing:
+                    self.standing = True
+                    self.timed_out = True
+                    self.counters.timeouts += 1
+            self._arrived_this_stride = False
+            in_force = self.action
+            if self.standing:
+                in_force = PolarAction(np.zeros(4), np.zeros(4), np.full(4, self.clock.frequency))
+            info = StrideInfo(self.clock.stride_index, self.clock.stride_start, self.clock.period,
+                              self.clock.previous_start, in_force)
+        if self.standing:
+            return DecoderTick(self.standing_targets.copy(), info, True, 0)
+        q, n = self.targets_at(self.clock.phase, self.action)
+        self.counters.joint_targets_clipped += n
+        return DecoderTick(q, info, False, n)

@@ -1,0 +1,214 @@
+"""Decoder core: foot trajectory, IK round trip, trot phases, gait clock, bounds, timeouts."""
+import math
+
+import numpy as np
+import pytest
+
+from nermo_sim.kinematics import LegKinematics, standing_pose
+from nermo_sim.robot import LEG_ORDER, load_description
+from nermo_policy.decoder import (ACTION_SIZE, OPEN_LOOP_TROT, STAND, TROT_PHASE_OFFSETS, ActionBounds,
+                                  ActionBoundsError, Decoder, GaitClock, PolarAction, foot_polar)
+
+DESC = load_description()
+KIN = LegKinematics(DESC)
+R0 = DESC.leg.neutral_radius
+
+
+def leg_feet(decoder, targets):
+    """FK of the 13 targets -> per-leg (r, psi)."""
+    q1 = targets[decoder.hip_idx]
+    q2 = targets[decoder.knee_idx]
+    return KIN.polar_forward(q1, q2)
+
+
+def test_foot_polar_shape_of_one_stride():
+    theta, rho = 0.4, 0.012
+    phases = np.linspace(0, 2 * math.pi, 400, endpoint=False)
+    r, psi = foot_polar(phases, rho, theta, R0)
+    stance = phases < math.pi
+    assert np.allclose(r[stance], R0)                       # stance on the neutral radius
+    assert psi[0] == pytest.approx(theta)                   # stance starts forward
+    assert np.all(np.diff(psi[stance]) < 0)                 # and sweeps backwards linearly
+    assert np.allclose(np.diff(psi[stance]), np.diff(psi[stance])[0])
+    mid = np.argmin(np.abs(phases - 1.5 * math.pi))
+    assert r[mid] == pytest.approx(R0 - rho, abs=1e-6)      # full lift at mid-swing
+    assert np.all(np.diff(psi[~stance]) > 0)                # swing returns forward
+    assert psi[~stance][0] == pytest.approx(-theta, abs=1e-9)
+    # the trajectory is closed: the end of swing meets the start of stance
+    r_end, psi_end = foot_polar(2 * math.pi - 1e-9, rho, theta, R0)
+    assert psi_end == pytest.approx(theta, abs=1e-6) and r_end == pytest.approx(R0, abs=1e-6)
+
+
+def test_ik_round_trip_through_the_decoder():
+    dec = Decoder(start_mode="open_loop")
+    action = PolarAction(np.array([0.02, 0.01, 0.015, 0.005]), np.array([0.6, 0.3, 0.5, 0.1]), np.full(4, 1.0))
+    for phase in np.linspace(0, 2 * math.pi, 37, endpoint=False):
+        q, clipped = dec.targets_at(phase, action)
+        assert clipped == 0
+        r, psi = leg_feet(dec, q)
+        r_cmd, psi_cmd = foot_polar(phase + TROT_PHASE_OFFSETS, action.rho, action.theta, R0)
+        assert np.allclose(r, r_cmd, atol=1e-9) and np.allclose(psi, psi_cmd, atol=1e-9)
+        others = np.setdiff1d(np.arange(13), np.r_[dec.hip_idx, dec.knee_idx])
+        assert np.all(q[others] == 0.0)                      # spine, head, tail held at 0
+
+
+def test_trot_phase_relations():
+    dec = Decoder(start_mode="open_loop")
+    a = OPEN_LOOP_TROT
+    for phase in np.linspace(0, 2 * math.pi, 16, endpoint=False):
+        q, _ = dec.targets_at(phase, a)
+        r, psi = leg_feet(dec, q)
+        lf, rf, lh, rh = (LEG_ORDER.index(n) for n in ("LF", "RF", "LH", "RH"))
+        assert psi[lf] == pytest.approx(psi[rh]) and r[lf] == pytest.approx(r[rh])   # diagonal pair 1
+        assert psi[rf] == pytest.approx(psi[lh]) and r[rf] == pytest.approx(r[lh])   # diagonal pair 2
+        q_half, _ = dec.targets_at(phase + math.pi, a)                               # half a stride later
+        r2, psi2 = leg_feet(dec, q_half)
+        assert psi2[rf] == pytest.approx(psi[lf], abs=1e-9) and r2[rf] == pytest.approx(r[lf], abs=1e-9)
+    # at phase 0 the pairs are in opposite halves: LF starts stance, RF starts swing
+    q, _ = dec.targets_at(0.0, a)
+    r, psi = leg_feet(dec, q)
+    assert psi[0] == pytest.approx(a.theta[0]) and psi[1] == pytest.approx(-a.theta[1])
+
+
+def test_gait_clock_boundaries_and_phase_continuity():
+    clock = GaitClock(1.25, dt=0.01)
+    starts, phases = [], []
+    freqs = {0: 1.25, 3: 2.0, 5: 0.5, 6: 1.3}
+    t = 0.0
+    for k in range(1000):
+        t = k * 0.01
+        if clock.tick(t):
+            starts.append((clock.stride_index, t, clock.period))
+            if clock.stride_index + 1 in freqs:       # change the frequency mid-stride
+                clock.set_frequency(freqs[clock.stride_index + 1])
+        phases.append(clock.phase)
+    # periods: stride 0 at 1.25 Hz (80 ticks); a change takes effect at the NEXT boundary
+    periods = {i: p for i, _, p in starts}
+    assert periods[0] == pytest.approx(0.8) and periods[1] == pytest.approx(0.8)
+    assert periods[3] == pytest.approx(0.5) and periods[5] == pytest.approx(2.0)
+    assert periods[6] == pytest.approx(round(1 / 1.3 / 0.01) * 0.01)
+    # each stride lasts exactly its period: the next one starts period seconds later
+    for (i, t0, p), (j, t1, _) in zip(starts, starts[1:]):
+        assert j == i + 1 and t1 - t0 == pytest.approx(p)
+    # phase continuity: the phase never jumps except through 2 pi == 0
+    d = np.diff(np.unwrap(phases))
+    assert np.all(d > 0) and np.all(d <= 2 * math.pi * 0.01 * 2.0 + 1e-9)
+
+
+def test_action_normalisation_both_ways():
+    b = ActionBounds.load()
+    rng = np.random.default_rng(0)
+    a = rng.uniform(-1, 1, ACTION_SIZE)
+    p = b.to_physical(a)
+    assert np.all(p >= b.low) and np.all(p <= b.high)
+    assert np.allclose(b.to_normalised(p), a)
+    assert np.allclose(b.to_physical(-np.ones(12)), b.low) and np.allclose(b.to_physical(np.ones(12)), b.high)
+    assert np.allclose(b.to_physical(b.to_normalised(OPEN_LOOP_TROT.as_vector())), OPEN_LOOP_TROT.as_vector())
+    assert np.allclose(b.to_physical(np.zeros(12))[:4], 0.5 * (b.low[:4] + b.high[:4]))
+
+
+def test_bounds_allow_the_sweep_and_lift_the_tasks_need_and_stay_in_joint_limits():
+    b = ActionBounds.load()
+    theta_max, rho_max = b.high[4], b.high[0]
+    sweep = 2 * R0 * math.sin(theta_max)
+    assert sweep >= 0.05                    # >= 5 cm per stride (3 m in 60 strides)
+    assert rho_max >= 0.015                 # >= 15 mm lift (the highest step)
+    dec = Decoder(start_mode="open_loop")
+    extreme = PolarAction.from_vector(b.high)
+    for phase in np.linspace(0, 2 * math.pi, 200, endpoint=False):
+        q, clipped = dec.targets_at(phase, extreme)
+        assert clipped == 0, f"extreme action needs joint clipping at phase {phase}"
+    # the foot really sweeps that far: FK of the extreme stance
+    q_front, _ = dec.targets_at(0.0, extreme)
+    q_back, _ = dec.targets_at(math.pi - 1e-9, extreme)
+    x_front, _ = KIN.forward(q_front[dec.hip_idx[0]], q_front[dec.knee_idx[0]])
+    x_back, _ = KIN.forward(q_back[dec.hip_idx[0]], q_back[dec.knee_idx[0]])
+    assert x_front - x_back >= 0.05
+
+
+def test_stand_action_is_the_standing_pose():
+    dec = Decoder()
+    pose = standing_pose(DESC)
+    for phase in (0.0, 1.0, 4.0):
+        q, _ = dec.targets_at(phase, STAND)
+        assert np.allclose(q, [pose[n] for n in DESC.joint_names])
+
+
+def test_bad_actions_are_clipped_or_rejected_and_counted():
+    dec = Decoder(start_mode="open_loop")
+    v = OPEN_LOOP_TROT.as_vector()
+    v[4] = 5.0            # theta far too large
+    v[8] = 0.01           # frequency too low
+    assert dec.submit(v)
+    assert dec.counters.action_values_clipped == 2
+    dec.tick(0.0)
+    assert dec.action.theta[0] == pytest.approx(0.7) and dec.action.frequency[0] == pytest.approx(0.5)
+    bad = OPEN_LOOP_TROT.as_vector()
+    bad[2] = np.nan
+    assert not dec.submit(bad)
+    assert not dec.submit(np.full(12, np.inf))
+    assert not dec.submit(np.zeros(5))
+    assert dec.counters.actions_rejected == 3
+    dec.tick(0.01)
+    assert dec.action.theta[0] == pytest.approx(0.7)       # the rejected ones changed nothing
+
+
+def test_action_takes_effect_one_tick_later_and_frequency_at_the_boundary():
+    dec = Decoder(start_mode="stand")
+    r = dec.tick(0.0)
+    assert r.stride is not None and r.stride.stride_index == 0 and r.standing
+    fast = PolarAction.uniform(0.01, 0.4, 2.0)
+    dec.submit(fast)
+    assert dec.action is STAND                               # nothing changes before the next tick
+    r = dec.tick(0.01)
+    assert not r.standing and np.allclose(dec.action.theta, 0.4)
+    assert dec.clock.period == pytest.approx(0.8)            # stride 0 keeps its 1.25 Hz period
+    t, k = 0.01, 1
+    while True:
+        k += 1
+        r = dec.tick(k * 0.01)
+        if r.stride:
+            break
+    assert k == 80 and r.stride.period == pytest.approx(0.5) and r.stride.previous_start == 0.0
+    assert np.allclose(r.stride.action.frequency, 2.0)
+
+
+def test_timeouts_keep_walking_then_stand():
+    dec = Decoder(start_mode="stand")
+    dec.submit(OPEN_LOOP_TROT)
+    events = []
+    for k in range(80 * 7):
+        r = dec.tick(k * 0.01)
+        if r.stride:
+            events.append((r.stride.stride_index, dec.stale, r.standing))
+    # stride 0 got the action; strides 1, 2, 3 start without a new one
+    by = {i: (stale, standing) for i, stale, standing in events}
+    assert by[1] == (False, False)
+    assert by[2] == (True, False) and by[3] == (True, False)     # 2 strides: keep walking, stale
+    assert by[4][1] and by[5][1]                                 # 4 strides: standing
+    assert dec.counters.timeouts == 1
+    assert np.allclose(r.targets, dec.standing_targets)
+    dec.submit(OPEN_LOOP_TROT)                                   # an action brings it back
+    r = dec.tick(7 * 0.8)
+    assert not r.standing and not dec.stale
+
+
+def test_open_loop_start_mode_walks_without_actions_forever():
+    dec = Decoder(start_mode="open_loop")
+    qs = [dec.tick(k * 0.01) for k in range(80 * 6)]
+    assert not any(r.standing for r in qs)
+    assert dec.counters.timeouts == 0
+    assert np.ptp([r.targets[dec.hip_idx[0]] for r in qs]) > 0.5
+
+
+def test_bounds_file_errors_name_file_and_key(tmp_path):
+    p = tmp_path / "b.yaml"
+    p.write_text("rho: {low: 0, high: 0.02}\ntheta: {low: 0, high: 0.7}\n")
+    with pytest.raises(ActionBoundsError, match=r"b\.yaml.*'frequency'"):
+        ActionBounds.load(p)
+    p.write_text("rho: {low: 0, high: 0.02}\ntheta: {low: 0, high: 0.7}\nfrequency: {low: 0.5, high: 2}\nspeed: 3\n")
+    with pytest.raises(ActionBoundsError, match=r"unknown key.*speed.*allowed"):
+        ActionBounds.load(p)
+    p.write_text("rho: {low: 0, high: x}\ntheta: {low: 0, high: 0.7}\nfrequency: {low: 0.5, high: 2}\n")
+    with pytest.raises(ActionBoundsError, match=r"'rho'"):
+        ActionBounds.load(p)
