@@ -1,0 +1,24 @@
+# Reward task: flat ground (a sanity task; the paper's ramps/stairs reward without the
+# upward axis). Paper eqs. (re_all), (reward_ge), (penalty); docs/reward.md explains
+# every constant and the numbers the open-loop trot gets.
+name: flat
+description: walk straight ahead along +x on flat ground
+sub_rewards:                  # r(s) = k (sigmoid(alpha (s + beta)) - gamma)
+  forward_velocity: {k: 2.0, alpha: 40.0, beta: -0.05, gamma: 0.5}   # s [m/s]; 0 at 0.05 m/s (3 m / 60 strides at 1 Hz)
+fall:
+  roll_rate: 3.0              # omega_f [rad/s]: |roll rate| above it = fall (P_f, episode ends)
+  tilt: 1.0                   # [rad] |roll| or |pitch| above it = fall too (tipped over slowly)
+  penalty: -10.0              # P_f
+heading:                      # L0 = loss if |heading change - intended change| between strides > threshold
+  threshold: 0.3              # theta_u [rad]
+  loss: -1.0
+drift:                        # L1 = -k (|l_x| + delta)^alpha + beta, l_x = lateral offset [m]
+  k: 10.0
+  delta: 0.0
+  alpha: 2.0
+  beta: 0.0
+episode:                      # the evaluation protocol (paper Section V-C)
+  success_progress: 3.0       # [m] forward along the track
+  max_lateral_offset: 0.3     # [m] farther off the line = failure, the episode ends
+  max_strides: 60
+  goal: progress              # progress: success_progress reached; platform: on the spiral's top platform

@@ -1,0 +1,250 @@
+"""The paper's multifunctional reward (Section IV-C, eqs. re_all, reward_ge, penalty),
+driven by a YAML task file per terrain family (config/tasks/{flat,ramp,stairs,spiral}.yaml).
+
+    R = P_f                                   if |omega_d| > omega_f (or the trunk tipped over)
+        sum_{s required} r(s) + L0 + L1       else
+    r(s) = k * (sigmoid(alpha * (s + beta)) - gamma)
+    L0 = -1 (heading.loss) if theta_d > theta_u, else 0
+    L1 = -k' * (|l_x| + delta)^alpha' + beta'
+
+Signals are ground truth over one stride (docs/reward.md): forward_velocity = progress
+along the intended path / stride duration [m/s]; upward_velocity = rise of the trunk /
+duration [m/s]; yaw_rate = wrapped yaw change / duration [rad/s]; theta_d = |yaw change
+minus the intended path's heading change| between two stride boundaries [rad]; l_x =
+lateral offset from the intended line at the stride's end [m] (the paper's x axis is our
+lateral axis, docs/ARCHITECTURE.md); omega_d = largest |roll rate| (body x) in the stride.
+numpy/yaml only, no ROS.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+
+import yaml
+
+from nermo_policy.paths import tasks_dir
+
+SIGNALS = ("forward_velocity", "upward_velocity", "yaw_rate")
+SUB_REWARD_KEYS = ("k", "alpha", "beta", "gamma")
+
+# section -> key -> (type, required). Types: float (int accepted), int, str.
+SCHEMA: dict[str, dict[str, tuple]] = {
+    "fall": {"roll_rate": (float, True), "tilt": (float, True), "penalty": (float, True)},
+    "heading": {"threshold": (float, True), "loss": (float, True)},
+    "drift": {"k": (float, True), "delta": (float, True), "alpha": (float, True), "beta": (float, True)},
+    "episode": {"success_progress": (float, True), "max_lateral_offset": (float, True),
+                "max_strides": (int, True), "goal": (str, True)},
+}
+TOP_KEYS = ("name", "description", "sub_rewards", *SCHEMA)
+GOALS = ("progress", "platform")
+TASK_FOR_TERRAIN = {"flat": "flat", "ramp": "ramp", "stairs": "stairs", "spiral": "spiral"}
+
+
+class TaskFileError(ValueError):
+    """A task file with a missing, mistyped or unknown key (the message names file, key and allowed keys)."""
+
+
+def sigmoid_reward(s: float, k: float, alpha: float, beta: float, gamma: float) -> float:
+    """Eq. (reward_ge): k * (1 / (1 + exp(-alpha (s + beta))) - gamma), overflow-safe."""
+    z = alpha * (s + beta)
+    sig = 1.0 / (1.0 + math.exp(-z)) if z >= 0 else math.exp(z) / (1.0 + math.exp(z))
+    return k * (sig - gamma)
+
+
+@dataclass(frozen=True)
+class SubReward:
+    k: float
+    alpha: float
+    beta: float
+    gamma: float
+
+    def __call__(self, s: float) -> float:
+        return sigmoid_reward(s, self.k, self.alpha, self.beta, self.gamma)
+
+
+@dataclass(frozen=True)
+class DriftLoss:
+    """Eq. (penalty), L1 = -k' (|l_x| + delta)^alpha' + beta'."""
+    k: float
+    delta: float
+    alpha: float
+    beta: float
+
+    def __call__(self, lateral_offset: float) -> float:
+        return -self.k * (abs(lateral_offset) + self.delta) ** self.alpha + self.beta
+
+
+@dataclass
+class StrideSignals:
+    """Ground-truth quantities of one stride, as the reward needs them."""
+    duration: float              # [s]
+    forward_velocity: float      # [m/s] along the intended path
+    upward_velocity: float       # [m/s]
+    yaw_rate: float              # [rad/s]
+    heading_deviation: float     # theta_d [rad], >= 0
+    lateral_offset: float        # l_x [m] at the end of the stride
+    max_roll_rate: float         # max |omega_x| in the stride [rad/s]
+    tilt: float                  # max(|roll|, |pitch|) at the end of the stride [rad]
+
+
+@dataclass
+class RewardTerms:
+    total: float
+    fell: bool
+    fall_penalty: float                         # P_f if fell else 0
+    sub_rewards: dict = field(default_factory=dict)   # signal -> r(s) (required ones only)
+    L0: float = 0.0
+    L1: float = 0.0
+
+    def as_info(self) -> dict:
+        d = {"reward_total": self.total, "reward_fall": self.fall_penalty, "reward_L0": self.L0, "reward_L1": self.L1}
+        for name in SIGNALS:
+            d[f"reward_{name}"] = self.sub_rewards.get(name, 0.0)
+        return d
+
+
+def _check_number(path, where, value, kind):
+    if kind is int:
+        ok = isinstance(value, int) and not isinstance(value, bool)
+    elif kind is float:
+        ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+    else:
+        ok = isinstance(value, kind)
+    if not ok:
+        raise TaskFileError(f"{path}: key '{where}' must be {kind.__name__}, got {value!r}")
+    return kind(value)
+
+
+def _section(path, raw, name):
+    sec = raw.get(name)
+    schema = SCHEMA[name]
+    if not isinstance(sec, dict):
+        raise TaskFileError(f"{path}: missing section '{name}' (a mapping with keys {', '.join(schema)})")
+    unknown = set(sec) - set(schema)
+    if unknown:
+        raise TaskFileError(f"{path}: unknown key '{name}.{sorted(unknown)[0]}'; allowed keys in '{name}': {', '.join(schema)}")
+    out = {}
+    for key, (kind, required) in schema.items():
+        if key not in sec:
+            if required:
+                raise TaskFileError(f"{path}: missing key '{name}.{key}'; '{name}' needs {', '.join(schema)}")
+            continue
+        out[key] = _check_number(path, f"{name}.{key}", sec[key], kind)
+    return out
+
+
+@dataclass(frozen=True)
+class RewardTask:
+    name: str
+    sub_rewards: dict            # signal -> SubReward (only the required axes)
+    fall_roll_rate: float        # omega_f [rad/s]
+    fall_tilt: float             # [rad]
+    fall_penalty: float          # P_f
+    heading_threshold: float     # theta_u [rad]
+    heading_loss: float          # L0 value when exceeded (-1 in the paper)
+    drift: DriftLoss             # L1
+    success_progress: float      # [m]
+    max_lateral_offset: float    # [m]
+    max_strides: int
+    goal: str                    # 'progress' (>= success_progress) or 'platform' (spiral top)
+    source: str = ""
+
+    @staticmethod
+    def load(path: str | Path) -> "RewardTask":
+        p = Path(path)
+        try:
+            raw = yaml.safe_load(p.read_text())
+        except (OSError, yaml.YAMLError) as exc:
+            raise TaskFileError(f"cannot read task file {p}: {exc}") from exc
+        if not isinstance(raw, dict):
+            raise TaskFileError(f"{p}: expected a mapping with keys {', '.join(TOP_KEYS)}")
+        unknown = set(raw) - set(TOP_KEYS)
+        if unknown:
+            raise TaskFileError(f"{p}: unknown key '{sorted(unknown)[0]}'; allowed keys: {', '.join(TOP_KEYS)}")
+        name = raw.get("name")
+        if not isinstance(name, str):
+            raise TaskFileError(f"{p}: key 'name' must be a string, got {name!r}")
+        subs_raw = raw.get("sub_rewards")
+        if not isinstance(subs_raw, dict) or not subs_raw:
+            raise TaskFileError(f"{p}: missing section 'sub_rewards' (a mapping from one or more of "
+                                f"{', '.join(SIGNALS)} to {{k, alpha, beta, gamma}})")
+        subs = {}
+        for sig, consts in subs_raw.items():
+            if sig not in SIGNALS:
+                raise TaskFileError(f"{p}: unknown key 'sub_rewards.{sig}'; allowed keys in 'sub_rewards': {', '.join(SIGNALS)}")
+            if not isinstance(consts, dict):
+                raise TaskFileError(f"{p}: key 'sub_rewards.{sig}' must be a mapping with keys {', '.join(SUB_REWARD_KEYS)}")
+            bad = set(consts) - set(SUB_REWARD_KEYS)
+            if bad:
+                raise TaskFileError(f"{p}: unknown key 'sub_rewards.{sig}.{sorted(bad)[0]}'; allowed keys: {', '.join(SUB_REWARD_KEYS)}")
+            vals = {}
+            for key in SUB_REWARD_KEYS:
+                if key not in consts:
+                    raise TaskFileError(f"{p}: missing key 'sub_rewards.{sig}.{key}'; needs {', '.join(SUB_REWARD_KEYS)}")
+                vals[key] = _check_number(p, f"sub_rewards.{sig}.{key}", consts[key], float)
+            subs[sig] = SubReward(**vals)
+        fall = _section(p, raw, "fall")
+        heading = _section(p, raw, "heading")
+        drift = _section(p, raw, "drift")
+        episode = _section(p, raw, "episode")
+        if episode["goal"] not in GOALS:
+            raise TaskFileError(f"{p}: key 'episode.goal' must be one of {', '.join(GOALS)}, got {episode['goal']!r}")
+        for where, v in (("fall.roll_rate", fall["roll_rate"]), ("fall.tilt", fall["tilt"]),
+                         ("heading.threshold", heading["threshold"]), ("episode.max_lateral_offset", episode["max_lateral_offset"]),
+                         ("episode.max_strides", episode["max_strides"])):
+            if not v > 0:
+                raise TaskFileError(f"{p}: key '{where}' must be > 0, got {v}")
+        return RewardTask(
+            name=name, sub_rewards=subs,
+            fall_roll_rate=fall["roll_rate"], fall_tilt=fall["tilt"], fall_penalty=fall["penalty"],
+            heading_threshold=heading["threshold"], heading_loss=heading["loss"],
+            drift=DriftLoss(**drift),
+            success_progress=episode["success_progress"], max_lateral_offset=episode["max_lateral_offset"],
+            max_strides=episode["max_strides"], goal=episode["goal"], source=str(p))
+
+    @staticmethod
+    def for_terrain(terrain_name: str) -> "RewardTask":
+        """The task file of a terrain family (config/tasks/<family>.yaml)."""
+        if terrain_name not in TASK_FOR_TERRAIN:
+            raise TaskFileError(f"no task file for terrain {terrain_name!r}; known: {', '.join(TASK_FOR_TERRAIN)}")
+        return RewardTask.load(tasks_dir() / f"{TASK_FOR_TERRAIN[terrain_name]}.yaml")
+
+    @staticmethod
+    def resolve(task, terrain_name: str) -> "RewardTask":
+        """task: None (by terrain family), a RewardTask, a task name (flat|ramp|stairs|spiral) or a path."""
+        if task is None:
+            return RewardTask.for_terrain(terrain_name)
+        if isinstance(task, RewardTask):
+            return task
+        if str(task) in TASK_FOR_TERRAIN:
+            return RewardTask.for_terrain(str(task))
+        return RewardTask.load(task)
+
+    # -- the reward ----------------------------------------------------------------------
+    def fell(self, s: StrideSignals) -> bool:
+        return s.max_roll_rate > self.fall_roll_rate or s.tilt > self.fall_tilt
+
+    def L0(self, s: StrideSignals) -> float:
+        return self.heading_loss if s.heading_deviation > self.heading_threshold else 0.0
+
+    def L1(self, s: StrideSignals) -> float:
+        return self.drift(s.lateral_offset)
+
+    def compute(self, s: StrideSignals) -> RewardTerms:
+        if self.fell(s):
+            return RewardTerms(total=self.fall_penalty, fell=True, fall_penalty=self.fall_penalty)
+        subs = {name: r(getattr(s, name)) for name, r in self.sub_rewards.items()}
+        l0, l1 = self.L0(s), self.L1(s)
+        return RewardTerms(total=sum(subs.values()) + l0 + l1, fell=False, fall_penalty=0.0,
+                           sub_rewards=subs, L0=l0, L1=l1)
+
+    def as_dict(self) -> dict:
+        """The task's constants (for writing the full config next to a trained model)."""
+        return {"name": self.name, "source": self.source,
+                "sub_rewards": {k: vars(v) for k, v in self.sub_rewards.items()},
+                "fall": {"roll_rate": self.fall_roll_rate, "tilt": self.fall_tilt, "penalty": self.fall_penalty},
+                "heading": {"threshold": self.heading_threshold, "loss": self.heading_loss},
+                "drift": vars(self.drift),
+                "episode": {"success_progress": self.success_progress, "max_lateral_offset": self.max_lateral_offset,
+                            "max_strides": self.max_strides, "goal": self.goal}}

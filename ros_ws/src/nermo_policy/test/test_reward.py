@@ -1,0 +1,114 @@
+"""Reward terms against hand-computed values; task-file validation."""
+import math
+
+import pytest
+import yaml
+
+from nermo_policy.paths import tasks_dir
+from nermo_policy.reward import RewardTask, StrideSignals, TaskFileError, sigmoid_reward
+
+
+def signals(**kw):
+    base = dict(duration=0.8, forward_velocity=0.0, upward_velocity=0.0, yaw_rate=0.0, heading_deviation=0.0,
+                lateral_offset=0.0, max_roll_rate=0.0, tilt=0.0)
+    base.update(kw)
+    return StrideSignals(**base)
+
+
+def write_task(tmp_path, mutate):
+    raw = yaml.safe_load((tasks_dir() / "ramp.yaml").read_text())
+    mutate(raw)
+    p = tmp_path / "task.yaml"
+    p.write_text(yaml.safe_dump(raw))
+    return p
+
+
+def test_sigmoid_sub_reward_hand_values():
+    assert sigmoid_reward(0.0, 2.0, 40.0, 0.0, 0.5) == pytest.approx(0.0)
+    # k (1/(1+e^{-alpha(s+beta)}) - gamma) with k=2, alpha=40, beta=-0.05, s=0.1: 2 (1/(1+e^-2) - 0.5)
+    assert sigmoid_reward(0.1, 2.0, 40.0, -0.05, 0.5) == pytest.approx(2 * (1 / (1 + math.exp(-2.0)) - 0.5))
+    assert sigmoid_reward(-1e6, 3.0, 1.0, 0.0, 0.25) == pytest.approx(-0.75)     # no overflow
+    assert sigmoid_reward(1e6, 3.0, 1.0, 0.0, 0.25) == pytest.approx(2.25)
+
+
+@pytest.mark.parametrize("name", ["flat", "ramp", "stairs", "spiral"])
+def test_every_task_file_loads(name):
+    t = RewardTask.for_terrain(name)
+    assert t.name == name and t.fall_penalty == -10.0 and t.max_strides == 60
+
+
+def test_ramp_reward_terms_against_hand_computed_values():
+    t = RewardTask.for_terrain("ramp")
+    fv, up = t.sub_rewards["forward_velocity"], t.sub_rewards["upward_velocity"]
+    s = signals(forward_velocity=0.08, upward_velocity=0.01, lateral_offset=-0.1, heading_deviation=0.1)
+    terms = t.compute(s)
+    r_fv = fv.k * (1 / (1 + math.exp(-fv.alpha * (0.08 + fv.beta))) - fv.gamma)
+    r_up = up.k * (1 / (1 + math.exp(-up.alpha * (0.01 + up.beta))) - up.gamma)
+    l1 = -t.drift.k * (0.1 + t.drift.delta) ** t.drift.alpha + t.drift.beta
+    assert terms.sub_rewards["forward_velocity"] == pytest.approx(r_fv)
+    assert terms.sub_rewards["upward_velocity"] == pytest.approx(r_up)
+    assert terms.L0 == 0.0 and terms.L1 == pytest.approx(l1)
+    assert terms.total == pytest.approx(r_fv + r_up + l1) and not terms.fell
+    assert "yaw_rate" not in terms.sub_rewards          # not required on ramps
+    info = terms.as_info()
+    assert info["reward_yaw_rate"] == 0.0 and info["reward_total"] == pytest.approx(terms.total)
+
+
+def test_heading_loss_and_fall_penalty():
+    t = RewardTask.for_terrain("flat")
+    turned = t.compute(signals(forward_velocity=0.08, heading_deviation=t.heading_threshold + 0.01))
+    straight = t.compute(signals(forward_velocity=0.08, heading_deviation=t.heading_threshold - 0.01))
+    assert turned.L0 == -1.0 and straight.L0 == 0.0
+    assert turned.total == pytest.approx(straight.total - 1.0)
+    fell = t.compute(signals(forward_velocity=0.2, max_roll_rate=t.fall_roll_rate + 0.1))
+    assert fell.fell and fell.total == -10.0 and fell.fall_penalty == -10.0
+    tipped = t.compute(signals(tilt=t.fall_tilt + 0.1))
+    assert tipped.fell and tipped.total == -10.0
+    assert not t.compute(signals(max_roll_rate=t.fall_roll_rate - 0.1)).fell
+
+
+def test_spiral_uses_yaw_rate_and_upward_motion():
+    t = RewardTask.for_terrain("spiral")
+    assert set(t.sub_rewards) == {"yaw_rate", "upward_velocity"} and t.goal == "platform"
+    left = t.compute(signals(yaw_rate=0.15, upward_velocity=0.005))
+    right = t.compute(signals(yaw_rate=-0.15, upward_velocity=0.005))
+    assert left.total > right.total + 1.0
+
+
+def test_reward_orders_walking_standing_falling():
+    for name in ("flat", "ramp", "stairs"):
+        t = RewardTask.for_terrain(name)
+        walk = t.compute(signals(forward_velocity=0.08, upward_velocity=0.0)).total
+        stand = t.compute(signals()).total
+        fall = t.compute(signals(max_roll_rate=100.0)).total
+        assert walk > 0.3 and stand < 0 and fall <= -10 < stand - 5
+
+
+def test_task_file_errors_name_the_file_the_key_and_the_allowed_keys(tmp_path):
+    p = write_task(tmp_path, lambda r: r["fall"].pop("roll_rate"))
+    with pytest.raises(TaskFileError, match=r"task\.yaml: missing key 'fall\.roll_rate'.*roll_rate, tilt, penalty"):
+        RewardTask.load(p)
+    p = write_task(tmp_path, lambda r: r["drift"].update(k="ten"))
+    with pytest.raises(TaskFileError, match=r"task\.yaml: key 'drift\.k' must be float, got 'ten'"):
+        RewardTask.load(p)
+    p = write_task(tmp_path, lambda r: r.update(bonus=1))
+    with pytest.raises(TaskFileError, match=r"unknown key 'bonus'; allowed keys: name, description, sub_rewards"):
+        RewardTask.load(p)
+    p = write_task(tmp_path, lambda r: r["sub_rewards"].update(sideways={"k": 1, "alpha": 1, "beta": 0, "gamma": 0}))
+    with pytest.raises(TaskFileError, match=r"unknown key 'sub_rewards\.sideways'.*forward_velocity, upward_velocity, yaw_rate"):
+        RewardTask.load(p)
+    p = write_task(tmp_path, lambda r: r["sub_rewards"]["forward_velocity"].pop("gamma"))
+    with pytest.raises(TaskFileError, match=r"missing key 'sub_rewards\.forward_velocity\.gamma'"):
+        RewardTask.load(p)
+    p = write_task(tmp_path, lambda r: r["episode"].update(max_strides=60.5))
+    with pytest.raises(TaskFileError, match=r"'episode\.max_strides' must be int"):
+        RewardTask.load(p)
+    p = write_task(tmp_path, lambda r: r["episode"].update(goal="moon"))
+    with pytest.raises(TaskFileError, match=r"'episode\.goal' must be one of progress, platform"):
+        RewardTask.load(p)
+    p = tmp_path / "broken.yaml"
+    p.write_text("name: [unclosed\n")
+    with pytest.raises(TaskFileError, match=r"cannot read task file .*broken\.yaml"):
+        RewardTask.load(p)
+    with pytest.raises(TaskFileError, match=r"no task file for terrain 'moon'; known: flat, ramp, stairs, spiral"):
+        RewardTask.for_terrain("moon")
