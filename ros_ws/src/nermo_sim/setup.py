@@ -23,6 +23,8 @@ setup(
     entry_points={
         'console_scripts': [
             'sim_node = nermo_sim.sim_node:main',
+            'serial_bridge = nermo_sim.serial.bridge_node:main',
+            'robot_emulator = nermo_sim.serial.emulator:main',
         ],
     },
 )

@@ -1,0 +1,133 @@
+"""The serial bridge's logic without ROS or a port: command validation, unit conversion and
+the IMU time stamping. bridge_node.py is the thin ROS shell around it.
+"""
+from __future__ import annotations
+
+import math
+from collections import deque
+
+from nermo_sim.kinematics import standing_pose
+from nermo_sim.robot import RobotDescription, load_description
+from nermo_sim.serial import protocol as P
+
+
+class CommandFilter:
+    """/servo_commands JointState -> 13 targets in joint order, validated.
+
+    Per entry: an unknown joint name or a non-finite position is rejected (counted, the
+    other entries of the message still apply); a position outside the joint's limits is
+    clamped (counted). Joints a message does not name keep their last target. A message
+    whose name and position arrays differ in length is rejected whole.
+    """
+
+    def __init__(self, description: RobotDescription | None = None):
+        d = description or load_description()
+        self.names = d.joint_names
+        self.index = {n: i for i, n in enumerate(self.names)}
+        self.limits = [(j.lower, j.upper) for j in d.joints]
+        pose = standing_pose(d)
+        self.standing = [pose[n] for n in self.names]
+        self.targets = list(self.standing)
+        self.counts = {"messages": 0, "rejected_messages": 0, "rejected_unknown_name": 0,
+                       "rejected_not_finite": 0, "clamped": 0}
+        self.last_error = ""
+
+    def reset_to_standing(self) -> None:
+        self.targets = list(self.standing)
+
+    def apply(self, names, positions) -> bool:
+        """Update the targets from one message; True if at least one entry was applied."""
+        c = self.counts
+        c["messages"] += 1
+        if len(names) != len(positions):
+            c["rejected_messages"] += 1
+            self.last_error = (f"servo command has {len(names)} names but {len(positions)} positions; "
+                               "position[i] is the target of name[i]")
+            return False
+        applied = False
+        for name, q in zip(names, positions):
+            i = self.index.get(name)
+            if i is None:
+                c["rejected_unknown_name"] += 1
+                self.last_error = f"unknown joint {name!r} in servo command; joints are {', '.join(self.names)}"
+                continue
+            q = float(q)
+            if not math.isfinite(q):
+                c["rejected_not_finite"] += 1
+                self.last_error = f"servo command for {name} is {q}; targets must be finite [rad]"
+                continue
+            lo, hi = self.limits[i]
+            if q < lo or q > hi:
+                c["clamped"] += 1
+                q = min(max(q, lo), hi)
+            self.targets[i] = q
+            applied = True
+        return applied
+
+    def frame_payload(self, targets=None) -> P.ServoCommand:
+        return P.ServoCommand(tuple(P.rad_to_centideg(q) for q in (targets or self.targets)))
+
+
+class SensorClock:
+    """Host stamps for samples carrying the robot's u32 microsecond timestamp.
+
+    stamp_k = sensor_k + offset, sensor_k the unwrapped sensor time [s] and offset the
+    smallest (host reception time - sensor time) seen over the last `window` samples:
+    the link only ever adds delay, so the minimum is the sample least delayed by the
+    UART, the OS and the reader thread. Spacing between stamps is therefore the sensor's
+    own (no reception jitter), while the sliding window follows clock drift between the
+    robot's crystal and the host. Stamps never go backwards. A sensor time that jumps back
+    by more than `restart_s` (a robot reboot) or a reset() (reconnect) starts afresh.
+    """
+
+    def __init__(self, window: int = 100, restart_s: float = 1.0):
+        self.window = window
+        self.restart_s = restart_s
+        self.reset()
+
+    def reset(self) -> None:
+        self._last_raw = None
+        self._wraps = 0
+        self._offsets: deque = deque()      # monotonic deque of (index, offset) for the sliding minimum
+        self._k = 0
+        self._last_stamp = -math.inf
+        self.restarts = 0
+
+    def sensor_time(self, ts_us: int) -> float:
+        if self._last_raw is not None:
+            if ts_us < self._last_raw and self._last_raw - ts_us > 0x80000000:
+                self._wraps += 1                       # u32 wrap after 71.6 min
+        self._last_raw = ts_us
+        return (self._wraps * 2 ** 32 + ts_us) * 1e-6
+
+    def stamp(self, ts_us: int, host_time: float) -> float:
+        t = self.sensor_time(ts_us)
+        if self._offsets and t + self._offsets[0][1] < self._last_stamp - self.restart_s:
+            self.restarts += 1
+            self.reset()
+            t = self.sensor_time(ts_us)
+        off = host_time - t
+        q = self._offsets
+        while q and q[-1][1] >= off:
+            q.pop()
+        q.append((self._k, off))
+        while q[0][0] <= self._k - self.window:
+            q.popleft()
+        self._k += 1
+        s = t + q[0][1]
+        if s <= self._last_stamp:
+            s = self._last_stamp + 1e-6
+        self._last_stamp = s
+        return s
+
+
+def imu_to_si(sample: P.ImuSample):
+    """Raw counts -> (gyro rad/s, accel m/s^2, saturated) with the datasheet scales."""
+    return P.gyro_counts_to_rad_s(sample.gyro), P.accel_counts_to_mps2(sample.accel), bool(sample.flags & 0x3F)
+
+
+def imu_covariances():
+    """Diagonal variances (gyro, accel) of the GY-521 noise model the simulator uses."""
+    from nermo_sim.imu import Gy521, ImuConfig
+    g, a = Gy521(ImuConfig()).variances()
+    return [float(v) for v in g], [float(v) for v in a]

@@ -1,0 +1,352 @@
+"""`serial_bridge`: the real robot on the same topics as sim_node.
+
+    ros2 run nermo_sim serial_bridge --ros-args -p port:=/dev/ttyUSB0 -p baud:=460800
+
+Publishes nermo_topics.IMU (sensor_msgs/Imu, REP 145, raw GY-521 counts converted with
+the datasheet scales), nermo_topics.JOINT_STATES and nermo_topics.DIAGNOSTICS (1 Hz);
+subscribes nermo_topics.SERVO_COMMANDS and sends servo command frames. Protocol:
+docs/serial-protocol.md.
+
+Threads: a reader thread owns the port (open, read, decode, publish, reconnect with
+exponential back-off); the executor runs the command subscription, a 20 Hz link timer
+(handshake, standing pose after a reconnect, heartbeat, stale-IMU watchdog) and the
+1 Hz diagnostics. Port writes are serialised by a lock.
+"""
+from __future__ import annotations
+
+import sys
+import threading
+import time
+
+import rclpy
+import serial
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.node import Node
+from rclpy.qos import QoSProfile
+from sensor_msgs.msg import Imu, JointState
+
+import nermo_topics
+from nermo_sim.robot import load_description
+from nermo_sim.serial import protocol as P
+from nermo_sim.serial.bridge_core import CommandFilter, SensorClock, imu_covariances, imu_to_si
+
+
+class SerialBridge(Node):
+    def __init__(self, **kwargs):
+        super().__init__("serial_bridge", **kwargs)
+        self.port_name = self.declare_parameter("port", "/tmp/nermo_robot").value
+        self.baud = int(self.declare_parameter("baud", 460800).value)
+        self.backoff_min = float(self.declare_parameter("reconnect_min_s", 0.1).value)
+        self.backoff_max = float(self.declare_parameter("reconnect_max_s", 2.0).value)
+        self.stale_s = float(self.declare_parameter("imu_stale_s", 0.1).value)
+        self.standing_hz = float(self.declare_parameter("standing_repeat_hz", 20.0).value)
+
+        d = load_description()
+        self.names = list(d.joint_names)
+        self.names_crc = P.joint_names_crc(self.names)
+        self.frame_id = d.raw["imu"]["frame_id"]
+        self.gyro_var, self.accel_var = imu_covariances()
+        self.commands = CommandFilter(d)
+        self.decoder = P.StreamDecoder()
+        self.writer = P.FrameWriter()
+        self.clock_est = SensorClock()
+
+        qos = QoSProfile(depth=100)
+        self.imu_pub = self.create_publisher(Imu, nermo_topics.IMU, qos)
+        self.joint_pub = self.create_publisher(JointState, nermo_topics.JOINT_STATES, qos)
+        self.diag_pub = self.create_publisher(DiagnosticArray, nermo_topics.DIAGNOSTICS, 10)
+        self.create_subscription(JointState, nermo_topics.SERVO_COMMANDS, self._on_command, qos)
+
+        self._lock = threading.Lock()          # guards the port and the link state below
+        self._ser: serial.Serial | None = None
+        self.connected = False
+        self.handshake_ok = False
+        self.handshake_error = ""
+        self.robot_hello: P.Hello | None = None
+        self.awaiting_fresh = True             # send the standing pose until a command arrives
+        self.connects = 0
+        self.reconnects = 0
+        self.disconnects = 0
+        self.open_failures = 0
+        self.last_open_error = ""
+        self.tx_frames = 0
+        self.tx_errors = 0
+        self.commands_sent = 0
+        self.commands_not_sent = 0             # arrived while the link was down / not handshaken
+        self.standing_sent = 0
+        self.last_imu_rx = None
+        self.stale = True
+        self.stale_events = 0
+        self.imu_published = 0
+        self.joints_published = 0
+        self.joint_count_mismatch = 0
+        self._imu_count_at_diag = 0
+        self._diag_t = time.monotonic()
+        self._last_hello_tx = 0.0
+        self._last_standing_tx = 0.0
+        self._logged = set()
+
+        self._running = True
+        self._reader = threading.Thread(target=self._reader_loop, name="serial_reader", daemon=True)
+        self._reader.start()
+        self.create_timer(0.05, self._link_timer)
+        self.create_timer(1.0, self._publish_diagnostics)
+        self.get_logger().info(f"serial bridge on {self.port_name} at {self.baud} baud, protocol "
+                               f"v{P.VERSION_MAJOR}.{P.VERSION_MINOR}, {len(self.names)} joints")
+
+    def _log_once(self, key: str, msg: str, level: str = "warn") -> None:
+        if key not in self._logged:
+            self._logged.add(key)
+            getattr(self.get_logger(), level)(msg + " (logged once; counted on /diagnostics)")
+
+    # ---------------------------------------------------------------- port
+    def _open(self) -> bool:
+        try:
+            ser = serial.Serial(self.port_name, self.baud, timeout=0.02, write_timeout=0.05)
+            ser.reset_input_buffer()           # bytes from before we were listening are stale
+        except (serial.SerialException, OSError, ValueError) as exc:
+            self.open_failures += 1
+            self.last_open_error = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+            return False
+        with self._lock:
+            self._ser = ser
+            self.connected = True
+            self.handshake_ok = False
+            self.awaiting_fresh = True
+            self.decoder.reset()
+            self.clock_est.reset()
+            if self.connects:
+                self.reconnects += 1
+            self.connects += 1
+        self.get_logger().info(f"connected to {self.port_name}" + (f" (reconnect {self.reconnects})" if self.reconnects else ""))
+        self._send_hello()
+        return True
+
+    def _drop_link(self, why: str) -> None:
+        with self._lock:
+            ser, self._ser = self._ser, None
+            was = self.connected
+            self.connected = False
+            self.handshake_ok = False
+            self.awaiting_fresh = True
+            self.decoder.finish()
+        if ser is not None:
+            try:
+                ser.close()
+            except Exception:  # noqa: BLE001 - a vanished port may fail to close; it is gone either way
+                pass
+        if was and self._running:
+            self.disconnects += 1
+            self.get_logger().warn(f"lost {self.port_name}: {why}; reconnecting with back-off")
+
+    def _write(self, data: bytes) -> bool:
+        with self._lock:
+            ser = self._ser
+            if ser is None:
+                return False
+            try:
+                ser.write(data)
+                self.tx_frames += 1
+                return True
+            except (serial.SerialException, OSError) as exc:
+                self.tx_errors += 1
+                err = exc
+        self._drop_link(f"write failed: {err}")
+        return False
+
+    def _send_hello(self) -> None:
+        self._last_hello_tx = time.monotonic()
+        self._write(self.writer.frame(P.HELLO, P.Hello(role=P.ROLE_HOST, joint_count=len(self.names),
+                                                       names_crc=self.names_crc)))
+
+    def _reader_loop(self) -> None:
+        backoff = self.backoff_min
+        while self._running:
+            if self._ser is None:
+                if self._open():
+                    backoff = self.backoff_min
+                else:
+                    self._log_once("open:" + self.last_open_error,
+                                   f"cannot open {self.port_name}: {self.last_open_error}; retrying "
+                                   f"every {self.backoff_min}..{self.backoff_max} s")
+                    time.sleep(backoff)
+                    backoff = min(backoff * 2.0, self.backoff_max)
+                    continue
+            ser = self._ser
+            try:
+                data = ser.read(max(1, ser.in_waiting))
+            except (serial.SerialException, OSError, TypeError, AttributeError) as exc:
+                self._drop_link(f"read failed: {exc}")
+                continue
+            if not data:
+                continue
+            now = self.get_clock().now().nanoseconds * 1e-9
+            with self._lock:
+                frames = self.decoder.feed(data)
+            for f in frames:
+                try:
+                    self._handle_frame(f, now)
+                except Exception as exc:  # noqa: BLE001 - a node never dies on a bad frame
+                    self._log_once(f"frame:{type(exc).__name__}", f"frame {P.TYPE_NAMES.get(f.type)} failed: {exc}")
+
+    # ---------------------------------------------------------------- robot -> host
+    def _handle_frame(self, f: P.Frame, now: float) -> None:
+        if f.type == P.IMU:
+            self.last_imu_rx = time.monotonic()
+            stamp = self.clock_est.stamp(f.payload.timestamp_us, now)
+            gyro, accel, _sat = imu_to_si(f.payload)
+            m = Imu()
+            m.header.stamp = _to_time(stamp)
+            m.header.frame_id = self.frame_id
+            m.orientation_covariance[0] = -1.0
+            m.angular_velocity.x, m.angular_velocity.y, m.angular_velocity.z = gyro
+            m.linear_acceleration.x, m.linear_acceleration.y, m.linear_acceleration.z = accel
+            for i in range(3):
+                m.angular_velocity_covariance[4 * i] = self.gyro_var[i]
+                m.linear_acceleration_covariance[4 * i] = self.accel_var[i]
+            self.imu_pub.publish(m)
+            self.imu_published += 1
+        elif f.type == P.JOINT_POSITIONS:
+            pos = f.payload.positions
+            if len(pos) != len(self.names):
+                self.joint_count_mismatch += 1
+                self._log_once("jointcount", f"robot sent {len(pos)} joint positions, the description has {len(self.names)}")
+                return
+            m = JointState()
+            m.header.stamp = _to_time(self.clock_est.stamp(f.payload.timestamp_us, now))
+            m.name = self.names
+            m.position = [P.centideg_to_rad(v) for v in pos]
+            self.joint_pub.publish(m)
+            self.joints_published += 1
+        elif f.type == P.HELLO:
+            self._on_robot_hello(f.payload)
+
+    def _on_robot_hello(self, h: P.Hello) -> None:
+        self.robot_hello = h
+        err = ""
+        if h.role != P.ROLE_ROBOT:
+            err = f"peer says it is role {h.role}, expected a robot ({P.ROLE_ROBOT})"
+        elif h.major != P.VERSION_MAJOR:
+            err = f"robot speaks protocol v{h.major}.{h.minor}, this bridge v{P.VERSION_MAJOR}.x"
+        elif h.joint_count != len(self.names) or h.names_crc != self.names_crc:
+            err = (f"robot has {h.joint_count} joints (order hash 0x{h.names_crc:04X}), robot.yaml has "
+                   f"{len(self.names)} (0x{self.names_crc:04X}): servo commands are not sent")
+        self.handshake_error = err
+        if err:
+            self._log_once("hs:" + err, err, "error")
+        elif not self.handshake_ok:
+            self.get_logger().info(f"robot hello: protocol v{h.major}.{h.minor}, {h.joint_count} joints, "
+                                   f"IMU {h.imu_rate_hz} Hz")
+        self.handshake_ok = not err
+
+    # ---------------------------------------------------------------- host -> robot
+    def _on_command(self, msg: JointState) -> None:
+        if not self.commands.apply(list(msg.name), list(msg.position)):
+            self._log_once("cmd", f"rejected servo command: {self.commands.last_error}")
+            return
+        if self.commands.last_error and sum(self.commands.counts[k] for k in
+                                            ("rejected_unknown_name", "rejected_not_finite")):
+            self._log_once("cmd", f"rejected part of a servo command: {self.commands.last_error}")
+        if not (self.connected and self.handshake_ok):
+            self.commands_not_sent += 1
+            return
+        self.awaiting_fresh = False
+        if self._write(self.writer.frame(P.SERVO_COMMAND, self.commands.frame_payload())):
+            self.commands_sent += 1
+
+    def _link_timer(self) -> None:
+        now = time.monotonic()
+        if self.connected:
+            if not self.handshake_ok and now - self._last_hello_tx > 0.5:
+                self._send_hello()
+            elif self.handshake_ok and now - self._last_hello_tx > 1.0:
+                self._send_hello()                  # 1 Hz heartbeat
+            if self.handshake_ok and self.awaiting_fresh and now - self._last_standing_tx >= 1.0 / self.standing_hz:
+                # after (re)connecting the robot stands until fresh commands arrive
+                self._last_standing_tx = now
+                self.commands.reset_to_standing()
+                if self._write(self.writer.frame(P.SERVO_COMMAND, self.commands.frame_payload())):
+                    self.standing_sent += 1
+        stale = self.last_imu_rx is None or now - self.last_imu_rx > self.stale_s
+        if stale and not self.stale:
+            self.stale_events += 1
+            self.stale = True
+            self._publish_diagnostics()            # report the transition at once, not at the next 1 Hz tick
+        elif not stale:
+            self.stale = False
+
+    # ---------------------------------------------------------------- diagnostics
+    def _publish_diagnostics(self) -> None:
+        now = time.monotonic()
+        dt = max(now - self._diag_t, 1e-3)
+        imu_rate = (self.imu_published - self._imu_count_at_diag) / dt
+        self._diag_t, self._imu_count_at_diag = now, self.imu_published
+        age = None if self.last_imu_rx is None else now - self.last_imu_rx
+
+        link = DiagnosticStatus(name="serial_bridge: link", hardware_id=self.port_name)
+        if not self.connected:
+            link.level, link.message = DiagnosticStatus.ERROR, f"port closed: {self.last_open_error or 'connecting'}"
+        elif self.handshake_error:
+            link.level, link.message = DiagnosticStatus.ERROR, self.handshake_error
+        elif not self.handshake_ok:
+            link.level, link.message = DiagnosticStatus.WARN, "connected, waiting for the robot's hello"
+        elif self.awaiting_fresh:
+            link.level, link.message = DiagnosticStatus.OK, "connected; robot standing until servo commands arrive"
+        else:
+            link.level, link.message = DiagnosticStatus.OK, "connected"
+        st = self.decoder.stats.as_dict()
+        vals = {"connected": self.connected, "handshake_ok": self.handshake_ok, "connects": self.connects,
+                "reconnects": self.reconnects, "disconnects": self.disconnects, "open_failures": self.open_failures,
+                **{f"rx_{k}": v for k, v in st.items()}, "tx_frames": self.tx_frames, "tx_errors": self.tx_errors,
+                "commands_sent": self.commands_sent, "commands_not_sent": self.commands_not_sent,
+                "standing_frames_sent": self.standing_sent,
+                **{f"commands_{k}": v for k, v in self.commands.counts.items()},
+                "joint_count_mismatch": self.joint_count_mismatch}
+        link.values = [KeyValue(key=k, value=str(v)) for k, v in vals.items()]
+
+        imu = DiagnosticStatus(name="serial_bridge: imu", hardware_id=self.port_name)
+        if self.stale:
+            imu.level = DiagnosticStatus.WARN if self.connected else DiagnosticStatus.ERROR
+            imu.message = ("IMU stream stale: " + ("no frame yet" if age is None else f"no frame for {age * 1e3:.0f} ms")
+                           + f" (limit {self.stale_s * 1e3:.0f} ms)")
+        else:
+            imu.level, imu.message = DiagnosticStatus.OK, f"{imu_rate:.1f} Hz"
+        imu.values = [KeyValue(key=k, value=str(v)) for k, v in {
+            "stale": self.stale, "stale_events": self.stale_events, "rate_hz": round(imu_rate, 2),
+            "last_frame_age_ms": "none" if age is None else round(age * 1e3, 1),
+            "imu_published": self.imu_published, "joint_states_published": self.joints_published,
+            "sensor_clock_restarts": self.clock_est.restarts}.items()]
+
+        arr = DiagnosticArray()
+        arr.header.stamp = self.get_clock().now().to_msg()
+        arr.status = [link, imu]
+        self.diag_pub.publish(arr)
+
+    def destroy_node(self):
+        self._running = False
+        self._reader.join(timeout=1.0)
+        self._drop_link("shutting down")
+        return super().destroy_node()
+
+
+def _to_time(t: float):
+    from builtin_interfaces.msg import Time
+    ns = int(round(t * 1e9))
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def main(argv=None) -> int:
+    rclpy.init(args=argv if argv is not None else sys.argv)
+    node = SerialBridge()
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
