@@ -259,8 +259,8 @@ class SerialBridge(Node):
         if self.connected:
             if not self.handshake_ok and now - self._last_hello_tx > 0.5:
                 self._send_hello()
-            elif self.handshake_ok and now - self._last_hello_tx > 1.0:
-                self._send_hello()                  # 1 Hz heartbeat
+            elif self.handshake_ok and now - self._last_hello_tx >= 0.2:
+                self._send_hello()                  # 5 Hz heartbeat: the robot stands after 0.5 s without one
             if self.handshake_ok and self.awaiting_fresh and now - self._last_standing_tx >= 1.0 / self.standing_hz:
                 # after (re)connecting the robot stands until fresh commands arrive
                 self._last_standing_tx = now
