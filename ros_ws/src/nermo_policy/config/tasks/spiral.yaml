@@ -7,7 +7,7 @@ sub_rewards:                  # r(s) = k (sigmoid(alpha (s + beta)) - gamma)
   yaw_rate: {k: 2.0, alpha: 30.0, beta: -0.05, gamma: 0.5}           # s [rad/s], + = left; the helix (R 0.6 m) at 0.06 m/s turns 0.1 rad/s
   upward_velocity: {k: 1.0, alpha: 100.0, beta: 0.0, gamma: 0.5}    # s [m/s] trunk rise / stride duration; 0 on the level
 fall:
-  roll_rate: 3.0              # omega_f [rad/s]: |roll rate| above it = fall (P_f, episode ends)
+  roll_rate: 6.0              # omega_f [rad/s]: |roll rate| above it = fall (P_f, episode ends)
   tilt: 1.0                   # [rad] |roll| or |pitch| above it = fall too (tipped over slowly)
   penalty: -10.0              # P_f
 heading:                      # L0 = loss if |heading change - intended change| between strides > threshold

@@ -7,7 +7,7 @@ sub_rewards:                  # r(s) = k (sigmoid(alpha (s + beta)) - gamma)
   forward_velocity: {k: 2.0, alpha: 40.0, beta: -0.05, gamma: 0.5}   # s [m/s]; 0 at 0.05 m/s (3 m / 60 strides at 1 Hz)
   upward_velocity: {k: 1.0, alpha: 100.0, beta: 0.0, gamma: 0.5}    # s [m/s] trunk rise / stride duration; 0 on the level
 fall:
-  roll_rate: 3.0              # omega_f [rad/s]: |roll rate| above it = fall (P_f, episode ends)
+  roll_rate: 6.0              # omega_f [rad/s]: |roll rate| above it = fall (P_f, episode ends)
   tilt: 1.0                   # [rad] |roll| or |pitch| above it = fall too (tipped over slowly)
   penalty: -10.0              # P_f
 heading:                      # L0 = loss if |heading change - intended change| between strides > threshold

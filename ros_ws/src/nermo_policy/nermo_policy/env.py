@@ -1,0 +1,224 @@
+"""Gymnasium environment `NermoTerrain-v0`: one step = one gait stride.
+
+It runs, in-process and without ROS, exactly the code the nodes run: nermo_sim.Simulation
+(the physics and the GY-521 model), nermo_policy.decoder.Decoder (gait clock + IK, the
+one-tick action delay of the real robot) and nermo_perception.stride_features (the
+28-number Env state of a stride). Observation = [Env(gyro_x), Env(gyro_y), Env(gyro_z),
+Env(accel_x)] of the stride that just ended + the previous normalised action (40 float32).
+Action = the normalised foot-polar action in [-1, 1]^12 (decoder.ActionBounds).
+
+Episode (the paper's evaluation protocol, Section V-C; constants in the task file):
+reset places the robot uniformly in the terrain's 0.5 m x 0.2 m start zone (seeded) and
+lets it stand for one stride (the first observation describes standing there). Then
+  terminated: fall (|roll rate| > omega_f or tipped over) or |lateral offset| > max;
+  truncated:  success (progress >= 3 m, or on the spiral's top platform), or
+              max_strides strides, or a MuJoCo divergence.
+Success ends the episode as a *truncation*: the task could go on, the protocol simply
+stops measuring, so a learner bootstraps the value there instead of learning that
+arriving early forfeits reward (docs/reward.md).
+"""
+from __future__ import annotations
+
+import math
+
+import gymnasium as gym
+import numpy as np
+
+from nermo_perception import stride_features
+from nermo_sim import Simulation
+from nermo_policy.decoder import ACTION_SIZE, CONTROL_DT, STAND, ActionBounds, Decoder
+from nermo_policy.reward import RewardTask, StrideSignals
+
+ENV_ID = "NermoTerrain-v0"
+FEATURE_SIZE = 28
+OBS_SIZE = FEATURE_SIZE + ACTION_SIZE
+MAX_TICKS_PER_STRIDE = 256        # > 1 / (0.5 Hz * 0.01 s) = 200
+
+
+def _wrap(a: float) -> float:
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+class NermoTerrainEnv(gym.Env):
+    metadata = {"render_modes": []}
+
+    def __init__(self, terrain: str = "flat", seed: int | None = None, task=None, max_strides: int | None = None,
+                 imu=None, stop_on_success: bool = True):
+        super().__init__()
+        self.sim = Simulation(terrain, seed=seed, imu=imu)     # raises TerrainSpecError on a bad spec
+        self.terrain = self.sim.terrain
+        self.task = RewardTask.resolve(task, self.terrain.name)
+        self.max_strides = int(max_strides) if max_strides is not None else self.task.max_strides
+        if self.max_strides < 1:
+            raise ValueError(f"max_strides must be >= 1, got {max_strides}")
+        self.stop_on_success = bool(stop_on_success)
+        self.bounds = ActionBounds.load()
+        self.decoder = Decoder(self.sim.description, self.bounds, start_mode="stand", dt=self.sim.CONTROL_DT)
+        self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(ACTION_SIZE,), dtype=np.float32)
+        self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(OBS_SIZE,), dtype=np.float32)
+        self._init_seed = seed
+        n = MAX_TICKS_PER_STRIDE + 1
+        self._stamps = np.zeros(n)
+        self._gyro = np.zeros((n, 3))
+        self._accel = np.zeros((n, 3))
+        self._sat = np.zeros(n, dtype=bool)
+        self._stand_norm = self.bounds.to_normalised(STAND.as_vector()).astype(np.float32)
+        self._prev_action = self._stand_norm.copy()
+        self._ready = False
+
+    # ------------------------------------------------------------------ helpers
+    def _boundary_state(self):
+        p = self.sim.base_position()
+        return {"position": p, "yaw": self.sim.base_yaw(), "progress": self.terrain.progress(p),
+                "lateral": self.terrain.lateral_offset(p), "heading": self.terrain.heading_at(p),
+                "time": self.sim.time}
+
+    def _run_stride(self):
+        """Tick until the next stride boundary, then step that boundary tick too.
+
+        Returns (features of the stride that ended, its ground-truth signals, diverged).
+        A stride's IMU window is [start, next start) by sample stamp: a tick at time t
+        yields the sample stamped t + dt, so the window holds the sample of the previous
+        stride's last tick (stamped at the start, carried over in slot 0) and those of the
+        stride's own ticks but the last one (stamped at the next start, carried on).
+        The boundary tick (tick 0 of the new stride) runs before the policy can answer,
+        as on the robot, so its sample becomes slot 1 of the next window."""
+        sim, dec = self.sim, self.decoder
+        stamps, gyro, accel, sat = self._stamps, self._gyro, self._accel, self._sat
+        n = self._n_buf
+        max_roll = 0.0
+        qvel = sim.data.qvel
+        for _ in range(MAX_TICKS_PER_STRIDE - 2):
+            tick = dec.tick(sim.time)
+            if tick.stride is not None and tick.stride.stride_index > self._window_stride:
+                break
+            res = sim.step(tick.targets)
+            if res.diverged:
+                return None, None, True
+            imu = res.imu
+            stamps[n] = imu.stamp
+            gyro[n] = imu.gyro
+            accel[n] = imu.accel
+            sat[n] = imu.saturated
+            n += 1
+            w = abs(qvel[3])
+            if w > max_roll:
+                max_roll = w
+        else:  # pragma: no cover - the clock guarantees a boundary within 200 ticks
+            raise RuntimeError("no stride boundary within the longest stride")
+        info = tick.stride
+        end = self._boundary_state()
+        m = n - 1
+        # saturation is judged by perception on the channels the state uses (the sim's
+        # per-sample flag also covers accel_z, which clips on foot impacts)
+        feats = stride_features(stamps[:m], gyro[:m], accel[:m], info.previous_start, info.start, 1.0 / CONTROL_DT,
+                                sorted_stamps=True)
+        stamps[0], gyro[0], accel[0], sat[0] = stamps[m], gyro[m], accel[m], sat[m]
+        self._window_stride = info.stride_index
+        self._stride_info = info
+        res = sim.step(tick.targets)
+        if res.diverged:
+            return None, None, True
+        stamps[1], gyro[1], accel[1], sat[1] = res.imu.stamp, res.imu.gyro, res.imu.accel, res.imu.saturated
+        self._n_buf = 2
+        start = self._start_state
+        dt = end["time"] - start["time"]
+        rpy = sim.base_roll_pitch_yaw()
+        dyaw = _wrap(end["yaw"] - start["yaw"])
+        signals = StrideSignals(
+            duration=dt,
+            forward_velocity=(end["progress"] - start["progress"]) / dt,
+            upward_velocity=(end["position"][2] - start["position"][2]) / dt,
+            yaw_rate=dyaw / dt,
+            heading_deviation=abs(_wrap(dyaw - (end["heading"] - start["heading"]))),
+            lateral_offset=end["lateral"],
+            max_roll_rate=max_roll,
+            tilt=max(abs(rpy[0]), abs(rpy[1])),
+        )
+        self._start_state = end
+        return feats, signals, False
+
+    def _obs(self, feats) -> np.ndarray:
+        v = np.nan_to_num(np.asarray(feats.vector, dtype=np.float64), nan=0.0, posinf=0.0, neginf=0.0)
+        return np.concatenate([v, self._prev_action]).astype(np.float32)
+
+    # ------------------------------------------------------------------ gym API
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        if seed is None and not self._ready and self._init_seed is not None:
+            seed = self._init_seed
+        super().reset(seed=seed)
+        options = options or {}
+        start = options.get("start")
+        if start is None:
+            start = self.terrain.sample_start(self.np_random)
+        self.sim.reset(start=tuple(float(v) for v in start), seed=int(self.np_random.integers(2 ** 31 - 1)))
+        self.decoder.reset()
+        self._prev_action = self._stand_norm.copy()
+        self._n_buf = 0
+        self._window_stride = 0
+        self._start_state = self._boundary_state()
+        self._origin = self._start_state
+        self._divergences = 0
+        self._strides = 0
+        self._return = 0.0
+        self._ready = True
+        feats, _, diverged = self._run_stride()        # one stride standing in the start zone
+        if diverged:
+            self._divergences += 1
+            return self.reset(seed=None, options=options)
+        self._walk_start_time = self.sim.time
+        self._origin = self._start_state
+        self._last_feats = feats
+        info = {"start": tuple(float(v) for v in start), "progress": 0.0, "lateral_offset": float(self._origin["lateral"]),
+                "features_valid": bool(feats.valid), "features_reason": feats.reason, "sim_time": float(self.sim.time)}
+        return self._obs(feats), info
+
+    def step(self, action):
+        if not self._ready:
+            raise RuntimeError("call reset() before step()")
+        a = np.asarray(action, dtype=np.float64).reshape(-1)
+        if a.shape != (ACTION_SIZE,):
+            raise ValueError(f"action must have {ACTION_SIZE} numbers, got shape {np.shape(action)}")
+        a = np.clip(np.nan_to_num(a, nan=0.0), -1.0, 1.0)
+        self.decoder.submit_normalised(a)
+        self._prev_action = a.astype(np.float32)
+        feats, signals, diverged = self._run_stride()
+        self._strides += 1
+        if diverged:
+            self._divergences += 1
+            self._ready = False
+            obs = self._obs(self._last_feats)
+            info = {"diverged": True, "divergences": self._divergences, "fell": False, "success": False,
+                    "strides": self._strides, "sim_time": float(self.sim.time)}
+            return obs, 0.0, False, True, info
+        terms = self.task.compute(signals)
+        pos = self._start_state["position"]
+        progress = float(self._start_state["progress"] - self._origin["progress"])
+        lateral = float(self._start_state["lateral"])
+        if self.task.goal == "platform":
+            success = bool(self.terrain.on_goal(pos))
+        else:
+            success = progress >= self.task.success_progress
+        off_line = abs(lateral) > self.task.max_lateral_offset
+        fell = terms.fell
+        success = success and not fell and not off_line
+        terminated = fell or off_line
+        truncated = (not terminated) and ((success and self.stop_on_success) or self._strides >= self.max_strides)
+        self._return += terms.total
+        self._last_feats = feats
+        info = terms.as_info()
+        info.update({
+            "progress": progress, "lateral_offset": lateral, "fell": bool(fell), "off_line": bool(off_line),
+            "success": bool(success), "strides": self._strides, "sim_time": float(self.sim.time),
+            "episode_time": float(self.sim.time - self._walk_start_time), "stride_period": float(signals.duration),
+            "forward_velocity": signals.forward_velocity, "upward_velocity": signals.upward_velocity,
+            "yaw_rate": signals.yaw_rate, "heading_deviation": signals.heading_deviation,
+            "max_roll_rate": signals.max_roll_rate, "tilt": signals.tilt, "position": pos.copy(),
+            "features_valid": bool(feats.valid), "features_reason": feats.reason,
+            "divergences": self._divergences, "diverged": False,
+            "joint_targets_clipped": self.decoder.counters.joint_targets_clipped,
+            "episode_return": self._return,
+        })
+        if terminated or truncated:
+            self._ready = False
+        return self._obs(feats), float(terms.total), bool(terminated), bool(truncated), info
