@@ -83,6 +83,7 @@ class SensorClock:
     def __init__(self, window: int = 100, restart_s: float = 1.0):
         self.window = window
         self.restart_s = restart_s
+        self.restarts = 0
         self.reset()
 
     def reset(self) -> None:
@@ -91,7 +92,6 @@ class SensorClock:
         self._offsets: deque = deque()      # monotonic deque of (index, offset) for the sliding minimum
         self._k = 0
         self._last_stamp = -math.inf
-        self.restarts = 0
 
     def sensor_time(self, ts_us: int) -> float:
         if self._last_raw is not None:

@@ -241,11 +241,12 @@ class SerialBridge(Node):
 
     # ---------------------------------------------------------------- host -> robot
     def _on_command(self, msg: JointState) -> None:
+        c = self.commands.counts
+        before = c["rejected_unknown_name"] + c["rejected_not_finite"]
         if not self.commands.apply(list(msg.name), list(msg.position)):
             self._log_once("cmd", f"rejected servo command: {self.commands.last_error}")
             return
-        if self.commands.last_error and sum(self.commands.counts[k] for k in
-                                            ("rejected_unknown_name", "rejected_not_finite")):
+        if c["rejected_unknown_name"] + c["rejected_not_finite"] > before:
             self._log_once("cmd", f"rejected part of a servo command: {self.commands.last_error}")
         if not (self.connected and self.handshake_ok):
             self.commands_not_sent += 1

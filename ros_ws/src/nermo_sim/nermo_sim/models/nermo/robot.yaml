@@ -73,15 +73,18 @@ joints:
   - {name: tail_yaw,   kind: tail,  range: [-0.8, 0.8]}
 
 # Micro servo (SG90/MG90-class, 4.8-6 V): stall torque ~0.18-0.22 N m, no-load speed
-# ~0.1 s/60 deg (~10 rad/s). Modelled as a MuJoCo position actuator (kp, with a
-# damping kv) whose force is clipped at the stall torque and whose joint speed is
-# limited by the damping; see models/nermo/README.md.
+# ~0.1 s/60 deg (~10 rad/s). Modelled as a DC-motor servo in MuJoCo: a position
+# actuator (kp) whose torque is clipped at the stall torque, plus a joint damping of
+# torque_limit / speed_limit (the motor's back-EMF), so the torque-speed line falls
+# from the stall torque at rest to 0 at the no-load speed. kp: 1.5 N m/rad gives full
+# torque at ~7.6 deg of error (hobby servos saturate within a few degrees); with the
+# armature this is a ~14 Hz, zeta ~0.6 joint. See docs/simulation.md.
 servo:
   kp: 1.5                # [N m / rad]
-  kv: 0.02               # [N m s / rad]
-  torque_limit: 0.20     # [N m]
-  speed_limit: 10.0      # [rad/s], enforced by rate-limiting targets in Simulation
-  armature: 0.0002       # [kg m^2] reflected rotor inertia
+  torque_limit: 0.20     # [N m] stall torque
+  speed_limit: 10.0      # [rad/s] no-load speed -> back-EMF damping 0.02 N m s/rad
+  armature: 0.0002       # [kg m^2] reflected rotor inertia through the gear train
+  friction: 0.002        # [N m] gear-train dry friction
 
 imu:
   # GY-521 board on the trunk's top plate, axes aligned with the body frame.

@@ -1,0 +1,205 @@
+"""The ROS-free simulation core: NeRmo in MuJoCo on a terrain, with the GY-521 model.
+
+    sim = Simulation("stairs:step_height=0.01", seed=0)
+    res = sim.step(targets)        # one 10 ms control period = 5 physics steps of 2 ms
+    res.imu.gyro, res.imu.accel    # the 100 Hz IMU sample at the end of the period
+
+Servo targets are clamped to the joint limits and held for the control period (as a
+hobby servo holds its last PWM set-point) by MuJoCo position actuators modelled as a
+DC-motor servo: torque = clip(kp * error, +-stall torque) - (stall torque / no-load
+speed) * joint speed, so the speed limit and the torque-speed line come out of the
+physics, not out of Python code (robot.yaml: servo). Used by the sim node, the
+Gymnasium env, tests and benchmarks alike: keep step() lean.
+"""
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import mujoco
+import numpy as np
+
+from nermo_sim.imu import Gy521, ImuConfig, ImuSample
+from nermo_sim.kinematics import standing_pose
+from nermo_sim.model import PHYSICS_DT, build_mjcf
+from nermo_sim.robot import RobotDescription, load_description
+from nermo_sim.terrain import Terrain, TerrainSpec, TerrainSpecError, parse_terrain  # noqa: F401  (re-export)
+
+CONTROL_DT = 0.01
+SUBSTEPS = int(round(CONTROL_DT / PHYSICS_DT))
+SETTLE_TIME = 0.3          # [s] the robot settles on its feet at reset before t = 0
+# mjData.time runs from this origin: MuJoCo's own reset on a bad state sets it to 0, so a
+# drop in mjData.time detects divergence for free (sim.time subtracts the origin).
+TIME_ORIGIN = 1000.0
+
+
+class StepResult(NamedTuple):
+    imu: ImuSample
+    diverged: bool
+
+
+class Simulation:
+    CONTROL_DT = CONTROL_DT
+    PHYSICS_DT = PHYSICS_DT
+    SUBSTEPS = SUBSTEPS
+
+    def __init__(self, terrain: "str | TerrainSpec | Terrain" = "flat", seed: int | None = 0,
+                 imu: ImuConfig | None = None, description: RobotDescription | None = None):
+        self.description = d = description or load_description()
+        self.terrain = terrain if isinstance(terrain, Terrain) else Terrain(terrain)
+        self.xml = build_mjcf(self.terrain, d)
+        self.model = mujoco.MjModel.from_xml_string(self.xml)
+        self.data = mujoco.MjData(self.model)
+        m = self.model
+        self.joint_names = d.joint_names
+        self._index = {n: i for i, n in enumerate(self.joint_names)}
+        jids = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n) for n in self.joint_names]
+        self._qadr = np.array([m.jnt_qposadr[j] for j in jids])
+        self._vadr = np.array([m.jnt_dofadr[j] for j in jids])
+        for i, n in enumerate(self.joint_names):
+            assert mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_ACTUATOR, i) == n
+        self.lower = np.array([j.lower for j in d.joints])
+        self.upper = np.array([j.upper for j in d.joints])
+        pose = standing_pose(d)
+        self.standing_targets = np.array([pose[n] for n in self.joint_names])
+        leg = d.raw["leg"]
+        self.stand_height = -d.leg.hips["LF"][2] + leg["neutral_radius"] + leg["foot_radius"]
+        imu_site = d.raw["imu"]["site"]
+        self.imu_site_id = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, imu_site)
+        self.base_body_id = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "base_link")
+        self.foot_site_ids = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, f"{leg.lower()}_foot")
+                              for leg in ("LF", "RF", "LH", "RH")]
+        assert m.nsensordata == 6
+        # views into MuJoCo's buffers, held once (no per-step attribute lookups)
+        self._ctrl = self.data.ctrl
+        self._sd = self.data.sensordata
+        self._qpos = self.data.qpos
+        self._qvel = self.data.qvel
+        self._target = self.standing_targets.copy()
+        self.imu_config = imu or ImuConfig()
+        self.imu = Gy521(self.imu_config, PHYSICS_DT, SUBSTEPS, seed=None)
+        self.divergence_count = 0
+        self.last_divergence: str | None = None
+        self.episode = 0
+        self._seed = seed
+        self.rng = np.random.default_rng(seed)
+        self._start = None
+        self.reset(seed=seed)
+
+    # ------------------------------------------------------------------ episode
+    def reset(self, start: "tuple[float, float, float] | None" = None, seed: int | None = None) -> None:
+        """Start a new episode: robot standing at start (x, y, yaw) or the start zone centre.
+
+        seed reseeds everything stochastic (IMU noise, bias, device errors); without it
+        the episode continues the generator's sequence.
+        """
+        if seed is not None:
+            self.rng = np.random.default_rng(seed)
+        m, d = self.model, self.data
+        mujoco.mj_resetData(m, d)
+        if start is None:
+            (cx, cy) = self.terrain.start_zone["center"]
+            start = (cx, cy, self.terrain.track_heading)
+        x, y, yaw = (float(v) for v in start)
+        self._start = (x, y, yaw)
+        z = self.terrain.height_at(x, y) + self.stand_height + 0.002
+        d.qpos[0:3] = (x, y, z)
+        d.qpos[3:7] = (math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2))
+        d.qpos[self._qadr] = self.standing_targets
+        self._target[:] = self.standing_targets
+        d.ctrl[:] = self.standing_targets
+        mujoco.mj_forward(m, d)
+        for _ in range(int(round(SETTLE_TIME / PHYSICS_DT))):
+            mujoco.mj_step(m, d)
+        d.time = TIME_ORIGIN
+        self.imu.reset(rng=self.rng)
+        self.episode += 1
+
+    # ------------------------------------------------------------------ stepping
+    def set_targets(self, targets) -> None:
+        """Servo targets: (13,) in joint order or {name: rad} (others keep their target). Clamped to limits."""
+        if isinstance(targets, dict):
+            for name, value in targets.items():
+                i = self._index.get(name)
+                if i is None:
+                    raise KeyError(f"unknown joint {name!r}; joints are {', '.join(self.joint_names)}")
+                self._target[i] = value
+        else:
+            self._target[:] = targets
+        if not np.isfinite(self._target).all():
+            bad = [n for n, v in zip(self.joint_names, self._target) if not math.isfinite(v)]
+            self._target[:] = self._ctrl
+            raise ValueError(f"non-finite servo target for {', '.join(bad)}")
+        np.minimum(self._target, self.upper, out=self._target)
+        np.maximum(self._target, self.lower, out=self._target)
+
+    def step(self, targets=None) -> StepResult:
+        """Advance one control period (SUBSTEPS physics steps) holding the servo targets."""
+        if targets is not None:
+            self.set_targets(targets)
+        m, d, ctrl, sd, truth = self.model, self.data, self._ctrl, self._sd, self.imu.truth_buffer
+        stamp = d.time + CONTROL_DT
+        ctrl[:] = self._target
+        for k in range(SUBSTEPS):
+            mujoco.mj_step(m, d)
+            truth[k] = sd
+        # MuJoCo resets mjData itself (time -> 0) on a bad qacc/qpos/qvel; NaN may also sit in the state
+        if d.time < stamp - 1e-9 or not math.isfinite(self._qpos[2] + self._qvel.sum()):
+            return self._diverged(stamp)
+        y, sat = self.imu.process()
+        return StepResult(ImuSample(stamp - TIME_ORIGIN, y[:3], y[3:], sat), False)
+
+    def _diverged(self, stamp: float) -> StepResult:
+        self.divergence_count += 1
+        self.last_divergence = f"MuJoCo diverged at t={stamp - TIME_ORIGIN:.3f} s of episode {self.episode}; episode reset"
+        self.reset(start=self._start)
+        y, sat = self.imu.process(np.tile(self._sd, (SUBSTEPS, 1)))
+        return StepResult(ImuSample(0.0, y[:3], y[3:], sat), True)
+
+    # ------------------------------------------------------------------ state
+    @property
+    def time(self) -> float:
+        return self.data.time - TIME_ORIGIN
+
+    def joint_positions(self) -> np.ndarray:
+        return self._qpos[self._qadr]
+
+    def joint_velocities(self) -> np.ndarray:
+        return self._qvel[self._vadr]
+
+    def joint_targets(self) -> np.ndarray:
+        """The clamped targets last set (before rate limiting)."""
+        return self._target.copy()
+
+    def base_position(self) -> np.ndarray:
+        return self._qpos[0:3].copy()
+
+    def base_quaternion(self) -> np.ndarray:
+        """wxyz, world frame."""
+        return self._qpos[3:7].copy()
+
+    def base_linear_velocity(self) -> np.ndarray:
+        """World frame [m/s]."""
+        return self._qvel[0:3].copy()
+
+    def base_angular_velocity(self) -> np.ndarray:
+        """Body frame [rad/s]."""
+        return self._qvel[3:6].copy()
+
+    def base_roll_pitch_yaw(self) -> np.ndarray:
+        w, x, y, z = self._qpos[3:7]
+        roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+        pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
+        yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+        return np.array([roll, pitch, yaw])
+
+    def base_yaw(self) -> float:
+        w, x, y, z = self._qpos[3:7]
+        return math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+
+    def foot_positions(self) -> np.ndarray:
+        """(4, 3) world positions of the feet, order LF, RF, LH, RH."""
+        return self.data.site_xpos[self.foot_site_ids].copy()
+
+    def imu_variances(self) -> tuple[np.ndarray, np.ndarray]:
+        return self.imu.variances()

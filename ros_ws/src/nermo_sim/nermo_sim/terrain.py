@@ -1,0 +1,339 @@
+"""Terrains of the paper (Section V-A), generated from a spec string.
+
+    flat
+    ramp:slope_deg=8            flat, up-ramp, plateau, down-ramp, flat
+    stairs:step_height=0.01     flat, steps up, landing, steps down, flat
+    spiral:step_height=0.015    a helical staircase turning left, ending on a platform
+
+Every terrain shares one layout: the robot starts in a 0.5 m (along) x 0.2 m (across)
+zone centred on the world origin, facing +x; the feature begins `approach` metres
+(default 0.5) ahead of the zone's front edge. The terrain is a list of static boxes
+(plus the floor plane) with exact geometry, so step heights and slopes are what the
+spec says, and it answers geometric questions analytically (height, progress along
+the intended path, lateral offset, goal). numpy only: no MuJoCo, no ROS.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+class TerrainSpecError(ValueError):
+    """A terrain spec string that names an unknown terrain or key, or a bad value."""
+
+
+# name -> key -> (default, lower, upper, meaning). None default = required.
+TERRAINS: dict[str, dict[str, tuple]] = {
+    "flat": {},
+    "ramp": {
+        "slope_deg": (None, 5.0, 10.0, "ramp slope [deg]"),
+        "ramp_length": (0.8, 0.2, 3.0, "horizontal length of each ramp [m]"),
+        "plateau_length": (0.6, 0.2, 3.0, "length of the plateau [m]"),
+        "approach": (0.5, 0.1, 3.0, "flat ground between the start zone and the feature [m]"),
+        "wall_gap": (0.40, 0.15, 2.0, "clear width between the corridor walls [m]"),
+        "walls": (1, 0, 1, "corridor walls on (1) or off (0)"),
+    },
+    "stairs": {
+        "step_height": (None, 0.005, 0.015, "height of each step [m]"),
+        "tread": (0.12, 0.05, 0.5, "tread depth [m]"),
+        "steps": (5, 1, 30, "number of steps up (and as many down)"),
+        "landing_length": (0.6, 0.2, 3.0, "length of the landing [m]"),
+        "approach": (0.5, 0.1, 3.0, "flat ground between the start zone and the feature [m]"),
+        "wall_gap": (0.40, 0.15, 2.0, "clear width between the corridor walls [m]"),
+        "walls": (1, 0, 1, "corridor walls on (1) or off (0)"),
+    },
+    "spiral": {
+        "step_height": (0.015, 0.005, 0.02, "height of each step [m]"),
+        "radius": (0.6, 0.3, 3.0, "radius of the helix centre line [m]"),
+        "tread": (0.10, 0.05, 0.5, "tread depth along the centre line [m]"),
+        "steps": (24, 2, 60, "number of steps before the top platform"),
+        "width": (0.30, 0.15, 1.0, "width of the stairs across the centre line [m]"),
+        "platform_length": (0.5, 0.2, 2.0, "length of the top platform [m]"),
+        "approach": (0.5, 0.1, 3.0, "flat ground between the start zone and the feature [m]"),
+        "walls": (1, 0, 1, "side walls on (1) or off (0)"),
+    },
+}
+INTEGER_KEYS = {"steps", "walls"}
+
+START_ZONE_SIZE = (0.5, 0.2)     # along x, across y [m] (Section V-C)
+WALL_THICKNESS = 0.01
+WALL_HEIGHT = 0.10               # above the highest point of the track [m]
+
+
+@dataclass(frozen=True)
+class TerrainSpec:
+    name: str
+    params: dict = field(default_factory=dict)
+
+    def __str__(self) -> str:
+        keys = ",".join(f"{k}={self.params[k]:g}" for k in sorted(self.params)
+                        if self.params[k] != TERRAINS[self.name][k][0])
+        return self.name + (":" + keys if keys else "")
+
+    def __getitem__(self, key):
+        return self.params[key]
+
+
+def _choices() -> str:
+    parts = []
+    for name, keys in TERRAINS.items():
+        if not keys:
+            parts.append(name)
+            continue
+        ks = ", ".join(f"{k} in [{lo:g}, {hi:g}]" + ("" if d is None else f" (default {d:g})")
+                       for k, (d, lo, hi, _) in keys.items())
+        parts.append(f"{name}:{ks}")
+    return "; ".join(parts)
+
+
+def parse_terrain(spec: "str | TerrainSpec") -> TerrainSpec:
+    """Parse 'name[:key=value,...]' into a TerrainSpec, or raise TerrainSpecError naming the choices."""
+    if isinstance(spec, TerrainSpec):
+        return spec
+    if not isinstance(spec, str) or not spec.strip():
+        raise TerrainSpecError(f"empty terrain spec; valid terrains: {_choices()}")
+    text = spec.strip()
+    name, _, rest = text.partition(":")
+    name = name.strip()
+    if name not in TERRAINS:
+        raise TerrainSpecError(f"unknown terrain {name!r} in {text!r}; valid terrains: {_choices()}")
+    keys = TERRAINS[name]
+    values = {}
+    for item in filter(None, (s.strip() for s in rest.split(","))):
+        key, eq, value = item.partition("=")
+        key = key.strip()
+        if not eq:
+            raise TerrainSpecError(f"terrain {name!r}: expected key=value, got {item!r}; keys: "
+                                   + (", ".join(keys) or "none"))
+        if key not in keys:
+            raise TerrainSpecError(f"terrain {name!r} has no key {key!r}; its keys: "
+                                   + (", ".join(f"{k} ({m})" for k, (_, _, _, m) in keys.items()) or "none"))
+        try:
+            v = float(value)
+        except ValueError:
+            raise TerrainSpecError(f"terrain {name!r}: {key}={value.strip()!r} is not a number") from None
+        _, lo, hi, meaning = keys[key]
+        if not (math.isfinite(v) and lo <= v <= hi):
+            raise TerrainSpecError(f"terrain {name!r}: {key}={value.strip()} is out of range [{lo:g}, {hi:g}] ({meaning})")
+        if key in INTEGER_KEYS:
+            if v != int(v):
+                raise TerrainSpecError(f"terrain {name!r}: {key}={value.strip()} must be an integer")
+            v = int(v)
+        values[key] = v
+    for key, (default, lo, hi, meaning) in keys.items():
+        if key not in values:
+            if default is None:
+                raise TerrainSpecError(f"terrain {name!r} needs {key} in [{lo:g}, {hi:g}] ({meaning}), "
+                                       f"e.g. '{name}:{key}={(lo + hi) / 2:g}'")
+            values[key] = default
+    return TerrainSpec(name, values)
+
+
+@dataclass(frozen=True)
+class Box:
+    """A static box: centre (3,), half sizes (3,), yaw about z and pitch about y [rad], and a role."""
+    name: str
+    center: tuple
+    half: tuple
+    yaw: float = 0.0
+    pitch: float = 0.0
+    role: str = "ground"          # ground | wall
+
+    def quat(self) -> tuple:
+        """wxyz of R = Rz(yaw) Ry(pitch)."""
+        cy, sy = math.cos(self.yaw / 2), math.sin(self.yaw / 2)
+        cp, sp = math.cos(self.pitch / 2), math.sin(self.pitch / 2)
+        return (cy * cp, -sy * sp, cy * sp, sy * cp)
+
+
+class Terrain:
+    """Geometry and geometric queries of one terrain. Track along +x from the start zone."""
+
+    def __init__(self, spec: "str | TerrainSpec"):
+        self.spec = parse_terrain(spec)
+        p = self.spec.params
+        self.name = self.spec.name
+        self.track_heading = 0.0
+        self.start_zone = {"center": (0.0, 0.0), "size": START_ZONE_SIZE}
+        self.start_x = 0.0
+        self.feature_x = START_ZONE_SIZE[0] / 2 + p.get("approach", 0.5)
+        self.boxes: list[Box] = []
+        self.max_height = 0.0
+        getattr(self, f"_build_{self.name}")(p)
+
+    # ------------------------------------------------------------------ builders
+    def _build_flat(self, p):
+        self.length = 8.0
+
+    def _walls(self, x0, x1, gap, top):
+        c = (0.5 * (x0 + x1), 0.0, 0.5 * top)
+        for side, sgn in (("left", 1), ("right", -1)):
+            self.boxes.append(Box(f"wall_{side}", (c[0], sgn * (gap / 2 + WALL_THICKNESS / 2), c[2]),
+                                  (0.5 * (x1 - x0), WALL_THICKNESS / 2, 0.5 * top), role="wall"))
+
+    def _build_ramp(self, p):
+        th = math.radians(p["slope_deg"])
+        L, P = p["ramp_length"], p["plateau_length"]
+        h = L * math.tan(th)
+        x0 = self.feature_x
+        self._ramp = (x0, x0 + L, x0 + L + P, x0 + 2 * L + P, h, th)
+        t = 0.02  # slab thickness below the ramp surface
+        hyp = L / math.cos(th)
+        for name, xa, za, sgn in (("ramp_up", x0, 0.0, 1), ("ramp_down", x0 + L + P, h, -1)):
+            # surface from (xa, za) to (xa + L, za + sgn*h); slab centre half a thickness below it
+            mx, mz = xa + L / 2, za + sgn * h / 2
+            nx, nz = -sgn * math.sin(th), math.cos(th)           # surface normal
+            self.boxes.append(Box(name, (mx - nx * t / 2, 0.0, mz - nz * t / 2),
+                                  (hyp / 2, 0.5, t / 2), pitch=-sgn * th))
+        self.boxes.append(Box("plateau", (x0 + L + P / 2, 0.0, h / 2), (P / 2, 0.5, h / 2)))
+        self.max_height = h
+        self.length = x0 + 2 * L + P + 3.0
+        if p["walls"]:
+            self._walls(-0.6, self.length, p["wall_gap"], h + WALL_HEIGHT)
+
+    def _build_stairs(self, p):
+        H, T, n, Lz = p["step_height"], p["tread"], p["steps"], p["landing_length"]
+        x0 = self.feature_x
+        self._stairs = (x0, H, T, n, Lz)
+        for i in range(n):
+            top = (i + 1) * H
+            self.boxes.append(Box(f"step_up_{i}", (x0 + (i + 0.5) * T, 0.0, top / 2), (T / 2, 0.5, top / 2)))
+        xl = x0 + n * T
+        top = (n + 1) * H
+        self.boxes.append(Box("landing", (xl + Lz / 2, 0.0, top / 2), (Lz / 2, 0.5, top / 2)))
+        xd = xl + Lz
+        for i in range(n):
+            top = (n - i) * H
+            self.boxes.append(Box(f"step_down_{i}", (xd + (i + 0.5) * T, 0.0, top / 2), (T / 2, 0.5, top / 2)))
+        self.max_height = (n + 1) * H
+        self.length = xd + n * T + 3.0
+        if p["walls"]:
+            self._walls(-0.6, self.length, p["wall_gap"], self.max_height + WALL_HEIGHT)
+
+    def _build_spiral(self, p):
+        H, R, T, n, W, Lp = p["step_height"], p["radius"], p["tread"], p["steps"], p["width"], p["platform_length"]
+        x0 = self.feature_x
+        self._spiral = (x0, R, T, n, W, Lp, H)
+        self.center = (x0, R)
+        dphi = T / R
+        for i in range(n):
+            phi = (i + 0.5) * dphi
+            top = (i + 1) * H
+            # box long enough to cover the outer edge of the sector; neighbours overlap at the inner edge
+            half_len = 0.5 * T * (R + W / 2) / R + 1e-3
+            cx, cy = x0 + R * math.sin(phi), R - R * math.cos(phi)
+            self.boxes.append(Box(f"spiral_step_{i}", (cx, cy, top / 2), (half_len, W / 2, top / 2), yaw=phi))
+            if p["walls"]:
+                wtop = top + WALL_HEIGHT
+                for side, off in (("in", -(W / 2 + WALL_THICKNESS / 2)), ("out", W / 2 + WALL_THICKNESS / 2)):
+                    r = R + off
+                    hl = 0.5 * T * r / R + 1e-3
+                    self.boxes.append(Box(f"spiral_wall_{side}_{i}", (x0 + r * math.sin(phi), R - r * math.cos(phi), wtop / 2),
+                                          (hl, WALL_THICKNESS / 2, wtop / 2), yaw=phi, role="wall"))
+        phi_end = n * dphi
+        self._phi_end = phi_end
+        top = (n + 1) * H
+        tx, ty = math.cos(phi_end), math.sin(phi_end)          # tangent at the end of the helix
+        ex, ey = x0 + R * math.sin(phi_end), R - R * math.cos(phi_end)
+        self._platform = (ex, ey, tx, ty)
+        self.boxes.append(Box("platform", (ex + tx * Lp / 2, ey + ty * Lp / 2, top / 2),
+                              (Lp / 2, W / 2 + 0.1, top / 2), yaw=phi_end))
+        self.max_height = top
+        self.length = x0 + R * phi_end + Lp
+        if p["walls"]:
+            # approach corridor walls up to the first step
+            self._walls(-0.6, x0, W, WALL_HEIGHT)
+
+    # ------------------------------------------------------------------ queries
+    def height_at(self, x: float, y: float) -> float:
+        """Height of the walking surface at (x, y) [m] (ignores walls)."""
+        if self.name == "ramp":
+            x0, x1, x2, x3, h, th = self._ramp
+            if abs(y) > 0.5 or x <= x0 or x >= x3:
+                return 0.0
+            if x < x1:
+                return (x - x0) * math.tan(th)
+            if x <= x2:
+                return h
+            return h - (x - x2) * math.tan(th)
+        if self.name == "stairs":
+            x0, H, T, n, Lz = self._stairs
+            if abs(y) > 0.5 or x < x0:
+                return 0.0
+            i = int((x - x0) // T)
+            if i < n:
+                return (i + 1) * H
+            xd = x0 + n * T + Lz
+            if x < xd:
+                return (n + 1) * H
+            j = int((x - xd) // T)
+            return (n - j) * H if j < n else 0.0
+        if self.name == "spiral":
+            x0, R, T, n, W, Lp, H = self._spiral
+            s, lat = self._spiral_path(x, y)
+            s_feat = s - (x0 - self.start_x)
+            if s_feat < 0 or abs(lat) > W / 2:
+                return 0.0
+            i = int(s_feat // T)
+            if i < n:
+                return (i + 1) * H
+            if s_feat <= n * T + Lp and abs(lat) <= W / 2 + 0.1:
+                return (n + 1) * H
+            return 0.0
+        return 0.0
+
+    def _spiral_path(self, x, y):
+        """(arc length from the start zone centre along the centre line, lateral offset, + = left)."""
+        x0, R, T, n, W, Lp, H = self._spiral
+        dx, dy = x - x0, y - R
+        phi = math.atan2(dx, -dy) % (2 * math.pi)
+        ex, ey, tx, ty = self._platform
+        along = (x - ex) * tx + (y - ey) * ty
+        candidates = []
+        if x <= x0:
+            candidates.append((x - self.start_x, y))
+        if phi <= self._phi_end:
+            candidates.append(((x0 - self.start_x) + R * phi, R - math.hypot(dx, dy)))
+        if along >= 0:
+            candidates.append(((x0 - self.start_x) + R * self._phi_end + along, -(x - ex) * ty + (y - ey) * tx))
+        if not candidates:
+            candidates.append(((x0 - self.start_x) + R * min(phi, self._phi_end), R - math.hypot(dx, dy)))
+        return min(candidates, key=lambda c: abs(c[1]))
+
+    def progress(self, position) -> float:
+        """Metres advanced along the intended path from the start zone centre."""
+        x, y = float(position[0]), float(position[1])
+        if self.name == "spiral":
+            return self._spiral_path(x, y)[0]
+        return x - self.start_x
+
+    def lateral_offset(self, position) -> float:
+        """Metres off the intended line (+ = left of the direction of travel)."""
+        x, y = float(position[0]), float(position[1])
+        if self.name == "spiral":
+            return self._spiral_path(x, y)[1]
+        return y
+
+    def heading_at(self, position) -> float:
+        """Intended direction of travel at a position [rad]."""
+        if self.name != "spiral":
+            return self.track_heading
+        x0, R = self._spiral[0], self._spiral[1]
+        s = self._spiral_path(float(position[0]), float(position[1]))[0] - (x0 - self.start_x)
+        return float(np.clip(s / R, 0.0, self._phi_end))
+
+    def on_goal(self, position) -> bool:
+        """Spiral: on the top platform. Others: at least 3 m of progress."""
+        if self.name == "spiral":
+            x0, R, T, n, W, Lp, H = self._spiral
+            s, lat = self._spiral_path(float(position[0]), float(position[1]))
+            s0 = (x0 - self.start_x) + n * T
+            return s0 <= s <= s0 + Lp and abs(lat) <= W / 2 + 0.1
+        return self.progress(position) >= 3.0
+
+    def sample_start(self, rng: np.random.Generator) -> tuple[float, float, float]:
+        """A start pose (x, y, yaw) drawn uniformly in the start zone, facing the track."""
+        (cx, cy), (sx, sy) = self.start_zone["center"], self.start_zone["size"]
+        return (cx + rng.uniform(-sx / 2, sx / 2), cy + rng.uniform(-sy / 2, sy / 2), self.track_heading)

@@ -1,0 +1,154 @@
+"""Bridge and emulator logic without ROS: command filtering, sensor-clock stamping,
+fault injection rates, lockstep determinism, and the emulator on a real pty."""
+import math
+import os
+import random
+import select
+import subprocess
+import sys
+import time
+
+import pytest
+
+from nermo_sim.kinematics import standing_pose
+from nermo_sim.robot import load_description
+from nermo_sim.serial import protocol as P
+from nermo_sim.serial.bridge_core import CommandFilter, SensorClock
+from nermo_sim.serial.emulator import FaultInjector, RobotEmulator, StaticBackend
+
+NAMES = load_description().joint_names
+
+
+def test_command_filter_rejects_and_clamps():
+    f = CommandFilter()
+    assert f.targets == [standing_pose()[n] for n in NAMES]
+    assert f.apply(["head_yaw", "bogus", "tail_yaw"], [0.2, 1.0, float("nan")])
+    assert f.targets[NAMES.index("head_yaw")] == 0.2
+    assert f.targets[NAMES.index("tail_yaw")] == 0.0               # NaN rejected, last target kept
+    assert f.counts["rejected_unknown_name"] == 1 and f.counts["rejected_not_finite"] == 1
+    f.apply(["bogus"], [0.0])
+    assert "bogus" in f.last_error and "lf_hip" in f.last_error   # names what is allowed
+    f.apply(["lf_knee"], [9.0])
+    assert f.targets[NAMES.index("lf_knee")] == 2.6 and f.counts["clamped"] == 1
+    assert not f.apply(["lf_knee", "rf_knee"], [0.1])
+    assert f.counts["rejected_messages"] == 1
+    assert f.frame_payload().targets[NAMES.index("lf_knee")] == P.rad_to_centideg(2.6)
+
+
+def test_sensor_clock_removes_jitter_and_follows_drift():
+    rng = random.Random(0)
+    c = SensorClock()
+    host0 = 1000.0
+    stamps = []
+    for k in range(2000):
+        sensor = k * 0.01 * (1 + 50e-6)                   # robot crystal 50 ppm fast
+        host = host0 + k * 0.01 + 0.002 + rng.expovariate(1 / 0.003)   # delay >= 2 ms, jittery
+        stamps.append(c.stamp(int(round(sensor * 1e6)), host))
+    d = [b - a for a, b in zip(stamps, stamps[1:])]
+    assert min(d) > 0
+    # spacing is the sensor's, not the arrival jitter's (except when the window minimum moves)
+    assert sum(abs(x - 0.0100005) < 2e-6 for x in d) > 0.9 * len(d)
+    # stamps stay within a few ms of the true sampling time (host0 + k*0.01)
+    errs = [s - (host0 + k * 0.01) for k, s in enumerate(stamps)]
+    assert max(abs(e) for e in errs[100:]) < 0.005
+
+
+def test_sensor_clock_wrap_and_restart():
+    c = SensorClock()
+    t0 = 2 ** 32 - 20000
+    s1 = c.stamp(t0, 5.0)
+    s2 = c.stamp((t0 + 10000) & 0xFFFFFFFF, 5.01)
+    s3 = c.stamp((t0 + 30000) & 0xFFFFFFFF, 5.03)           # wrapped
+    assert s2 - s1 == pytest.approx(0.01, abs=1e-6) and s3 - s2 == pytest.approx(0.02, abs=1e-6)
+    c = SensorClock()
+    c.stamp(50_000_000, 55.0)                               # robot up for 50 s
+    s4 = c.stamp(10000, 60.0)                               # robot rebooted
+    assert c.restarts == 1 and s4 == pytest.approx(60.0)
+
+
+def test_fault_injector_rates_and_seed():
+    frames = [P.FrameWriter().frame(P.IMU, P.ImuSample(k, (1, 2, 3), (4, 5, 6))) for k in range(1)] * 20000
+    inj = FaultInjector(corrupt_rate=0.05, truncate_rate=0.02, garbage_rate=0.03, seed=4)
+    data = b"".join(inj.apply(f) for f in frames)
+    c = inj.counts
+    for key, p in (("corrupted", 0.05), ("truncated", 0.02), ("garbage_bursts", 0.03)):
+        assert abs(c[key] / 20000 - p) < 4 * math.sqrt(p * (1 - p) / 20000), (key, c[key])
+    dec = P.StreamDecoder()
+    dec.feed(data)
+    # every damaged frame is dropped and counted once; a truncated frame followed by garbage
+    # cannot be told from a bad-CRC one (docs/serial-protocol.md), so the split may shift a little
+    assert dec.stats.bad_crc + dec.stats.truncated == c["corrupted"] + c["truncated"]
+    assert dec.stats.frames == 20000 - c["corrupted"] - c["truncated"]
+    assert abs(dec.stats.truncated - c["truncated"]) <= 0.03 * c["truncated"]
+    assert abs(dec.stats.garbage_bytes - c["garbage_bytes"]) <= 0.05 * c["garbage_bytes"]
+    again = FaultInjector(corrupt_rate=0.05, truncate_rate=0.02, garbage_rate=0.03, seed=4)
+    assert b"".join(again.apply(f) for f in frames) == data
+    with pytest.raises(ValueError, match="corrupt_rate"):
+        FaultInjector(corrupt_rate=1.5)
+
+
+def _drive(emu, commands):
+    out = bytearray()
+    w = P.FrameWriter()
+    for t in commands:
+        emu.receive(w.frame(P.SERVO_COMMAND, P.ServoCommand(t)), 0.0)
+        out += emu.tick()
+    return bytes(out)
+
+
+def test_emulator_replies_hello_and_follows_commands():
+    emu = RobotEmulator(StaticBackend())
+    w = P.FrameWriter()
+    emu.receive(w.frame(P.HELLO, P.Hello(P.ROLE_HOST, len(NAMES), P.joint_names_crc(NAMES))), 0.0)
+    got = P.StreamDecoder().feed(emu.flush())
+    assert got[0].type == P.HELLO and got[0].payload.role == P.ROLE_ROBOT
+    assert got[0].payload.joint_count == 13 and got[0].payload.names_crc == P.joint_names_crc(NAMES)
+    target = [P.rad_to_centideg(0.1)] * len(NAMES)
+    frames = P.StreamDecoder().feed(_drive(emu, [target] * 100))
+    joints = [f.payload for f in frames if f.type == P.JOINT_POSITIONS]
+    imu = [f.payload for f in frames if f.type == P.IMU]
+    assert len(joints) == len(imu) == 100
+    assert [s.timestamp_us for s in imu[:3]] == [10000, 20000, 30000]
+    assert all(abs(v - target[0]) <= 1 for v in joints[-1].positions)
+    assert imu[0].accel == (0, 0, 16384)
+    # the host goes silent: after the timeout the robot stands
+    emu.check_host_timeout(10.0)
+    assert emu.targets == emu.standing and emu.standing_fallbacks == 1
+
+
+def test_lockstep_emulation_is_deterministic():
+    pytest.importorskip("mujoco")
+    from nermo_sim.serial.emulator import SimBackend
+    rng = random.Random(9)
+    stand = [P.rad_to_centideg(standing_pose()[n]) for n in NAMES]
+    cmds = [[v + rng.randint(-300, 300) for v in stand] for _ in range(60)]
+    a = _drive(RobotEmulator(SimBackend("flat", seed=5)), cmds)
+    b = _drive(RobotEmulator(SimBackend("flat", seed=5)), cmds)
+    c = _drive(RobotEmulator(SimBackend("flat", seed=6)), cmds)
+    assert a == b and a != c
+
+
+def test_emulator_process_speaks_on_its_pty(tmp_path):
+    """The emulator executable, in lockstep, answers a command frame with IMU + joints."""
+    import serial
+    link = tmp_path / "robot"
+    p = subprocess.Popen([sys.executable, "-m", "nermo_sim.serial.emulator", "--backend", "static", "--lockstep",
+                          "--link", str(link)], stdout=subprocess.PIPE, text=True)
+    try:
+        line = p.stdout.readline()
+        assert "serial port /dev/pts/" in line and link.is_symlink()
+        s = serial.Serial(str(link), 460800, timeout=0.1)
+        w = P.FrameWriter()
+        dec = P.StreamDecoder()
+        s.write(w.frame(P.SERVO_COMMAND, P.ServoCommand(tuple([0] * len(NAMES)))) * 3)
+        got = []
+        end = time.monotonic() + 10
+        while len([f for f in got if f.type == P.IMU]) < 3 and time.monotonic() < end:
+            got += dec.feed(s.read(256))
+        s.close()
+        assert [f.type for f in got].count(P.IMU) == 3 and [f.type for f in got].count(P.JOINT_POSITIONS) == 3
+        assert dec.stats.dropped() == 0
+    finally:
+        p.terminate()
+        p.wait(10)
+    assert not link.exists()        # the link is removed on a clean exit

@@ -1,0 +1,133 @@
+"""Simulation core: model, standing, open-loop trot, servo tracking, divergence, inputs."""
+import math
+
+import numpy as np
+import pytest
+
+from nermo_sim import Simulation
+from nermo_sim.robot import load_description
+
+
+def open_loop_trot(sim, f=1.25, amp=0.5, lift=0.4, strides=8):
+    """Hand-made trot: hip sweep +-amp around standing, knee lift in swing, diagonal pairs in phase."""
+    names = list(sim.joint_names)
+    legs = {"lf": 0.0, "rh": 0.0, "rf": math.pi, "lh": math.pi}
+    hips = {k: names.index(f"{k}_hip") for k in legs}
+    knees = {k: names.index(f"{k}_knee") for k in legs}
+    n = int(round(strides / f / sim.CONTROL_DT))
+    xs, max_tilt = [], 0.0
+    for k in range(n):
+        tg = sim.standing_targets.copy()
+        a0 = 2 * math.pi * f * k * sim.CONTROL_DT
+        for leg, ph in legs.items():
+            tg[hips[leg]] += amp * math.sin(a0 + ph)
+            tg[knees[leg]] += lift * max(0.0, math.cos(a0 + ph))
+        sim.step(tg)
+        xs.append(sim.base_position())
+        max_tilt = max(max_tilt, *np.abs(sim.base_roll_pitch_yaw()[:2]))
+    return np.array(xs), max_tilt, int(round(1 / f / sim.CONTROL_DT))
+
+
+def test_model_matches_the_description():
+    sim = Simulation("flat")
+    d = load_description()
+    assert sim.model.opt.timestep == 0.002 and sim.CONTROL_DT == 0.01
+    assert sim.model.nu == 13 and tuple(sim.joint_names) == d.joint_names
+    mass = sim.model.body_subtreemass[sim.base_body_id]
+    assert 0.19 <= mass <= 0.25
+    # standing: trunk level at the standing height, feet on the ground
+    pos = sim.base_position()
+    assert pos[2] == pytest.approx(sim.stand_height, abs=0.004)
+    assert np.abs(sim.base_roll_pitch_yaw()[:2]).max() < 0.02
+    assert np.allclose(sim.foot_positions()[:, 2], d.raw["leg"]["foot_radius"], atol=0.003)
+    assert np.allclose(sim.joint_positions(), sim.standing_targets, atol=0.03)
+
+
+def test_holds_standing_pose_without_commands():
+    sim = Simulation("flat", seed=0)
+    p0 = sim.base_position()
+    for _ in range(200):
+        sim.step()
+    assert np.linalg.norm(sim.base_position() - p0) < 0.005
+    assert sim.time == pytest.approx(2.0)
+
+
+def test_open_loop_trot_walks_forward_on_flat_ground():
+    sim = Simulation("flat", seed=0)
+    xs, tilt, per = open_loop_trot(sim, strides=8)
+    per_stride = (xs[-1, 0] - xs[per, 0]) / 7
+    assert per_stride > 0.05, f"only {per_stride * 100:.1f} cm per stride"
+    assert tilt < 0.6                                   # no fall
+    assert abs(xs[-1, 1]) < 0.15                        # roughly straight
+    backwards = Simulation("flat", seed=0)
+    xs_b, _, _ = open_loop_trot(backwards, amp=-0.5)    # reversed sweep goes the other way
+    assert xs_b[-1, 0] < xs[-1, 0] - 0.3
+
+
+def test_servo_tracks_a_commanded_sine():
+    sim = Simulation("flat", seed=0)
+    i = list(sim.joint_names).index("lf_hip")
+    q0 = sim.standing_targets[i]
+    f, amp = 1.0, 0.3
+    cmd, meas = [], []
+    for k in range(300):
+        t = (k + 1) * sim.CONTROL_DT
+        tg = sim.standing_targets.copy()
+        tg[i] = q0 + amp * math.sin(2 * math.pi * f * t)
+        sim.step(tg)
+        cmd.append(tg[i])
+        meas.append(sim.joint_positions()[i])
+    cmd, meas = np.array(cmd[100:]), np.array(meas[100:])
+    t = np.arange(100, 300) * sim.CONTROL_DT
+    basis = np.stack([np.sin(2 * math.pi * f * t), np.cos(2 * math.pi * f * t), np.ones_like(t)], 1)
+    (s, c, _), *_ = np.linalg.lstsq(basis, meas, rcond=None)
+    gain, lag = math.hypot(s, c) / amp, -math.atan2(c, s)
+    assert 0.9 < gain < 1.1
+    assert 0 <= lag < math.radians(15)
+    assert np.sqrt(np.mean((cmd - meas) ** 2)) < 0.05
+
+
+def test_servo_speed_is_limited_to_no_load_speed():
+    sim = Simulation("flat", seed=0)
+    i = list(sim.joint_names).index("lf_hip")
+    tg = sim.standing_targets.copy()
+    tg[i] = sim.upper[i]                                # a 1.8 rad jump
+    speeds = []
+    for _ in range(30):
+        sim.step(tg)
+        speeds.append(abs(sim.joint_velocities()[i]))
+    assert 5.0 < max(speeds) <= 10.5
+
+
+def test_targets_by_name_clamped_and_rejected():
+    sim = Simulation("flat")
+    sim.step({"lf_knee": 99.0})
+    assert sim.joint_targets()[1] == pytest.approx(sim.upper[1])
+    assert sim.joint_targets()[0] == pytest.approx(sim.standing_targets[0])   # missing names keep their target
+    with pytest.raises(KeyError, match="unknown joint 'lf_elbow'; joints are lf_hip"):
+        sim.step({"lf_elbow": 0.1})
+    with pytest.raises(ValueError, match="non-finite servo target for rf_hip"):
+        sim.step({"rf_hip": float("nan")})
+    assert np.isfinite(sim.joint_targets()).all()
+
+
+def test_divergence_is_detected_reset_and_counted():
+    sim = Simulation("flat", seed=0)
+    for _ in range(10):
+        sim.step()
+    sim.data.qvel[:] = 1e12
+    res = sim.step()
+    assert res.diverged and sim.divergence_count == 1 and "diverged" in sim.last_divergence
+    assert np.isfinite(sim.base_position()).all() and sim.time < 0.02
+    assert abs(sim.base_position()[2] - sim.stand_height) < 0.01
+    sim.data.qpos[2] = float("nan")
+    assert sim.step().diverged and sim.divergence_count == 2
+    assert not sim.step().diverged
+
+
+def test_reset_to_a_start_pose_and_on_stairs():
+    sim = Simulation("stairs:step_height=0.015", seed=0)
+    sim.reset(start=(0.1, -0.05, 0.3))
+    p = sim.base_position()
+    assert p[:2] == pytest.approx([0.1, -0.05], abs=0.01) and sim.base_yaw() == pytest.approx(0.3, abs=0.02)
+    assert sim.time == 0.0

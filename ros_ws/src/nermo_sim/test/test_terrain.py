@@ -1,0 +1,117 @@
+"""Terrain spec parsing and the geometry of the built MuJoCo model, measured by ray casts."""
+import math
+
+import mujoco
+import numpy as np
+import pytest
+
+from nermo_sim.model import build_mjcf
+from nermo_sim.terrain import Terrain, TerrainSpecError, parse_terrain
+
+
+@pytest.mark.parametrize("spec, words", [
+    ("hills", ["unknown terrain 'hills'", "flat", "ramp", "stairs", "spiral"]),
+    ("ramp:slope=5", ["no key 'slope'", "slope_deg"]),
+    ("ramp:slope_deg=12", ["out of range [5, 10]"]),
+    ("ramp:slope_deg=abc", ["not a number"]),
+    ("ramp:slope_deg=nan", ["out of range"]),
+    ("ramp", ["needs slope_deg"]),
+    ("stairs:step_height=0.02", ["out of range [0.005, 0.015]"]),
+    ("stairs:step_height=0.01,steps=2.5", ["must be an integer"]),
+    ("stairs:step_height", ["expected key=value"]),
+    ("", ["empty terrain spec"]),
+])
+def test_bad_specs_raise_one_clear_error(spec, words):
+    with pytest.raises(TerrainSpecError) as e:
+        parse_terrain(spec)
+    msg = str(e.value)
+    assert "\n" not in msg
+    for w in words:
+        assert w in msg
+
+
+def test_good_specs_and_defaults():
+    s = parse_terrain(" stairs:step_height=0.01, tread=0.15 ")
+    assert s.name == "stairs" and s["step_height"] == 0.01 and s["tread"] == 0.15 and s["steps"] == 5
+    assert parse_terrain("spiral")["step_height"] == 0.015
+    assert parse_terrain(str(s)) == s          # round trip
+    assert parse_terrain("flat").params == {}
+
+
+def _model(spec):
+    t = Terrain(spec)
+    m = mujoco.MjModel.from_xml_string(build_mjcf(t))
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)
+    robot = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "base_link")
+    m.body_pos[robot] = (0, 0, -5)          # robot out of the rays' way
+    mujoco.mj_forward(m, d)
+    return t, m, d
+
+
+def _ray_height(m, d, x, y):
+    gid = np.zeros(1, np.int32)
+    dist = mujoco.mj_ray(m, d, np.array([x, y, 2.0]), np.array([0.0, 0.0, -1.0]), None, 1, -1, gid)
+    assert dist >= 0, (x, y)
+    return 2.0 - dist
+
+
+@pytest.mark.parametrize("slope", [5.0, 7.5, 10.0])
+def test_ramp_slope_measured_by_ray_casts(slope):
+    t, m, d = _model(f"ramp:slope_deg={slope}")
+    x0, x1, x2, x3, h, _ = t._ramp
+    assert x0 >= t.start_zone["size"][0] / 2 + 0.45            # feature ~0.5 m ahead of the zone
+    for (xa, xb), sign in (((x0 + 0.05, x1 - 0.05), 1), ((x2 + 0.05, x3 - 0.05), -1)):
+        za, zb = _ray_height(m, d, xa, 0.03), _ray_height(m, d, xb, -0.03)
+        assert math.degrees(math.atan2(sign * (zb - za), xb - xa)) == pytest.approx(slope, abs=1e-6)
+    assert _ray_height(m, d, 0.5 * (x1 + x2), 0.0) == pytest.approx(h, abs=1e-9)
+    assert _ray_height(m, d, x3 + 0.3, 0.0) == pytest.approx(0.0, abs=1e-9)
+    assert t.length - t.start_x >= 3.5
+
+
+@pytest.mark.parametrize("height", [0.005, 0.01, 0.015])
+def test_stair_step_heights_measured_by_ray_casts(height):
+    t, m, d = _model(f"stairs:step_height={height}")
+    x0, H, T, n, L = t._stairs
+    xs = [x0 - 0.05] + [x0 + (i + 0.5) * T for i in range(n)] + [x0 + n * T + L / 2] \
+        + [x0 + n * T + L + (i + 0.5) * T for i in range(n)] + [x0 + 2 * n * T + L + 0.1]
+    z = np.array([_ray_height(m, d, x, 0.02) for x in xs])
+    steps = np.diff(z)
+    assert np.allclose(steps[: n + 1], height, atol=1e-9)
+    assert np.allclose(steps[n + 1:], -height, atol=1e-9)
+    for x, zz in zip(xs, z):
+        assert t.height_at(x, 0.02) == pytest.approx(zz, abs=1e-9)
+
+
+def test_spiral_turns_and_climbs_to_a_platform():
+    t, m, d = _model("spiral")
+    x0, R, T, n, W, Lp, H = t._spiral
+    assert H == 0.015
+    heights = []
+    for i in range(n):
+        phi = (i + 0.5) * T / R
+        x, y = x0 + R * math.sin(phi), R - R * math.cos(phi)
+        heights.append(_ray_height(m, d, x, y))
+        assert t.height_at(x, y) == pytest.approx(heights[-1], abs=1e-9)
+        assert t.progress((x, y)) == pytest.approx(x0 + (i + 0.5) * T, abs=1e-9)
+        assert abs(t.lateral_offset((x, y))) < 1e-9
+        assert not t.on_goal((x, y))
+    assert np.allclose(np.diff(heights), H, atol=1e-9)
+    ex, ey, tx, ty = t._platform
+    p = (ex + tx * Lp / 2, ey + ty * Lp / 2)
+    assert _ray_height(m, d, *p) == pytest.approx((n + 1) * H, abs=1e-9)
+    assert t.on_goal(p)
+    assert t.progress(p) >= 3.0                                  # the platform is 3 m of progress away
+    assert n * T / R > math.pi                                   # turns continuously, past a half turn
+    # a point 5 cm towards the centre of the helix is 5 cm to the left
+    phi = 2.0
+    assert t.lateral_offset((x0 + (R - 0.05) * math.sin(phi), R - (R - 0.05) * math.cos(phi))) == pytest.approx(0.05)
+
+
+def test_flat_progress_and_start_zone():
+    t = Terrain("flat")
+    assert t.progress((1.2, 0.3)) == pytest.approx(1.2) and t.lateral_offset((1.2, 0.3)) == pytest.approx(0.3)
+    rng = np.random.default_rng(0)
+    starts = np.array([t.sample_start(rng) for _ in range(500)])
+    assert np.all(np.abs(starts[:, 0]) <= 0.25) and np.all(np.abs(starts[:, 1]) <= 0.1)
+    assert starts[:, 0].std() > 0.1
