@@ -1,0 +1,154 @@
+"""decoder_node: the thin ROS shell around nermo_policy.decoder.Decoder.
+
+    subscribes  nermo_topics.ACTION          nermo_msgs/FootPolarAction
+    publishes   nermo_topics.SERVO_COMMANDS  sensor_msgs/JointState (position targets by name), 100 Hz
+                nermo_topics.STRIDE          nermo_msgs/StrideEvent at every stride boundary
+                nermo_topics.DIAGNOSTICS     diagnostic_msgs/DiagnosticArray, 1 Hz
+    parameters  start_mode: 'stand' (stand until the first action) | 'open_loop' (walk
+                OPEN_LOOP_TROT until actions come); use_sim_time (ticks follow /clock).
+
+The 100 Hz tick runs on the node's clock (ROS time; sim time with use_sim_time). A new
+action takes effect at the next tick. No action for 2 strides: keeps walking on the last
+(diagnostics WARN); for 4: stands (logged once per timeout). Out-of-bound values are
+clipped, non-finite actions rejected; both counted, logged once, never fatal.
+"""
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from nermo_msgs.msg import FootPolarAction, StrideEvent
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+
+import nermo_topics
+from nermo_policy.decoder import CONTROL_DT, Decoder, PolarAction, StrideInfo
+
+
+def _stamp(t: float):
+    from builtin_interfaces.msg import Time
+    sec = int(np.floor(t))
+    return Time(sec=sec, nanosec=int(round((t - sec) * 1e9)) % 1_000_000_000)
+
+
+def fill_action(msg: FootPolarAction, action: PolarAction, stride_index: int = 0) -> FootPolarAction:
+    msg.stride_index = int(stride_index)
+    msg.rho = [float(v) for v in action.rho]
+    msg.theta = [float(v) for v in action.theta]
+    msg.frequency = [float(v) for v in action.frequency]
+    return msg
+
+
+def action_vector(msg: FootPolarAction) -> np.ndarray:
+    return np.concatenate([np.asarray(msg.rho, float), np.asarray(msg.theta, float), np.asarray(msg.frequency, float)])
+
+
+class DecoderNode(Node):
+    def __init__(self, **kwargs):
+        super().__init__("decoder_node", **kwargs)
+        self.declare_parameter("start_mode", "stand")
+        mode = self.get_parameter("start_mode").value
+        if mode not in Decoder.START_MODES:
+            raise ValueError(f"parameter start_mode must be one of {', '.join(Decoder.START_MODES)}, got {mode!r}")
+        self.decoder = Decoder(start_mode=mode)
+        self.joint_names = list(self.decoder.joint_names)
+        self.pub_servo = self.create_publisher(JointState, nermo_topics.SERVO_COMMANDS, 10)
+        self.pub_stride = self.create_publisher(StrideEvent, nermo_topics.STRIDE, 10)
+        self.pub_diag = self.create_publisher(DiagnosticArray, nermo_topics.DIAGNOSTICS, 10)
+        self.create_subscription(FootPolarAction, nermo_topics.ACTION, self._on_action, 10)
+        self.timer = self.create_timer(CONTROL_DT, self._tick)
+        self.diag_timer = self.create_timer(1.0, self._diagnostics)
+        self._warned = set()
+        self.get_logger().info(f"decoder_node: start_mode={mode}, {1 / CONTROL_DT:.0f} Hz, "
+                               f"action on {nermo_topics.ACTION}, commands on {nermo_topics.SERVO_COMMANDS}")
+
+    def _once(self, key: str, text: str, level: str = "warn") -> None:
+        if key not in self._warned:
+            self._warned.add(key)
+            getattr(self.get_logger(), level)(text)
+
+    def _on_action(self, msg: FootPolarAction) -> None:
+        try:
+            vec = action_vector(msg)
+        except Exception:            # malformed arrays: count as rejected
+            vec = np.full(3, np.nan)
+        clipped_before = self.decoder.counters.action_values_clipped
+        if not self.decoder.submit(vec):
+            self._once("rejected", f"rejected an action with non-finite values (counted; further ones silently): {vec.tolist()}")
+        elif self.decoder.counters.action_values_clipped > clipped_before:
+            self._once("clipped", "clipped an out-of-bounds action into config/action_bounds.yaml (counted; further ones silently)")
+
+    def _tick(self) -> None:
+        now = self.get_clock().now().nanoseconds * 1e-9
+        was_standing = self.decoder.standing
+        r = self.decoder.tick(now)
+        js = JointState()
+        js.header.stamp = _stamp(now)
+        js.name = self.joint_names
+        js.position = r.targets.tolist()
+        self.pub_servo.publish(js)
+        if r.stride is not None:
+            self.pub_stride.publish(self._stride_msg(r.stride))
+        if self.decoder.timed_out and not was_standing:
+            self.get_logger().warn(f"no action for {self.decoder.stand_after_strides} strides: standing "
+                                   f"(timeout #{self.decoder.counters.timeouts}); walking resumes with the next action")
+        if r.clipped_joints:
+            self._once("joints", "joint targets clipped to the servo limits (counted; further ones silently)")
+
+    def _stride_msg(self, s: StrideInfo) -> StrideEvent:
+        msg = StrideEvent()
+        msg.header.stamp = _stamp(s.start)
+        msg.stride_index = int(s.stride_index)
+        msg.period = float(s.period)
+        msg.previous_start = float(s.previous_start)
+        msg.action.header.stamp = msg.header.stamp
+        fill_action(msg.action, s.action, s.stride_index)
+        return msg
+
+    def _diagnostics(self) -> None:
+        c = self.decoder.counters
+        st = DiagnosticStatus()
+        st.name = "nermo_policy: decoder_node"
+        st.hardware_id = "nermo"
+        if self.decoder.standing and self.decoder.have_action:
+            st.level, st.message = DiagnosticStatus.WARN, "standing: action timeout"
+        elif self.decoder.stale:
+            st.level, st.message = DiagnosticStatus.WARN, "no new action: walking on the last one"
+        elif not self.decoder.have_action:
+            st.level, st.message = DiagnosticStatus.OK, f"waiting for the first action ({self.decoder.start_mode})"
+        else:
+            st.level, st.message = DiagnosticStatus.OK, "walking"
+        values = {"stride_index": self.decoder.clock.stride_index, "stride_period": self.decoder.clock.period,
+                  "strides_without_action": self.decoder.strides_without_action,
+                  "actions_received": c.actions_received, "actions_rejected": c.actions_rejected,
+                  "action_values_clipped": c.action_values_clipped, "joint_targets_clipped": c.joint_targets_clipped,
+                  "timeouts": c.timeouts}
+        st.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
+        arr = DiagnosticArray()
+        arr.header.stamp = self.get_clock().now().to_msg()
+        arr.status = [st]
+        self.pub_diag.publish(arr)
+
+
+def main(args=None) -> int:
+    rclpy.init(args=args)
+    try:
+        node = DecoderNode()
+    except ValueError as exc:
+        print(f"decoder_node: error: {exc}", file=sys.stderr)
+        rclpy.try_shutdown()
+        return 2
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

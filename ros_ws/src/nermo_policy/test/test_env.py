@@ -1,0 +1,86 @@
+"""NermoTerrain-v0: Gymnasium API conformance, determinism, the open-loop trot walks."""
+import numpy as np
+import pytest
+
+gym = pytest.importorskip("gymnasium")
+from gymnasium.utils.env_checker import check_env  # noqa: E402
+
+import nermo_policy  # noqa: E402,F401  (registers the env)
+from nermo_policy.decoder import OPEN_LOOP_TROT, ActionBounds  # noqa: E402
+from nermo_policy.env import OBS_SIZE, NermoTerrainEnv  # noqa: E402
+
+TROT = ActionBounds.load().to_normalised(OPEN_LOOP_TROT.as_vector()).astype(np.float32)
+
+
+def test_registered_and_passes_check_env():
+    env = gym.make("NermoTerrain-v0", terrain="flat", seed=0, max_strides=5)
+    assert env.observation_space.shape == (OBS_SIZE,) == (40,)
+    assert env.action_space.shape == (12,)
+    check_env(env.unwrapped, skip_render_check=True)
+
+
+def test_same_seed_same_observations_and_start_in_zone():
+    def rollout(seed):
+        env = NermoTerrainEnv(terrain="stairs:step_height=0.01", seed=seed, max_strides=4)
+        obs, info = env.reset(seed=seed)
+        out = [obs]
+        rng = np.random.default_rng(7)
+        for _ in range(4):
+            obs, r, te, tr, info = env.step(rng.uniform(-1, 1, 12).astype(np.float32))
+            out.append(np.r_[obs, r])
+        return np.concatenate(out), env
+    a, env = rollout(3)
+    b, _ = rollout(3)
+    c, _ = rollout(4)
+    assert np.array_equal(a, b)
+    assert not np.array_equal(a, c)
+    (cx, cy), (sx, sy) = env.terrain.start_zone["center"], env.terrain.start_zone["size"]
+    starts = [env.reset(seed=s)[1]["start"] for s in range(20)]
+    xs, ys = np.array([s[0] for s in starts]), np.array([s[1] for s in starts])
+    assert np.all(np.abs(xs - cx) <= sx / 2) and np.all(np.abs(ys - cy) <= sy / 2)
+    assert np.ptp(xs) > sx / 3 and np.ptp(ys) > sy / 3          # spread over the zone
+
+
+def test_observation_holds_features_and_previous_action():
+    env = NermoTerrainEnv(terrain="flat", seed=0, max_strides=3)
+    obs, info = env.reset(seed=0)
+    assert info["features_valid"]
+    assert np.allclose(obs[28:], env.bounds.to_normalised([0] * 8 + [1.25] * 4))   # standing: rho=theta=0
+    obs, r, te, tr, info = env.step(TROT)
+    assert np.allclose(obs[28:], TROT)
+    assert info["features_valid"] and np.any(obs[:28] != 0)
+    for key in ("reward_total", "reward_fall", "reward_L0", "reward_L1", "reward_forward_velocity", "progress",
+                "lateral_offset", "fell", "success", "sim_time", "divergences"):
+        assert key in info
+    assert info["reward_total"] == pytest.approx(r)
+
+
+def test_open_loop_trot_advances_on_flat_ground():
+    env = NermoTerrainEnv(terrain="flat", seed=0, max_strides=12)
+    env.reset(seed=0, options={"start": (0.0, 0.0, 0.0)})
+    rewards, progress = [], []
+    for _ in range(12):
+        obs, r, te, tr, info = env.step(TROT)
+        rewards.append(r)
+        progress.append(info["progress"])
+        assert not info["fell"]
+    per_stride = np.diff(progress)[2:]
+    assert np.mean(per_stride) > 0.05                      # >= 5 cm/stride: 3 m within 60 strides
+    assert np.mean(rewards[2:]) > 0.3                      # clearly positive reward
+
+
+def test_standing_still_is_rewarded_below_walking():
+    env = NermoTerrainEnv(terrain="flat", seed=0, max_strides=6)
+    env.reset(seed=0, options={"start": (0.0, 0.0, 0.0)})
+    stand = env.bounds.to_normalised([0] * 8 + [1.25] * 4).astype(np.float32)
+    rewards = [env.step(stand)[1] for _ in range(4)]
+    assert max(rewards) < 0
+
+
+def test_bad_terrain_and_task_give_clear_errors():
+    from nermo_sim import TerrainSpecError
+    from nermo_policy.reward import TaskFileError
+    with pytest.raises(TerrainSpecError):
+        NermoTerrainEnv(terrain="moon")
+    with pytest.raises(TaskFileError):
+        NermoTerrainEnv(terrain="flat", task="/nonexistent/task.yaml")
