@@ -264,6 +264,8 @@ class Decoder:
         """Back to the start mode and stride -1 (the next tick starts stride 0); counters are kept."""
         first = OPEN_LOOP_TROT if self.start_mode == "open_loop" else STAND
         self.action = first                      # in force now (rho/theta)
+        self._action_version = 0
+        self._table_key = None
         self._pending: PolarAction | None = None
         self.clock = GaitClock(first.stride_frequency, self.dt)
         self.have_action = False                 # an action has arrived since reset
@@ -306,12 +308,35 @@ class Decoder:
         c = np.clip(q, self.lower, self.upper)
         return c, int(np.count_nonzero(c != q))
 
+    def stride_table(self, ticks: int, action: PolarAction) -> tuple[np.ndarray, np.ndarray]:
+        """targets_at() for every tick of a `ticks`-tick stride at once: ((ticks, 13), clips per tick)."""
+        phases = 2.0 * math.pi * np.arange(ticks) / ticks       # as GaitClock.phase
+        r, psi = foot_polar(phases[:, None] + TROT_PHASE_OFFSETS[None, :], action.rho, action.theta, self.r0,
+                            self.bounds.neutral_angle)
+        q1, q2 = self.kin.inverse(r, psi)
+        q = np.tile(self.standing_targets, (ticks, 1))
+        q[:, self.hip_idx] = q1
+        q[:, self.knee_idx] = q2
+        c = np.clip(q, self.lower, self.upper)
+        return c, np.count_nonzero(c != q, axis=1)
+
+    def _targets(self) -> tuple[np.ndarray, int]:
+        # the targets of a whole stride are computed once per (action, stride length):
+        # the per-tick cost is then a row lookup (the env runs ~5000 ticks/s)
+        key = (self._action_version, self.clock.ticks_per_stride)
+        if key != self._table_key:
+            self._table, self._table_clips = self.stride_table(self.clock.ticks_per_stride, self.action)
+            self._table_key = key
+        k = self.clock.tick_in_stride
+        return self._table[k].copy(), int(self._table_clips[k])
+
     def tick(self, now: float) -> DecoderTick:
         """One control tick at time `now` [s]: apply a pending action, advance the clock,
         return the servo targets (and the StrideInfo when a stride starts)."""
         if self._pending is not None:
             self.action = self._pending
             self._pending = None
+            self._action_version += 1
             self.clock.set_frequency(self.action.stride_frequency)
             self.have_action = True
             self._arrived_this_stride = True
@@ -337,6 +362,6 @@ class Decoder:
                               self.clock.previous_start, in_force)
         if self.standing:
             return DecoderTick(self.standing_targets.copy(), info, True, 0)
-        q, n = self.targets_at(self.clock.phase, self.action)
+        q, n = self._targets()
         self.counters.joint_targets_clipped += n
         return DecoderTick(q, info, False, n)

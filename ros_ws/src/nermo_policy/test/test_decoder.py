@@ -212,3 +212,15 @@ def test_bounds_file_errors_name_file_and_key(tmp_path):
     p.write_text("rho: {low: 0, high: x}\ntheta: {low: 0, high: 0.7}\nfrequency: {low: 0.5, high: 2}\n")
     with pytest.raises(ActionBoundsError, match=r"'rho'"):
         ActionBounds.load(p)
+
+
+def test_tick_targets_equal_the_direct_computation_across_action_and_period_changes():
+    dec = Decoder(start_mode="open_loop")
+    rng = np.random.default_rng(1)
+    b = dec.bounds
+    for k in range(400):
+        if k % 37 == 5:
+            dec.submit(b.to_physical(rng.uniform(-1, 1, 12)))
+        r = dec.tick(k * 0.01)
+        q, _ = dec.targets_at(dec.clock.phase, dec.action)
+        assert np.allclose(r.targets, q, rtol=0, atol=1e-12)

@@ -1,0 +1,111 @@
+"""Gymnasium env throughput: strides per second of NermoTerrain-v0 (one process, one core),
+and its ratio to a bare mujoco.mj_step loop over the same simulated time on the same
+model (the floor any env on this model could reach). Also splits one stride's cost into
+physics+IMU (Simulation.step), decoder ticks and perception.
+
+    python -m nermo_cli.benchmarks.env [--quick]
+
+Target (issue 5): >= 60 strides/s on one core.
+"""
+from __future__ import annotations
+
+import sys
+import time
+
+import numpy as np
+
+
+def bench(terrain: str, strides: int, policy: str) -> dict:
+    import mujoco
+    from nermo_policy.decoder import OPEN_LOOP_TROT
+    from nermo_policy.env import NermoTerrainEnv
+
+    env = NermoTerrainEnv(terrain=terrain, seed=0, max_strides=60)
+    trot = env.bounds.to_normalised(OPEN_LOOP_TROT.as_vector()).astype(np.float32)
+    rng = np.random.default_rng(0)
+    env.reset(seed=0)
+    for _ in range(3):                                  # warm-up
+        env.step(trot)
+    env.reset(seed=1)
+    sim_t0 = env.sim.time
+    sim_time = 0.0
+    n = 0
+    t0 = time.perf_counter()
+    while n < strides:
+        a = trot if policy == "trot" else rng.uniform(-1, 1, 12).astype(np.float32)
+        _, _, te, tr, info = env.step(a)
+        n += 1
+        if te or tr:
+            sim_time += env.sim.time - sim_t0
+            env.reset()
+            sim_t0 = env.sim.time
+    sim_time += env.sim.time - sim_t0
+    wall = time.perf_counter() - t0                     # includes the resets' standing strides
+    # bare mj_step over the same simulated time (resets' settle time is not counted on
+    # either side: the env's wall clock includes it, so the ratio is conservative)
+    m = env.sim.model
+    d = mujoco.MjData(m)
+    d.qpos[:] = env.sim.data.qpos
+    d.ctrl[:] = env.sim.data.ctrl
+    steps = int(round(sim_time / m.opt.timestep))
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        mujoco.mj_step(m, d)
+    bare = time.perf_counter() - t0
+    return {"terrain": terrain, "policy": policy, "strides": n, "sim_time": sim_time, "wall": wall,
+            "strides_per_s": n / wall, "bare_wall": bare, "ratio": wall / bare,
+            "realtime_factor": sim_time / wall}
+
+
+def breakdown(terrain: str = "flat", strides: int = 40) -> dict:
+    """Per-stride cost of the three parts, measured separately on the same work."""
+    from nermo_perception import stride_features
+    from nermo_policy.decoder import OPEN_LOOP_TROT, Decoder
+    from nermo_sim import Simulation
+
+    sim = Simulation(terrain, seed=0)
+    dec = Decoder(start_mode="open_loop")
+    ticks = int(round(strides / OPEN_LOOP_TROT.stride_frequency / sim.CONTROL_DT))
+    t_dec = t_sim = 0.0
+    stamps, gyro, accel = np.zeros(ticks), np.zeros((ticks, 3)), np.zeros((ticks, 3))
+    for k in range(ticks):
+        t0 = time.perf_counter()
+        r = dec.tick(sim.time)
+        if r.stride:
+            dec.submit(OPEN_LOOP_TROT)
+        t1 = time.perf_counter()
+        res = sim.step(r.targets)
+        t2 = time.perf_counter()
+        t_dec += t1 - t0
+        t_sim += t2 - t1
+        stamps[k], gyro[k], accel[k] = res.imu.stamp, res.imu.gyro, res.imu.accel
+    per = ticks // strides
+    t0 = time.perf_counter()
+    for s in range(strides):
+        sl = slice(s * per, (s + 1) * per)
+        stride_features(stamps[sl], gyro[sl], accel[sl], stamps[sl][0], stamps[sl][0] + per * sim.CONTROL_DT,
+                        sorted_stamps=True)
+    t_perc = time.perf_counter() - t0
+    return {"sim_ms": 1e3 * t_sim / strides, "decoder_ms": 1e3 * t_dec / strides, "perception_ms": 1e3 * t_perc / strides}
+
+
+def run(quick: bool = False) -> int:
+    n = 60 if quick else 300
+    print(f"Gymnasium env NermoTerrain-v0, one step = one stride ({n} strides per row, one process)")
+    print(f"{'terrain':26s} {'actions':7s} {'strides/s':>10s} {'sim s/wall s':>13s} {'env/bare mj_step':>17s}")
+    rows = []
+    for terrain, policy in (("flat", "trot"), ("stairs:step_height=0.01", "trot"), ("ramp:slope_deg=10", "random")):
+        r = bench(terrain, n, policy)
+        rows.append(r)
+        print(f"{terrain:26s} {policy:7s} {r['strides_per_s']:10.1f} {r['realtime_factor']:13.1f} {r['ratio']:16.2f}x")
+    b = breakdown(strides=20 if quick else 60)
+    total = b["sim_ms"] + b["decoder_ms"] + b["perception_ms"]
+    print(f"per stride (0.8 s, 80 ticks): Simulation.step {b['sim_ms']:.2f} ms, decoder {b['decoder_ms']:.2f} ms, "
+          f"perception {b['perception_ms']:.2f} ms (sum {total:.2f} ms)")
+    worst = min(r["strides_per_s"] for r in rows)
+    print(f"target >= 60 strides/s on one core: {'met' if worst >= 60 else 'NOT met'} (slowest row {worst:.1f})")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(run(quick="--quick" in sys.argv))
