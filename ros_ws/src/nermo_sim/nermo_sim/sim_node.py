@@ -1,0 +1,304 @@
+"""sim_node: the MuJoCo NeRmo as a ROS 2 node (a thin shell around nermo_sim.Simulation).
+
+Publishes /clock (every 10 ms control tick), /imu/data_raw (sensor_msgs/Imu, 100 Hz,
+REP 145), /joint_states, /odom/ground_truth (100 Hz) and /diagnostics (1 Hz of sim
+time); subscribes /servo_commands (JointState position targets by name); serves
+/sim/reset (nermo_msgs/srv/ResetSimulation).
+
+Parameters: terrain (spec string), seed (int), start_mode (center | random | fixed),
+start_x, start_y, start_yaw (fixed start), real_time_factor (1.0 real time, >1 faster,
+0 = as fast as possible), duration (simulated seconds, 0 = run until stopped),
+wait_for_subscribers (start the clock only once every output topic has a subscriber,
+up to 10 s; for recorders), imu_ideal (switch every GY-521 error off).
+"""
+from __future__ import annotations
+
+import math
+import signal
+import sys
+import threading
+import time
+
+import mujoco
+import numpy as np
+import rclpy
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from nav_msgs.msg import Odometry
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import Imu, JointState
+
+import nermo_topics as topics
+from nermo_msgs.srv import ResetSimulation
+from nermo_sim.imu import ImuConfig
+from nermo_sim.simulation import Simulation
+from nermo_sim.terrain import TerrainSpecError, parse_terrain
+
+_NUM = ParameterDescriptor(dynamic_typing=True)   # accept 0 as well as 0.0 on the command line
+START_MODES = ("center", "random", "fixed")
+
+
+def stamp_of(t: float) -> Time:
+    sec = int(math.floor(t))
+    return Time(sec=sec, nanosec=min(999_999_999, int(round((t - sec) * 1e9))))
+
+
+class SimNode(Node):
+    def __init__(self, **kw):
+        super().__init__("sim_node", **kw)
+        self.declare_parameter("terrain", "flat")
+        self.declare_parameter("seed", 0)
+        self.declare_parameter("start_mode", "center")
+        self.declare_parameter("start_x", 0.0, _NUM)
+        self.declare_parameter("start_y", 0.0, _NUM)
+        self.declare_parameter("start_yaw", 0.0, _NUM)
+        self.declare_parameter("real_time_factor", 1.0, _NUM)
+        self.declare_parameter("duration", 0.0, _NUM)
+        self.declare_parameter("wait_for_subscribers", False)
+        self.declare_parameter("imu_ideal", False)
+        p = self.get_parameter
+        terrain = p("terrain").value
+        try:
+            parse_terrain(terrain)
+        except TerrainSpecError as exc:
+            raise SystemExit(f"sim_node: parameter terrain: {exc}")
+        self.start_mode = p("start_mode").value
+        if self.start_mode not in START_MODES:
+            raise SystemExit(f"sim_node: parameter start_mode must be one of {', '.join(START_MODES)}, got {self.start_mode!r}")
+        self.rtf = float(p("real_time_factor").value)
+        if not (self.rtf >= 0 and math.isfinite(self.rtf)):
+            raise SystemExit(f"sim_node: parameter real_time_factor must be >= 0 (0 = as fast as possible), got {self.rtf}")
+        self.duration = float(p("duration").value)
+        seed = int(p("seed").value)
+        self.imu_config = ImuConfig.ideal() if p("imu_ideal").value else ImuConfig()
+        self.lock = threading.Lock()
+        self.sim = Simulation(terrain, seed=seed, imu=self.imu_config)
+        self._reset_episode(seed=seed)
+        self.names = list(self.sim.joint_names)
+        self.index = {n: i for i, n in enumerate(self.names)}
+
+        qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+        self.pub_clock = self.create_publisher(Clock, topics.CLOCK, qos)
+        self.pub_imu = self.create_publisher(Imu, topics.IMU, qos)
+        self.pub_js = self.create_publisher(JointState, topics.JOINT_STATES, qos)
+        self.pub_odom = self.create_publisher(Odometry, topics.ODOM_GROUND_TRUTH, qos)
+        self.pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
+        self.create_subscription(JointState, topics.SERVO_COMMANDS, self.on_command, qos)
+        self.create_service(ResetSimulation, topics.RESET_SIMULATION, self.on_reset)
+
+        self.counts = {"commands": 0, "rejected_unknown_name": 0, "rejected_nonfinite": 0,
+                       "rejected_malformed": 0, "clamped": 0, "divergences": 0, "resets": 0, "imu_saturated": 0}
+        self._logged: set[str] = set()
+        self._pending_targets: np.ndarray | None = None
+        self._pending_reset = None
+        self.steps = 0
+        self._imu_msg = self._make_imu_msg()
+        self._js = JointState(name=self.names)
+        self._odom = Odometry()
+        self._odom.header.frame_id = topics.ODOM_FRAME
+        self._odom.child_frame_id = topics.BASE_FRAME
+        self.achieved_rtf = 0.0
+        self._R = np.empty(9)
+        self.get_logger().info(f"terrain {self.sim.terrain.spec}, seed {seed}, real_time_factor {self.rtf:g}"
+                               + (f", duration {self.duration:g} s" if self.duration > 0 else ""))
+
+    # ------------------------------------------------------------------ helpers
+    def _log_once(self, kind: str, text: str) -> None:
+        if kind not in self._logged:
+            self._logged.add(kind)
+            self.get_logger().warning(text + " (logged once; see /diagnostics for counts)")
+
+    def _reset_episode(self, seed=None, start=None):
+        if start is None:
+            if self.start_mode == "random":
+                start = self.sim.terrain.sample_start(np.random.default_rng(seed) if seed is not None else self.sim.rng)
+            elif self.start_mode == "fixed":
+                p = self.get_parameter
+                start = (p("start_x").value, p("start_y").value, p("start_yaw").value)
+        self.sim.reset(start=start, seed=seed)
+
+    def _make_imu_msg(self) -> Imu:
+        m = Imu()
+        m.header.frame_id = topics.IMU_FRAME
+        m.orientation_covariance = [-1.0] + [0.0] * 8      # REP 145: no orientation estimate
+        gv, av = self.sim.imu_variances()
+        m.angular_velocity_covariance = [float(gv[0]), 0.0, 0.0, 0.0, float(gv[1]), 0.0, 0.0, 0.0, float(gv[2])]
+        m.linear_acceleration_covariance = [float(av[0]), 0.0, 0.0, 0.0, float(av[1]), 0.0, 0.0, 0.0, float(av[2])]
+        return m
+
+    # ------------------------------------------------------------------ callbacks
+    def on_command(self, msg: JointState) -> None:
+        self.counts["commands"] += 1
+        names, pos = list(msg.name), list(msg.position)
+        if len(names) != len(pos) or not names:
+            self.counts["rejected_malformed"] += 1
+            self._log_once("malformed", f"rejected /servo_commands with {len(names)} names and {len(pos)} positions")
+            return
+        unknown = [n for n in names if n not in self.index]
+        if unknown:
+            self.counts["rejected_unknown_name"] += 1
+            self._log_once("unknown", f"rejected /servo_commands naming unknown joints {unknown}; joints are {', '.join(self.names)}")
+            return
+        if not all(math.isfinite(v) for v in pos):
+            self.counts["rejected_nonfinite"] += 1
+            self._log_once("nonfinite", "rejected /servo_commands with NaN or Inf positions")
+            return
+        with self.lock:
+            target = self._pending_targets if self._pending_targets is not None else self.sim.joint_targets()
+            for n, v in zip(names, pos):
+                target[self.index[n]] = v
+            clipped = np.clip(target, self.sim.lower, self.sim.upper)
+            if np.any(clipped != target):
+                self.counts["clamped"] += 1
+                self._log_once("clamped", "clamped /servo_commands targets outside the joint limits")
+            self._pending_targets = clipped
+
+    def on_reset(self, req, res):
+        if req.terrain:
+            try:
+                parse_terrain(req.terrain)
+            except TerrainSpecError as exc:
+                res.success, res.message = False, str(exc)
+                return res
+        start = (req.start_x, req.start_y, req.start_yaw) if req.set_start_pose else None
+        if start is not None and not all(math.isfinite(v) for v in start):
+            res.success, res.message = False, "start pose must be finite numbers"
+            return res
+        with self.lock:
+            if req.terrain and req.terrain != str(self.sim.terrain.spec):
+                self.sim = Simulation(req.terrain, seed=req.seed if req.seed >= 0 else None, imu=self.imu_config)
+                self._imu_msg = self._make_imu_msg()
+            self._reset_episode(seed=req.seed if req.seed >= 0 else None, start=start)
+            self._pending_targets = None
+            self.counts["resets"] += 1
+            res.success = True
+            res.message = f"reset on {self.sim.terrain.spec} at {tuple(round(float(v), 3) for v in self.sim.base_position()[:2])}"
+        return res
+
+    # ------------------------------------------------------------------ publishing
+    def publish_state(self, imu) -> None:
+        sim = self.sim
+        st = stamp_of(imu.stamp)
+        self.pub_clock.publish(Clock(clock=st))
+        m = self._imu_msg
+        m.header.stamp = st
+        g, a = imu.gyro, imu.accel
+        m.angular_velocity.x, m.angular_velocity.y, m.angular_velocity.z = float(g[0]), float(g[1]), float(g[2])
+        m.linear_acceleration.x, m.linear_acceleration.y, m.linear_acceleration.z = float(a[0]), float(a[1]), float(a[2])
+        self.pub_imu.publish(m)
+        js = self._js
+        js.header.stamp = st
+        js.position = sim.joint_positions().tolist()
+        js.velocity = sim.joint_velocities().tolist()
+        js.effort = sim.data.actuator_force.tolist()
+        self.pub_js.publish(js)
+        o = self._odom
+        o.header.stamp = st
+        p, q = sim.base_position(), sim.base_quaternion()
+        o.pose.pose.position.x, o.pose.pose.position.y, o.pose.pose.position.z = float(p[0]), float(p[1]), float(p[2])
+        o.pose.pose.orientation.w, o.pose.pose.orientation.x = float(q[0]), float(q[1])
+        o.pose.pose.orientation.y, o.pose.pose.orientation.z = float(q[2]), float(q[3])
+        R = self._R
+        mujoco.mju_quat2Mat(R, q)
+        v_body = R.reshape(3, 3).T @ sim.base_linear_velocity()     # nav_msgs: twist in child_frame_id
+        w = sim.base_angular_velocity()
+        o.twist.twist.linear.x, o.twist.twist.linear.y, o.twist.twist.linear.z = (float(v) for v in v_body)
+        o.twist.twist.angular.x, o.twist.twist.angular.y, o.twist.twist.angular.z = (float(v) for v in w)
+        self.pub_odom.publish(o)
+
+    def publish_diagnostics(self) -> None:
+        s = DiagnosticStatus(name="nermo_sim: sim_node", hardware_id="mujoco")
+        bad = self.counts["divergences"] or self.counts["rejected_unknown_name"] or self.counts["rejected_nonfinite"]
+        s.level = DiagnosticStatus.WARN if bad else DiagnosticStatus.OK
+        s.message = self.sim.last_divergence or ("commands rejected" if bad else "running")
+        vals = dict(self.counts, sim_time=f"{self.sim.time:.3f}", steps=self.steps, terrain=str(self.sim.terrain.spec),
+                    real_time_factor_target=self.rtf, real_time_factor_achieved=f"{self.achieved_rtf:.3f}")
+        s.values = [KeyValue(key=k, value=str(v)) for k, v in vals.items()]
+        arr = DiagnosticArray(status=[s])
+        arr.header.stamp = stamp_of(self.sim.time)
+        self.pub_diag.publish(arr)
+
+    # ------------------------------------------------------------------ main loop
+    def wait_for_subscribers(self, timeout: float = 10.0) -> bool:
+        pubs = (self.pub_clock, self.pub_imu, self.pub_js, self.pub_odom)
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            if all(p.get_subscription_count() > 0 for p in pubs):
+                time.sleep(0.3)
+                return True
+            time.sleep(0.05)
+        self.get_logger().warning("wait_for_subscribers: not every topic has a subscriber after 10 s; starting anyway")
+        return False
+
+    def run(self, stop: threading.Event) -> None:
+        dt = Simulation.CONTROL_DT
+        wall0, sim0 = time.monotonic(), 0.0
+        elapsed_sim = 0.0
+        next_diag = 0.0
+        rate_wall, rate_sim = time.monotonic(), 0.0
+        while not stop.is_set():
+            with self.lock:
+                targets = self._pending_targets
+                self._pending_targets = None
+                res = self.sim.step(targets)
+                if res.diverged:
+                    self.counts["divergences"] += 1
+                    self._log_once("diverged", self.sim.last_divergence)
+                if res.imu.saturated:
+                    self.counts["imu_saturated"] += 1
+                self.steps += 1
+                self.publish_state(res.imu)
+            elapsed_sim += dt
+            if self.sim.time >= next_diag:
+                now = time.monotonic()
+                if now > rate_wall:
+                    self.achieved_rtf = (elapsed_sim - rate_sim) / (now - rate_wall)
+                rate_wall, rate_sim = now, elapsed_sim
+                self.publish_diagnostics()
+                next_diag = self.sim.time + 1.0
+            if self.duration > 0 and elapsed_sim >= self.duration - 1e-9:
+                break
+            if self.rtf > 0:
+                target = wall0 + (elapsed_sim - sim0) / self.rtf
+                delay = target - time.monotonic()
+                if delay > 0:
+                    time.sleep(delay)
+                elif delay < -0.2:          # fell behind (machine busy): do not burst to catch up
+                    wall0, sim0 = time.monotonic(), elapsed_sim
+
+
+def main(argv=None) -> int:
+    rclpy.init(args=argv if argv is not None else sys.argv)
+    try:
+        node = SimNode()
+    except SystemExit as exc:
+        print(exc, file=sys.stderr)
+        rclpy.try_shutdown()
+        return 2
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    spin = threading.Thread(target=executor.spin, daemon=True)
+    spin.start()
+    stop = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.set())
+    try:
+        if node.get_parameter("wait_for_subscribers").value:
+            node.wait_for_subscribers()
+        node.run(stop)
+        node.publish_diagnostics()
+        time.sleep(0.2)                     # let the last messages leave
+    finally:
+        executor.shutdown(timeout_sec=1.0)
+        spin.join(timeout=2.0)
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,175 @@
+"""Record ROS 2 topics into a rosbag2 (mcap storage) with the `rosbags` library.
+
+The stand-in for `ros2 bag record` on machines without rosbag2: a node that discovers
+topics as they appear, subscribes to each with the publisher's reliability/durability
+and raw (serialized CDR) delivery, and writes every message unchanged, stamped with
+the receive time. Message definitions come from rosbags' Jazzy type store; types it
+does not know (our nermo_msgs) are read from the installed .msg files.
+
+    rec = BagRecorder("out/run1.mcap")      # -> rosbag2 directory out/run1/ (metadata.yaml + run1.mcap)
+    rec.start(context)                      # its own node and executor thread
+    ...
+    rec.stop()                              # flush, close, return per-topic counts
+
+Reusable (issue 6 adds replay): no CLI code in here.
+"""
+from __future__ import annotations
+
+import importlib
+import threading
+import time
+from pathlib import Path
+
+
+def bag_dir_for(path: "str | Path") -> Path:
+    """'x/run.mcap' or 'x/run' -> the rosbag2 directory x/run."""
+    p = Path(path)
+    return p.with_suffix("") if p.suffix == ".mcap" else p
+
+
+def message_class(type_name: str):
+    """'sensor_msgs/msg/Imu' -> the Python class."""
+    pkg, kind, name = type_name.split("/")
+    return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
+
+
+def make_typestore(extra_types: "list[str]" = ()):
+    """rosbags Jazzy type store plus the named types read from installed .msg files."""
+    from rosbags.typesys import Stores, get_typestore
+    store = get_typestore(Stores.ROS2_JAZZY)
+    for t in extra_types:
+        register_type(store, t)
+    return store
+
+
+def register_type(store, type_name: str) -> None:
+    """Register a message type (and the types it uses) from its installed .msg file."""
+    from rosbags.typesys import get_types_from_msg
+    if type_name in store.fielddefs:
+        return
+    from ament_index_python.packages import get_package_share_directory
+    pkg, kind, name = type_name.split("/")
+    text = (Path(get_package_share_directory(pkg)) / kind / f"{name}.msg").read_text()
+    types = get_types_from_msg(text, type_name)
+    store.register(types)
+    # nested types of the same kind that the store still lacks
+    for _, fields in types.values():
+        for _, fdesc in fields:
+            for part in _nested_names(fdesc):
+                if part not in store.fielddefs:
+                    register_type(store, part)
+
+
+def _nested_names(fdesc):
+    out = []
+    if isinstance(fdesc, tuple):
+        for item in fdesc:
+            if isinstance(item, str) and item.count("/") == 2:
+                out.append(item)
+            elif isinstance(item, tuple):
+                out.extend(_nested_names(item))
+    return out
+
+
+class BagRecorder:
+    """Record all topics (or the listed ones) into a rosbag2 mcap bag."""
+
+    def __init__(self, path: "str | Path", topics: "list[str] | None" = None, exclude: "tuple[str, ...]" = ("/rosout", "/parameter_events"),
+                 discovery_period: float = 0.05):
+        from rosbags.rosbag2 import StoragePlugin, Writer
+        self.dir = bag_dir_for(path)
+        if self.dir.exists():
+            raise FileExistsError(f"bag {self.dir} already exists; choose another name or remove it")
+        self.dir.parent.mkdir(parents=True, exist_ok=True)
+        self.topics = set(topics) if topics else None
+        self.exclude = set(exclude)
+        self.discovery_period = discovery_period
+        self.store = make_typestore()
+        self.writer = Writer(self.dir, version=9, storage_plugin=StoragePlugin.MCAP)
+        self.counts: dict[str, int] = {}
+        self._conns: dict[str, object] = {}
+        self._lock = threading.Lock()
+        self._open = False
+        self.node = None
+
+    # ---------------------------------------------------------------- lifecycle
+    def start(self, context=None) -> "BagRecorder":
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.node import Node
+        self.writer.open()
+        self._open = True
+        self.node = Node("bag_recorder", context=context)
+        self._subs = {}
+        self.node.create_timer(self.discovery_period, self._discover)
+        self._executor = SingleThreadedExecutor(context=context)
+        self._executor.add_node(self.node)
+        self._thread = threading.Thread(target=self._executor.spin, daemon=True)
+        self._discover()
+        self._thread.start()
+        return self
+
+    def subscribed_topics(self) -> list[str]:
+        return sorted(self._subs) if self.node else []
+
+    def stop(self) -> dict[str, int]:
+        if self.node is not None:
+            self._executor.shutdown(timeout_sec=1.0)
+            self._thread.join(timeout=2.0)
+            self.node.destroy_node()
+            self.node = None
+        with self._lock:
+            if self._open:
+                self.writer.close()
+                self._open = False
+        return dict(self.counts)
+
+    # ---------------------------------------------------------------- internals
+    def _discover(self) -> None:
+        for topic, types in self.node.get_topic_names_and_types():
+            if topic in self._subs or topic in self.exclude or (self.topics is not None and topic not in self.topics):
+                continue
+            if not types:
+                continue
+            type_name = types[0]
+            try:
+                cls = message_class(type_name)
+                register_type(self.store, type_name)
+            except Exception as exc:  # an unknown type must not stop the recording
+                self.node.get_logger().warning(f"not recording {topic}: type {type_name}: {exc}")
+                self._subs[topic] = None
+                continue
+            qos = self._qos_for(topic)
+            with self._lock:
+                self._conns[topic] = self.writer.add_connection(topic, type_name, typestore=self.store)
+                self.counts[topic] = 0
+            self._subs[topic] = self.node.create_subscription(
+                cls, topic, lambda data, t=topic: self._on_message(t, data), qos, raw=True)
+
+    def _qos_for(self, topic: str):
+        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+        infos = self.node.get_publishers_info_by_topic(topic)
+        reliable = all(i.qos_profile.reliability == ReliabilityPolicy.RELIABLE for i in infos) if infos else True
+        latched = any(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos)
+        return QoSProfile(depth=1000,
+                          reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+                          durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+
+    def _on_message(self, topic: str, data: bytes) -> None:
+        with self._lock:
+            if not self._open:
+                return
+            self.writer.write(self._conns[topic], time.time_ns(), data)
+            self.counts[topic] += 1
+
+
+def read_bag(path: "str | Path"):
+    """Yield (topic, type name, timestamp ns, deserialized message) from a bag written here."""
+    from rosbags.rosbag2 import Reader
+    d = bag_dir_for(path)
+    store = make_typestore()
+    with Reader(d) as reader:
+        for conn in reader.connections:
+            if conn.msgtype not in store.fielddefs:
+                register_type(store, conn.msgtype)
+        for conn, ts, raw in reader.messages():
+            yield conn.topic, conn.msgtype, ts, store.deserialize_cdr(raw, conn.msgtype)
