@@ -1,0 +1,124 @@
+"""sim_node in its own process over DDS: IMU rate against sim time, REP 145 fields,
+command rejection/clamping counters, the reset service, and `./nermo up --record`."""
+import math
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _start_sim(*params):
+    args = [str(ROOT / "nermo"), "run", "nermo_sim", "sim_node", "--ros-args"]
+    for p in params:
+        args += ["-p", p]
+    return subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+
+
+def _stop(proc):
+    if proc.poll() is None:
+        proc.terminate()
+        try:
+            proc.wait(10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait(5)
+    return proc.stdout.read() if proc.stdout else ""
+
+
+def _t(stamp):
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+@pytest.mark.system
+def test_imu_arrives_at_100_hz_of_sim_time_and_commands_are_policed(ros_context):
+    import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import Imu, JointState
+
+    import nermo_topics
+    from nermo_msgs.srv import ResetSimulation
+
+    qos = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE)
+    node = rclpy.create_node("sim_node_test", context=ros_context)
+    imu, clock, diags, js = [], [], [], []
+    node.create_subscription(Imu, nermo_topics.IMU, imu.append, qos)
+    node.create_subscription(Clock, nermo_topics.CLOCK, clock.append, qos)
+    node.create_subscription(JointState, nermo_topics.JOINT_STATES, js.append, qos)
+    node.create_subscription(DiagnosticArray, nermo_topics.DIAGNOSTICS, diags.append, 10)
+    cmd_pub = node.create_publisher(JointState, nermo_topics.SERVO_COMMANDS, qos)
+    reset = node.create_client(ResetSimulation, nermo_topics.RESET_SIMULATION)
+    executor = SingleThreadedExecutor(context=ros_context)
+    executor.add_node(node)
+    proc = _start_sim("real_time_factor:=2.0", "terrain:=flat", "seed:=1")
+    try:
+        deadline = time.monotonic() + 30
+        while len(imu) < 600 and time.monotonic() < deadline and proc.poll() is None:
+            executor.spin_once(timeout_sec=0.05)
+        assert len(imu) >= 600, f"only {len(imu)} IMU messages"
+        # policing: unknown name, NaN, out of limits
+        cmd_pub.publish(JointState(name=["lf_elbow"], position=[0.1]))
+        cmd_pub.publish(JointState(name=["lf_hip"], position=[float("nan")]))
+        cmd_pub.publish(JointState(name=["lf_knee"], position=[9.0]))
+        assert reset.wait_for_service(timeout_sec=10)
+        fut = reset.call_async(ResetSimulation.Request(terrain="stairs:step_height=0.02"))
+        end = time.monotonic() + 10
+        while not fut.done() and time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.05)
+        assert fut.done() and not fut.result().success and "out of range" in fut.result().message
+        n_before = len(diags)
+        end = time.monotonic() + 10
+        seen = {}
+        while time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.05)
+            if len(diags) > n_before:
+                seen = {kv.key: kv.value for kv in diags[-1].status[0].values}
+                if seen.get("clamped") == "1" and seen.get("rejected_unknown_name") == "1":
+                    break
+        knee = js[-1].position[list(js[-1].name).index("lf_knee")]
+    finally:
+        out = _stop(proc)
+        node.destroy_node()
+    # rate against sim time, over the messages received in one run (no gaps, no duplicates)
+    stamps = [_t(m.header.stamp) for m in imu[:600]]
+    span = stamps[-1] - stamps[0]
+    rate = (len(stamps) - 1) / span
+    assert rate == pytest.approx(100.0, rel=0.02), f"{rate:.2f} Hz"
+    periods = [b - a for a, b in zip(stamps, stamps[1:])]
+    assert max(abs(p - 0.01) for p in periods) < 0.002
+    assert len(clock) >= 590
+    m = imu[-1]
+    assert m.header.frame_id == nermo_topics.IMU_FRAME
+    assert m.orientation_covariance[0] == -1.0
+    assert 0 < m.angular_velocity_covariance[0] < 1e-5 and 0 < m.linear_acceleration_covariance[8] < 1e-3
+    assert sum(x.linear_acceleration.z for x in imu[100:300]) / 200 == pytest.approx(9.81, abs=0.4)
+    assert seen.get("rejected_unknown_name") == "1" and seen.get("rejected_nonfinite") == "1", seen
+    assert seen.get("clamped") == "1" and seen.get("divergences") == "0"
+    assert knee > 2.0                                     # clamped to the 2.6 rad limit, and tracked
+    assert out.count("unknown joints") == 1
+
+
+@pytest.mark.system
+def test_up_records_every_topic_to_an_mcap_bag(tmp_path):
+    bag = tmp_path / "run.mcap"
+    r = subprocess.run([str(ROOT / "nermo"), "up", "--nodes", "sim", "--terrain", "ramp:slope_deg=6",
+                        "--duration", "2", "--real-time-factor", "0", "--record", str(bag)],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stdout + r.stderr
+    from nermo_cli.bag_recorder import read_bag
+    topics, imu_t = {}, []
+    for topic, _, _, msg in read_bag(bag):
+        topics[topic] = topics.get(topic, 0) + 1
+        if topic == "/imu/data_raw":
+            imu_t.append(_t(msg.header.stamp))
+    assert (tmp_path / "run" / "metadata.yaml").exists()
+    for t in ("/clock", "/imu/data_raw", "/joint_states", "/odom/ground_truth", "/diagnostics"):
+        assert t in topics
+    assert topics["/imu/data_raw"] == 200 and imu_t[0] == pytest.approx(0.01) and imu_t[-1] == pytest.approx(2.0)
+    r = subprocess.run([str(ROOT / "nermo"), "up", "--nodes", "sim,policy", "--duration", "1"], capture_output=True, text=True)
+    assert r.returncode == 2 and "supported now: sim" in r.stderr
