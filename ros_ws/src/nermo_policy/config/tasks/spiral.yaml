@@ -14,7 +14,7 @@ heading:                      # L0 = loss if |heading change - intended change| 
   threshold: 0.3              # theta_u [rad]
   loss: -1.0
 drift:                        # L1 = -k (|l_x| + delta)^alpha + beta, l_x = lateral offset [m]
-  k: 10.0
+  k: 5.0
   delta: 0.0
   alpha: 2.0
   beta: 0.0
