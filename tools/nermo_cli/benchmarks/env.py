@@ -4,6 +4,7 @@ model (the floor any env on this model could reach). Also splits one stride's co
 physics+IMU (Simulation.step), decoder ticks and perception.
 
     python -m nermo_cli.benchmarks.env [--quick]
+    python -m nermo_cli.benchmarks.env --baseline    # open-loop trot: progress and reward per stride
 
 Target (issue 5): >= 60 strides/s on one core.
 """
@@ -107,5 +108,34 @@ def run(quick: bool = False) -> int:
     return 0
 
 
+def open_loop_table(episodes: int = 5) -> int:
+    """OPEN_LOOP_TROT in the env on flat, ramp 10 deg and stairs 10 mm (seeds 0..episodes-1)."""
+    from nermo_policy.decoder import OPEN_LOOP_TROT
+    from nermo_policy.env import NermoTerrainEnv
+    print(f"open-loop trot (OPEN_LOOP_TROT), {episodes} episodes per terrain, seeds 0..{episodes - 1}")
+    for terrain in ("flat", "ramp:slope_deg=10", "stairs:step_height=0.01"):
+        env = NermoTerrainEnv(terrain, seed=0)
+        a = env.bounds.to_normalised(OPEN_LOOP_TROT.as_vector()).astype(np.float32)
+        per, rew, succ, fell, off = [], [], 0, 0, 0
+        for ep in range(episodes):
+            env.reset(seed=ep)
+            rs = []
+            while True:
+                _, r, te, tr, info = env.step(a)
+                rs.append(r)
+                if te or tr:
+                    break
+            per.append(info["progress"] / info["strides"])
+            rew.append(float(np.mean(rs)))
+            succ += info["success"]
+            fell += info["fell"]
+            off += info["off_line"]
+        print(f"{terrain:25s} progress/stride {100 * np.mean(per):5.1f} cm  reward/stride {np.mean(rew):+.2f}  "
+              f"success {succ}/{episodes}  fell {fell}  off line {off}")
+    return 0
+
+
 if __name__ == "__main__":
+    if "--baseline" in sys.argv:
+        sys.exit(open_loop_table())
     sys.exit(run(quick="--quick" in sys.argv))
