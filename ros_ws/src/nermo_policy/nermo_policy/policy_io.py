@@ -1,0 +1,315 @@
+"""Loading, validating and exporting policies: the one place that knows the file layouts.
+
+A policy maps the env's 40-number observation (28 Env features + the previous normalised
+action) to a normalised action in [-1, 1]^12, deterministically. Sources (`load_policy`):
+
+    'open-loop'          the fixed open-loop trot (decoder.OPEN_LOOP_TROT), the baseline
+    RUN_DIR/             a `./nermo train` output: model.zip + vecnormalize.pkl (SB3, pickle)
+                         or, without model.zip, policy.npz (weights only)
+    FILE.zip             an SB3 PPO zip; its normalisation statistics are looked up next
+                         to it (vecnormalize.pkl, or the checkpoint's *_vecnormalize_N_steps.pkl)
+    FILE.npz             the weights-only export (`./nermo export`): MLP arrays + obs
+                         normalisation mean/var/clip; loads with numpy only, no pickle
+
+SECURITY: SB3 zip files and vecnormalize.pkl are Python pickles (cloudpickle inside the
+zip, pickle for the statistics): loading one can run arbitrary code. Load them only from
+paths you named yourself; nothing here searches for or downloads policies. The .npz
+export is loaded with numpy.load(allow_pickle=False).
+
+Every problem raises PolicyFileError with one line naming the file and what was expected.
+This module imports numpy only; SB3/torch are imported when an SB3 file is loaded.
+"""
+from __future__ import annotations
+
+import json
+import re
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from nermo_policy.decoder import ACTION_SIZE, OPEN_LOOP_TROT, ActionBounds
+
+FEATURE_SIZE = 28
+OBS_SIZE = FEATURE_SIZE + ACTION_SIZE        # the env's observation (env.OBS_SIZE, checked by a test)
+MODEL_FILE = "model.zip"
+VECNORM_FILE = "vecnormalize.pkl"
+NPZ_FILE = "policy.npz"
+CONFIG_FILE = "config.yaml"
+NPZ_FORMAT = "nermo-policy-mlp-v1"
+ACTIVATIONS = {"tanh": np.tanh, "relu": lambda x: np.maximum(x, 0.0)}
+
+
+class PolicyFileError(ValueError):
+    """A policy path that is missing, corrupt or does not fit the env (one line)."""
+
+
+@dataclass
+class ObsNorm:
+    """VecNormalize's observation normalisation: clip((obs - mean) / sqrt(var + eps), -clip, clip)."""
+    mean: np.ndarray
+    var: np.ndarray
+    clip: float
+    epsilon: float
+
+    def __call__(self, obs) -> np.ndarray:
+        o = np.asarray(obs, dtype=np.float64)
+        return np.clip((o - self.mean) / np.sqrt(self.var + self.epsilon), -self.clip, self.clip)
+
+
+class Policy:
+    """obs (40,) -> normalised action (12,) in [-1, 1]."""
+    kind = "abstract"
+    source = ""
+
+    def act(self, obs) -> np.ndarray:  # pragma: no cover - interface
+        raise NotImplementedError
+
+    def describe(self) -> str:
+        return f"{self.kind} policy {self.source}"
+
+
+class OpenLoopPolicy(Policy):
+    """The baseline: the same open-loop trot every stride, whatever the observation."""
+    kind = "open-loop"
+    source = "decoder.OPEN_LOOP_TROT"
+
+    def __init__(self, bounds: ActionBounds | None = None):
+        self.action = (bounds or ActionBounds.load()).to_normalised(OPEN_LOOP_TROT.as_vector()).astype(np.float32)
+
+    def act(self, obs) -> np.ndarray:
+        return self.action.copy()
+
+
+class NumpyMlpPolicy(Policy):
+    """The deterministic actor of an SB3 MlpPolicy in numpy: normalise, hidden layers, mean."""
+    kind = "npz"
+
+    def __init__(self, weights, biases, activation: str, obs_norm: ObsNorm | None, source: str = ""):
+        if activation not in ACTIVATIONS:
+            raise PolicyFileError(f"{source}: unknown activation {activation!r}; supported: {', '.join(ACTIVATIONS)}")
+        self.weights = [np.asarray(w, dtype=np.float64) for w in weights]
+        self.biases = [np.asarray(b, dtype=np.float64) for b in biases]
+        self.activation = activation
+        self._act = ACTIVATIONS[activation]
+        self.obs_norm = obs_norm
+        self.source = source
+
+    @property
+    def obs_size(self) -> int:
+        return self.weights[0].shape[1]
+
+    @property
+    def action_size(self) -> int:
+        return self.weights[-1].shape[0]
+
+    def act(self, obs) -> np.ndarray:
+        x = np.asarray(obs, dtype=np.float64).reshape(-1)
+        if self.obs_norm is not None:
+            x = self.obs_norm(x)
+        for w, b in zip(self.weights[:-1], self.biases[:-1]):
+            x = self._act(w @ x + b)
+        a = self.weights[-1] @ x + self.biases[-1]
+        return np.clip(a, -1.0, 1.0).astype(np.float32)
+
+
+class Sb3Policy(Policy):
+    """An SB3 PPO model + its VecNormalize observation statistics, deterministic actions."""
+    kind = "sb3"
+
+    def __init__(self, model, obs_norm: ObsNorm | None, source: str = ""):
+        self.model = model
+        self.obs_norm = obs_norm
+        self.source = source
+
+    def act(self, obs) -> np.ndarray:
+        x = np.asarray(obs, dtype=np.float32).reshape(-1)
+        if self.obs_norm is not None:
+            x = self.obs_norm(x).astype(np.float32)
+        action, _ = self.model.predict(x, deterministic=True)
+        return np.asarray(action, dtype=np.float32).reshape(-1)
+
+
+# ---------------------------------------------------------------------------- loading
+def _check_sizes(path, obs_size, action_size, want_obs=OBS_SIZE, want_act=ACTION_SIZE):
+    if obs_size != want_obs or action_size != want_act:
+        raise PolicyFileError(f"{path}: policy has observation size {obs_size} and action size {action_size}; "
+                              f"NermoTerrain-v0 needs {want_obs} and {want_act}")
+
+
+def load_obs_norm(path) -> ObsNorm:
+    """The observation statistics from an SB3 vecnormalize.pkl (a pickle: trusted paths only)."""
+    import pickle
+    path = Path(path)
+    try:
+        with open(path, "rb") as f:
+            vn = pickle.load(f)
+        rms = vn.obs_rms
+        norm = ObsNorm(mean=np.asarray(rms.mean, dtype=np.float64), var=np.asarray(rms.var, dtype=np.float64),
+                       clip=float(vn.clip_obs), epsilon=float(vn.epsilon))
+        if not getattr(vn, "norm_obs", True):
+            return None
+    except FileNotFoundError:
+        raise PolicyFileError(f"missing normalisation statistics {path}") from None
+    except Exception as exc:
+        raise PolicyFileError(f"{path}: not a readable VecNormalize statistics file ({type(exc).__name__}: {exc})") from None
+    if norm.mean.shape != (OBS_SIZE,):
+        raise PolicyFileError(f"{path}: normalisation statistics are for {norm.mean.size} observations; "
+                              f"NermoTerrain-v0 has {OBS_SIZE}")
+    return norm
+
+
+def _stats_for_zip(zip_path: Path) -> Path | None:
+    candidates = [zip_path.with_name(VECNORM_FILE)]
+    m = re.match(r"(.*)_(\d+)_steps$", zip_path.stem)
+    if m:
+        candidates.insert(0, zip_path.with_name(f"{m.group(1)}_vecnormalize_{m.group(2)}_steps.pkl"))
+    return next((c for c in candidates if c.is_file()), None)
+
+
+def _run_config(run_dir: Path) -> dict | None:
+    p = run_dir / CONFIG_FILE
+    if not p.is_file():
+        return None
+    import yaml
+    try:
+        return yaml.safe_load(p.read_text()) or {}
+    except Exception:
+        return None
+
+
+def _normalises_obs(run_dir: Path) -> bool:
+    cfg = _run_config(run_dir)
+    if cfg is None:
+        return True        # unknown: assume it was trained with VecNormalize (ours always are)
+    return bool((cfg.get("normalize") or {}).get("obs", True))
+
+
+def load_sb3_zip(path, stats: Path | None | str = "auto") -> Sb3Policy:
+    path = Path(path)
+    if not path.is_file():
+        raise PolicyFileError(f"no policy file {path}")
+    if not zipfile.is_zipfile(path):
+        raise PolicyFileError(f"{path}: not a zip file (corrupt or not an SB3 model)")
+    try:
+        with zipfile.ZipFile(path) as z:
+            names = z.namelist()
+            if "data" not in names or "policy.pth" not in names:
+                raise PolicyFileError(f"{path}: zip has no SB3 'data'/'policy.pth' entries (not an SB3 model)")
+            data = json.loads(z.read("data"))
+    except PolicyFileError:
+        raise
+    except Exception as exc:
+        raise PolicyFileError(f"{path}: corrupt SB3 zip ({type(exc).__name__}: {exc})") from None
+    # sizes from the JSON description first, before unpickling anything
+    try:
+        obs_shape = data["observation_space"][":shape:"] if "observation_space" in data else None
+        act_shape = data["action_space"][":shape:"] if "action_space" in data else None
+        if obs_shape is not None and act_shape is not None:
+            _check_sizes(path, int(np.prod(obs_shape)), int(np.prod(act_shape)))
+    except (KeyError, TypeError):
+        pass
+    import torch
+    torch.set_num_threads(1)
+    from stable_baselines3 import PPO
+    try:
+        model = PPO.load(path, device="cpu")
+    except Exception as exc:
+        raise PolicyFileError(f"{path}: cannot load the SB3 PPO model ({type(exc).__name__}: {exc})") from None
+    _check_sizes(path, int(np.prod(model.observation_space.shape)), int(np.prod(model.action_space.shape)))
+    if stats == "auto":
+        stats = _stats_for_zip(path)
+        if stats is None:
+            if _normalises_obs(path.parent):
+                raise PolicyFileError(f"{path}: missing normalisation statistics ({VECNORM_FILE} next to it)")
+            return Sb3Policy(model, None, str(path))
+    obs_norm = load_obs_norm(stats) if stats is not None else None
+    return Sb3Policy(model, obs_norm, str(path))
+
+
+def load_npz(path) -> NumpyMlpPolicy:
+    path = Path(path)
+    if not path.is_file():
+        raise PolicyFileError(f"no policy file {path}")
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            arrays = {k: z[k] for k in z.files}
+    except Exception as exc:
+        raise PolicyFileError(f"{path}: not a readable .npz policy ({type(exc).__name__})") from None
+    fmt = str(arrays.get("format", ""))
+    if fmt != NPZ_FORMAT:
+        raise PolicyFileError(f"{path}: not a {NPZ_FORMAT} file (format {fmt or 'missing'}); make one with ./nermo export")
+    try:
+        n = int(arrays["n_layers"])
+        weights = [arrays[f"w{i}"] for i in range(n)]
+        biases = [arrays[f"b{i}"] for i in range(n)]
+        activation = str(arrays["activation"])
+        norm = None
+        if bool(arrays["norm_obs"]):
+            norm = ObsNorm(arrays["obs_mean"].astype(np.float64), arrays["obs_var"].astype(np.float64),
+                           float(arrays["clip_obs"]), float(arrays["epsilon"]))
+    except KeyError as exc:
+        raise PolicyFileError(f"{path}: {NPZ_FORMAT} file lacks array {exc}") from None
+    for i in range(1, n):
+        if weights[i].shape[1] != weights[i - 1].shape[0]:
+            raise PolicyFileError(f"{path}: layer {i} shape {weights[i].shape} does not follow {weights[i - 1].shape}")
+    pol = NumpyMlpPolicy(weights, biases, activation, norm, str(path))
+    _check_sizes(path, pol.obs_size, pol.action_size)
+    if norm is not None and norm.mean.shape != (pol.obs_size,):
+        raise PolicyFileError(f"{path}: normalisation statistics for {norm.mean.size} observations, MLP takes {pol.obs_size}")
+    return pol
+
+
+def load_policy(path) -> Policy:
+    """'open-loop', a run directory, an SB3 .zip or an exported .npz -> Policy (PolicyFileError otherwise)."""
+    if str(path) == "open-loop":
+        return OpenLoopPolicy()
+    p = Path(path)
+    if p.is_dir():
+        if (p / MODEL_FILE).is_file():
+            stats = p / VECNORM_FILE
+            if not stats.is_file():
+                if _normalises_obs(p):
+                    raise PolicyFileError(f"{p}: missing normalisation statistics {stats}")
+                stats = None
+            return load_sb3_zip(p / MODEL_FILE, stats=stats)
+        if (p / NPZ_FILE).is_file():
+            return load_npz(p / NPZ_FILE)
+        raise PolicyFileError(f"{p}: no {MODEL_FILE} or {NPZ_FILE} in this directory (not a ./nermo train run)")
+    if not p.exists():
+        raise PolicyFileError(f"no policy at {p} (give a run directory, a .zip, a .npz or 'open-loop')")
+    if p.suffix == ".npz":
+        return load_npz(p)
+    if p.suffix == ".zip":
+        return load_sb3_zip(p)
+    raise PolicyFileError(f"{p}: unknown policy file type {p.suffix!r}; expected a run directory, .zip, .npz or 'open-loop'")
+
+
+# ---------------------------------------------------------------------------- export
+def export_npz(policy: Sb3Policy, out) -> Path:
+    """Write the deterministic actor of an SB3 MlpPolicy + obs statistics as plain arrays."""
+    import torch
+    pol = policy.model.policy
+    layers = [m for m in pol.mlp_extractor.policy_net if isinstance(m, torch.nn.Linear)]
+    acts = {type(m).__name__.lower() for m in pol.mlp_extractor.policy_net if not isinstance(m, torch.nn.Linear)}
+    if len(acts) > 1 or (acts and next(iter(acts)) not in ACTIVATIONS):
+        raise PolicyFileError(f"{policy.source}: cannot export activation(s) {sorted(acts)}; supported: {', '.join(ACTIVATIONS)}")
+    if getattr(pol, "squash_output", False):
+        raise PolicyFileError(f"{policy.source}: squashed (tanh) outputs are not supported by the export")
+    layers.append(pol.action_net)
+    arrays = {"format": np.array(NPZ_FORMAT), "n_layers": np.array(len(layers)),
+              "activation": np.array(next(iter(acts)) if acts else "tanh")}
+    for i, m in enumerate(layers):
+        arrays[f"w{i}"] = m.weight.detach().cpu().numpy().astype(np.float32)
+        arrays[f"b{i}"] = m.bias.detach().cpu().numpy().astype(np.float32)
+    n = policy.obs_norm
+    arrays["norm_obs"] = np.array(n is not None)
+    arrays["obs_mean"] = (n.mean if n is not None else np.zeros(OBS_SIZE)).astype(np.float64)
+    arrays["obs_var"] = (n.var if n is not None else np.ones(OBS_SIZE)).astype(np.float64)
+    arrays["clip_obs"] = np.array(n.clip if n is not None else np.inf)
+    arrays["epsilon"] = np.array(n.epsilon if n is not None else 0.0)
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    np.savez(out, **arrays)
+    return out
