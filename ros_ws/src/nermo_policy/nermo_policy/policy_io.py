@@ -204,12 +204,13 @@ def load_sb3_zip(path, stats: Path | None | str = "auto") -> Sb3Policy:
         raise PolicyFileError(f"{path}: corrupt SB3 zip ({type(exc).__name__}: {exc})") from None
     # sizes from the JSON description first, before unpickling anything
     try:
-        obs_shape = data["observation_space"][":shape:"] if "observation_space" in data else None
-        act_shape = data["action_space"][":shape:"] if "action_space" in data else None
-        if obs_shape is not None and act_shape is not None:
-            _check_sizes(path, int(np.prod(obs_shape)), int(np.prod(act_shape)))
-    except (KeyError, TypeError):
-        pass
+        obs_shape = data["observation_space"].get("_shape")
+        act_shape = data["action_space"].get("_shape")
+        sizes = (int(np.prod(obs_shape)), int(np.prod(act_shape))) if obs_shape and act_shape else None
+    except (KeyError, TypeError, AttributeError, ValueError):
+        sizes = None
+    if sizes is not None:
+        _check_sizes(path, *sizes)
     import torch
     torch.set_num_threads(1)
     from stable_baselines3 import PPO

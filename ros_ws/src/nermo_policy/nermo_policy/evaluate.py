@@ -1,0 +1,208 @@
+"""The paper's evaluation protocol (Section V-C) for any policy (policy_io.Policy), and the
+results table / Fig. 8-style plots.
+
+NermoTerrain-v0 already implements the protocol: uniform start in the 0.5 m x 0.2 m zone,
+success = >= 3 m forward (spiral: the top platform) within 60 strides, failure on a fall,
+on |lateral offset| > 0.3 m, or at 60 strides. Here: N episodes, episode k reset with seed
+S + k (each one reproducible alone), deterministic policy actions, and the statistics:
+success rate, the simulated time cost of the successes (median, quartiles, min, max),
+progress, and why the failures failed (fell / deviated / timeout / diverged).
+"""
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+FAILURE_REASONS = ("fell", "deviated", "timeout", "diverged")
+
+
+def _stats(values) -> dict:
+    v = np.asarray(values, dtype=float)
+    if v.size == 0:
+        return {"n": 0, "median": None, "q1": None, "q3": None, "min": None, "max": None, "mean": None}
+    q1, med, q3 = np.percentile(v, [25, 50, 75])
+    return {"n": int(v.size), "median": float(med), "q1": float(q1), "q3": float(q3), "min": float(v.min()),
+            "max": float(v.max()), "mean": float(v.mean())}
+
+
+def run_episode(env, policy, seed: int) -> dict:
+    obs, info = env.reset(seed=seed)
+    start = info.get("start")
+    ret, strides = 0.0, 0
+    while True:
+        obs, r, term, trunc, info = env.step(policy.act(obs))
+        ret += r
+        strides += 1
+        if term or trunc:
+            break
+    success = bool(info.get("success", False))
+    if success:
+        reason = "success"
+    elif info.get("diverged"):
+        reason = "diverged"
+    elif info.get("fell"):
+        reason = "fell"
+    elif info.get("off_line"):
+        reason = "deviated"
+    else:
+        reason = "timeout"
+    prog = info.get("progress", float("nan"))
+    return {"seed": int(seed), "start": [float(x) for x in start] if start is not None else None,
+            "success": success, "reason": reason, "strides": strides,
+            "time_s": float(info.get("episode_time", float("nan"))), "progress_m": float(prog),
+            "return": float(ret)}
+
+
+def evaluate(policy, terrain: str, episodes: int = 100, seed: int = 0, progress: bool = True,
+             max_strides: int | None = None) -> dict:
+    """Run the protocol; returns the JSON-able result dict."""
+    from nermo_policy.env import NermoTerrainEnv
+    if episodes < 1:
+        raise ValueError(f"episodes must be >= 1, got {episodes}")
+    env = NermoTerrainEnv(terrain, seed=seed, max_strides=max_strides)
+    it = range(episodes)
+    if progress:
+        from tqdm import tqdm
+        it = tqdm(it, desc=f"eval {terrain}", unit="ep", leave=False)
+    eps = [run_episode(env, policy, seed + k) for k in it]
+    ok = [e for e in eps if e["success"]]
+    fails = {r: sum(e["reason"] == r for e in eps) for r in FAILURE_REASONS}
+    return {
+        "terrain": terrain, "policy": getattr(policy, "source", ""), "policy_kind": policy.kind,
+        "n": len(eps), "seed": int(seed), "max_strides": env.max_strides,
+        "success_progress_m": env.task.success_progress, "goal": env.task.goal,
+        "successes": len(ok), "success_rate": len(ok) / len(eps),
+        "time_cost_s": _stats([e["time_s"] for e in ok]),
+        "strides_of_successes": _stats([e["strides"] for e in ok]),
+        "progress_m": _stats([e["progress_m"] for e in eps if math.isfinite(e["progress_m"])]),
+        "failures": fails,
+        "episodes": eps,
+    }
+
+
+def format_table(res: dict) -> str:
+    t = res["time_cost_s"]
+    p = res["progress_m"]
+    f = res["failures"]
+    tc = "-" if t["n"] == 0 else f"{t['median']:.1f} s (IQR {t['q1']:.1f}-{t['q3']:.1f}, {t['min']:.1f}-{t['max']:.1f})"
+    rows = [("terrain", res["terrain"]), ("policy", f"{res['policy_kind']} {res['policy']}"),
+            ("episodes", str(res["n"])), ("success rate", f"{res['success_rate'] * 100:.0f} % ({res['successes']}/{res['n']})"),
+            ("time cost (successes)", tc),
+            ("progress", "-" if p["n"] == 0 else f"median {p['median']:.2f} m, min {p['min']:.2f}, max {p['max']:.2f}"),
+            ("failures", ", ".join(f"{k} {v}" for k, v in f.items()))]
+    w = max(len(k) for k, _ in rows)
+    return "\n".join(f"{k:<{w}}  {v}" for k, v in rows)
+
+
+def write_json(res: dict, path) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(res, indent=1) + "\n")
+    return path
+
+
+class ResultFileError(ValueError):
+    pass
+
+
+def load_results(paths) -> list[dict]:
+    out = []
+    for p in paths:
+        p = Path(p)
+        try:
+            d = json.loads(p.read_text())
+            for k in ("terrain", "policy_kind", "success_rate", "n", "episodes"):
+                d[k]
+        except FileNotFoundError:
+            raise ResultFileError(f"no result file {p}") from None
+        except (ValueError, KeyError, TypeError) as exc:
+            raise ResultFileError(f"{p}: not a ./nermo eval JSON result ({type(exc).__name__}: {exc})") from None
+        d["_file"] = str(p)
+        out.append(d)
+    if not out:
+        raise ResultFileError("no result files given")
+    return out
+
+
+def _by_terrain(results):
+    terrains, table = [], {}
+    for r in results:
+        if r["terrain"] not in table:
+            terrains.append(r["terrain"])
+            table[r["terrain"]] = {}
+        table[r["terrain"]]["baseline" if r["policy_kind"] == "open-loop" else "learned"] = r
+    return terrains, table
+
+
+def plot_fig8(results, out) -> Path:
+    """Paper Fig. 8: (a) success rate per terrain, (b) time cost of the successes as boxes (red medians)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    terrains, table = _by_terrain(results)
+    x = np.arange(len(terrains))
+    fig, ax = plt.subplots(2, 1, figsize=(max(6, 1.6 * len(terrains) + 2), 8))
+    kinds = [("learned", "C0", -0.2), ("baseline", "0.6", 0.2)]
+    for kind, color, dx in kinds:
+        rates = [table[t][kind]["success_rate"] * 100 if kind in table[t] else np.nan for t in terrains]
+        if all(np.isnan(rates)):
+            continue
+        bars = ax[0].bar(x + dx, rates, width=0.38, color=color,
+                         label="learned (PPO)" if kind == "learned" else "open-loop trot (baseline)")
+        for b, v in zip(bars, rates):
+            if np.isfinite(v):
+                ax[0].text(b.get_x() + b.get_width() / 2, v + 1, f"{v:.0f}", ha="center", fontsize=8)
+        data = [[e["time_s"] for e in table[t][kind]["episodes"] if e["success"]] if kind in table[t] else []
+                for t in terrains]
+        pos = [xi + dx for xi, d in zip(x, data) if d]
+        if pos:
+            ax[1].boxplot([d for d in data if d], positions=pos, widths=0.34, patch_artist=True,
+                          boxprops=dict(facecolor=color, alpha=0.5), medianprops=dict(color="red", lw=2))
+    ax[0].set_ylabel("success rate [%]"); ax[0].set_ylim(0, 110); ax[0].legend(fontsize=8)
+    ax[0].set_title("(a) success rate (n = " + ", ".join(sorted({str(r['n']) for r in results})) + " episodes)")
+    ax[1].set_ylabel("time cost of successes [s, simulated]")
+    ax[1].set_title("(b) time cost (red line = median)")
+    for a in ax:
+        a.set_xticks(x)
+        a.set_xticklabels(terrains, rotation=15, fontsize=8)
+        a.set_xlim(-0.6, len(terrains) - 0.4)
+    fig.tight_layout()
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=100)
+    plt.close(fig)
+    return out
+
+
+def _cell(r):
+    if r is None:
+        return "-", "-"
+    t = r["time_cost_s"]
+    return (f"{r['success_rate'] * 100:.0f} % ({r['successes']}/{r['n']})",
+            "-" if not t["n"] else f"{t['median']:.1f} ({t['q1']:.1f}-{t['q3']:.1f})")
+
+
+def markdown_table(results, command: str | None = None) -> str:
+    terrains, table = _by_terrain(results)
+    lines = ["# Results: the paper's evaluation protocol (Section V-C)", "",
+             "Success = at least 3 m forward (spiral: the top platform) within 60 strides, no fall, "
+             "|lateral offset| <= 0.3 m; uniform start in a 0.5 m x 0.2 m zone; deterministic actions. "
+             "Time = simulated seconds of the successful episodes, median (quartiles).", "",
+             "| terrain | policy | success rate | median time [s] | baseline success rate | baseline median time [s] | failures (fell/deviated/timeout) |",
+             "| --- | --- | --- | --- | --- | --- | --- |"]
+    for t in terrains:
+        L, B = table[t].get("learned"), table[t].get("baseline")
+        ls, lt = _cell(L)
+        bs, bt = _cell(B)
+        src = L or B
+        f = src["failures"]
+        lines.append(f"| `{t}` | {L['policy'] if L else '-'} | {ls} | {lt} | {bs} | {bt} | "
+                     f"{f.get('fell', 0)}/{f.get('deviated', 0)}/{f.get('timeout', 0)} |")
+    lines += ["", "Failures are those of the learned policy (of the baseline where there is none).",
+              "Files: " + ", ".join(f"`{r['_file']}`" for r in results if "_file" in r)]
+    if command:
+        lines += ["", f"Regenerate: `{command}`"]
+    return "\n".join(lines) + "\n"

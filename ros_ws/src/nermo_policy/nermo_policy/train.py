@@ -1,0 +1,273 @@
+"""PPO training on NermoTerrain-v0 (SB3), in the CleanRL / RL Zoo spirit: one short function,
+hyper-parameters in YAML per terrain family (config/ppo/{flat,ramp,stairs,spiral}.yaml),
+every run reproducible from the config.yaml it writes.
+
+Resolution order of a run's config: the terrain family's YAML < --config FILE < explicit
+CLI flags. The resolved config (all hyper-parameters, terrain, seed, envs, steps, git
+commit, the exact command line) goes to OUT/config.yaml before training starts, so
+`./nermo train --config OUT/config.yaml --out OUT2` repeats the run.
+
+Run directory (policy_io knows the file names):
+    config.yaml            the resolved config
+    model.zip              SB3 PPO (pickle inside: trusted paths only, see policy_io)
+    vecnormalize.pkl       VecNormalize statistics (SB3 format, for resuming / SB3 tools)
+    policy.npz             weights-only export (actor MLP + obs mean/var/clip): no pickle
+    monitor/env<i>.monitor.csv   one row per episode: r, l, t, success, progress, fell, off_line
+    logs/progress.csv, logs/events.out.tfevents.*   SB3 logger (csv + TensorBoard)
+    checkpoints/model_<N>_steps.zip + model_vecnormalize_<N>_steps.pkl
+"""
+from __future__ import annotations
+
+import copy
+import datetime as _dt
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from nermo_policy.paths import config_dir
+
+FAMILIES = ("flat", "ramp", "stairs", "spiral")
+EPISODE_KEYS = ("success", "progress", "fell", "off_line", "episode_time")
+
+# key -> type (or a nested schema); None in a tuple = may be null
+SCHEMA = {
+    "terrain": str,
+    "seed": int,
+    "n_envs": int,
+    "total_timesteps": int,
+    "checkpoint_every": int,
+    "max_strides": (int, None),
+    "normalize": {"obs": bool, "reward": bool, "clip_obs": float, "clip_reward": float},
+    "ppo": {"learning_rate": float, "n_steps": int, "batch_size": int, "n_epochs": int, "gamma": float,
+            "gae_lambda": float, "clip_range": float, "ent_coef": float, "vf_coef": float,
+            "max_grad_norm": float, "target_kl": (float, None)},
+    "policy": {"net_arch": list, "activation": str, "log_std_init": float, "ortho_init": bool},
+    "meta": dict,            # written by train (git commit, command line, ...); ignored on input
+}
+POSITIVE = {"n_envs", "total_timesteps", "checkpoint_every", "ppo.n_steps", "ppo.batch_size", "ppo.n_epochs",
+            "ppo.learning_rate", "normalize.clip_obs", "normalize.clip_reward", "max_strides"}
+UNIT = {"ppo.gamma", "ppo.gae_lambda"}
+ACTIVATIONS = ("tanh", "relu")
+
+
+class ConfigError(ValueError):
+    """A training config with an unknown, mistyped or out-of-range key (one line)."""
+
+
+def _type_ok(value, kind) -> bool:
+    kinds = kind if isinstance(kind, tuple) else (kind,)
+    for k in kinds:
+        if k is None and value is None:
+            return True
+        if k is float and isinstance(value, (int, float)) and not isinstance(value, bool):
+            return True
+        if k is int and isinstance(value, int) and not isinstance(value, bool):
+            return True
+        if k in (str, bool, list, dict) and isinstance(value, k):
+            return True
+    return False
+
+
+def _kind_name(kind) -> str:
+    kinds = kind if isinstance(kind, tuple) else (kind,)
+    return " or ".join("null" if k is None else k.__name__ for k in kinds)
+
+
+def validate(cfg: dict, source: str = "config", schema: dict = SCHEMA, prefix: str = "") -> None:
+    if not isinstance(cfg, dict):
+        raise ConfigError(f"{source}: {prefix.rstrip('.') or 'top level'} must be a mapping, got {type(cfg).__name__}")
+    for key, value in cfg.items():
+        name = prefix + str(key)
+        if key not in schema:
+            raise ConfigError(f"{source}: unknown key '{name}'; allowed{' in ' + prefix.rstrip('.') if prefix else ''}: "
+                              + ", ".join(schema))
+        kind = schema[key]
+        if isinstance(kind, dict):
+            validate(value, source, kind, name + ".")
+            continue
+        if not _type_ok(value, kind):
+            raise ConfigError(f"{source}: '{name}' must be {_kind_name(kind)}, got {value!r}")
+        if name in POSITIVE and value is not None and not value > 0:
+            raise ConfigError(f"{source}: '{name}' must be > 0, got {value!r}")
+        if name in UNIT and not 0 < value <= 1:
+            raise ConfigError(f"{source}: '{name}' must be in (0, 1], got {value!r}")
+        if name == "policy.activation" and value not in ACTIVATIONS:
+            raise ConfigError(f"{source}: 'policy.activation' must be one of {', '.join(ACTIVATIONS)}, got {value!r}")
+        if name == "policy.net_arch" and not all(isinstance(v, int) and v > 0 for v in value):
+            raise ConfigError(f"{source}: 'policy.net_arch' must be a list of positive ints, got {value!r}")
+
+
+def read_yaml(path) -> dict:
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"no config file {path}")
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from None
+    data = data or {}
+    validate(data, str(path))
+    return data
+
+
+def family_file(family: str) -> Path:
+    return config_dir() / "ppo" / f"{family}.yaml"
+
+
+def _merge(base: dict, over: dict) -> dict:
+    out = copy.deepcopy(base)
+    for k, v in over.items():
+        if isinstance(v, dict) and isinstance(out.get(k), dict) and k != "meta":
+            out[k] = _merge(out[k], v)
+        else:
+            out[k] = copy.deepcopy(v)
+    return out
+
+
+def terrain_family(spec: str) -> str:
+    from nermo_sim.terrain import parse_terrain
+    return parse_terrain(spec).name                 # TerrainSpecError on a bad spec
+
+
+def resolve(terrain: str | None = None, config: str | None = None, **overrides) -> dict:
+    """Family defaults < config file < overrides (None = not given). Validated; every key present."""
+    user = read_yaml(config) if config else {}
+    spec = terrain if terrain is not None else user.get("terrain")
+    if spec is None:
+        raise ConfigError("no terrain: give --terrain SPEC (or a --config with a 'terrain' key)")
+    family = terrain_family(spec)
+    cfg = read_yaml(family_file(family))
+    cfg = _merge(cfg, {k: v for k, v in user.items() if k != "meta"})
+    cfg["terrain"] = spec
+    for k, v in overrides.items():
+        if v is not None:
+            cfg[k] = v
+    validate(cfg, "resolved config")
+    missing = [k for k in SCHEMA if k not in cfg and k != "meta"]
+    missing += [f"{k}.{s}" for k, sub in SCHEMA.items() if isinstance(sub, dict) and isinstance(cfg.get(k), dict)
+                for s in sub if s not in cfg[k]]
+    if missing:
+        raise ConfigError(f"config lacks key(s) {', '.join(missing)} (see {family_file(family)})")
+    cfg["meta"] = {"family": family, "family_file": str(family_file(family)), "config_file": config}
+    return cfg
+
+
+def git_commit() -> str:
+    root = Path(__file__).resolve().parent
+    try:
+        sha = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True, timeout=5).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=root, capture_output=True,
+                               text=True, timeout=5).stdout.strip()
+        return (sha or "unknown") + ("-dirty" if dirty else "")
+    except Exception:
+        return "unknown"
+
+
+# ---------------------------------------------------------------------------- envs
+def make_env(terrain: str, seed: int, max_strides, monitor_file: str | None):
+    """A picklable thunk for SubprocVecEnv: one env, one torch thread, Monitor CSV."""
+    def thunk():
+        import gymnasium as gym
+        import torch
+        from stable_baselines3.common.monitor import Monitor
+        import nermo_policy  # noqa: F401  (registers the env)
+        torch.set_num_threads(1)
+        env = gym.make("NermoTerrain-v0", terrain=terrain, seed=seed, max_strides=max_strides)
+        env = _EpisodeKeys(env)
+        env = Monitor(env, filename=monitor_file, info_keywords=EPISODE_KEYS)
+        env.reset(seed=seed)
+        env.action_space.seed(seed)
+        return env
+    return thunk
+
+
+def _episode_keys_wrapper():
+    import gymnasium as gym
+
+    class EpisodeKeys(gym.Wrapper):
+        """Make the episode monitor's keys present on every last step (a diverged step lacks some)."""
+        def step(self, action):
+            obs, r, term, trunc, info = self.env.step(action)
+            if term or trunc:
+                for k in EPISODE_KEYS:
+                    info.setdefault(k, float("nan") if k in ("progress", "episode_time") else False)
+            return obs, r, term, trunc, info
+    return EpisodeKeys
+
+
+def _EpisodeKeys(env):
+    return _episode_keys_wrapper()(env)
+
+
+def build_vec_env(cfg: dict, out: Path | None):
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecNormalize
+    n = cfg["n_envs"]
+    mon = None if out is None else out / "monitor"
+    if mon is not None:
+        mon.mkdir(parents=True, exist_ok=True)
+    fns = [make_env(cfg["terrain"], cfg["seed"] + i, cfg["max_strides"], None if mon is None else str(mon / f"env{i}"))
+           for i in range(n)]
+    venv = SubprocVecEnv(fns) if n > 1 else DummyVecEnv(fns)
+    venv.seed(cfg["seed"])
+    norm = cfg["normalize"]
+    return VecNormalize(venv, norm_obs=norm["obs"], norm_reward=norm["reward"], clip_obs=norm["clip_obs"],
+                        clip_reward=norm["clip_reward"], gamma=cfg["ppo"]["gamma"])
+
+
+def build_model(cfg: dict, venv, tensorboard: bool = True):
+    import torch
+    from stable_baselines3 import PPO
+    pol = cfg["policy"]
+    policy_kwargs = {"net_arch": dict(pi=list(pol["net_arch"]), vf=list(pol["net_arch"])),
+                     "activation_fn": {"tanh": torch.nn.Tanh, "relu": torch.nn.ReLU}[pol["activation"]],
+                     "log_std_init": pol["log_std_init"], "ortho_init": pol["ortho_init"]}
+    return PPO("MlpPolicy", venv, seed=cfg["seed"], device="cpu", verbose=0, policy_kwargs=policy_kwargs, **cfg["ppo"])
+
+
+def write_config(cfg: dict, out: Path, command: str | None) -> Path:
+    cfg = copy.deepcopy(cfg)
+    cfg["meta"].update({"git_commit": git_commit(), "command": command,
+                        "created": _dt.datetime.now().astimezone().isoformat(timespec="seconds"),
+                        "reproduce": f"./nermo train --config {out / 'config.yaml'} --out NEW_DIR"})
+    import gymnasium, stable_baselines3, torch
+    cfg["meta"]["versions"] = {"stable_baselines3": stable_baselines3.__version__, "torch": str(torch.__version__),
+                               "gymnasium": gymnasium.__version__, "numpy": np.__version__}
+    p = out / "config.yaml"
+    header = ("# nermo train: the resolved config of this run (family defaults < --config < CLI flags).\n"
+              "# Reproduce: ./nermo train --config THIS_FILE --out NEW_DIR   ('meta' is recorded, not read)\n")
+    p.write_text(header + yaml.safe_dump(cfg, sort_keys=False))
+    return p
+
+
+def train(cfg: dict, out, *, command: str | None = None, progress_bar: bool = True) -> Path:
+    """Train PPO with a resolved config into the run directory `out`; returns it."""
+    import torch
+    from stable_baselines3.common.callbacks import CheckpointCallback
+    from stable_baselines3.common.logger import configure
+    from nermo_policy import policy_io
+    torch.set_num_threads(1)
+    out = Path(out)
+    if (out / policy_io.MODEL_FILE).exists() or (out / "config.yaml").exists():
+        raise ConfigError(f"{out} already holds a run; choose another --out")
+    out.mkdir(parents=True, exist_ok=True)
+    write_config(cfg, out, command)
+    venv = build_vec_env(cfg, out)
+    try:
+        model = build_model(cfg, venv)
+        model.set_logger(configure(str(out / "logs"), ["csv", "tensorboard"]))
+        ckpt = CheckpointCallback(save_freq=max(cfg["checkpoint_every"] // cfg["n_envs"], 1),
+                                  save_path=str(out / "checkpoints"), name_prefix="model", save_vecnormalize=True)
+        model.learn(total_timesteps=cfg["total_timesteps"], callback=ckpt, progress_bar=progress_bar)
+        model.save(out / policy_io.MODEL_FILE)
+        venv.save(str(out / policy_io.VECNORM_FILE))
+        norm = None
+        if cfg["normalize"]["obs"]:
+            rms = venv.obs_rms
+            norm = policy_io.ObsNorm(np.asarray(rms.mean, float), np.asarray(rms.var, float),
+                                     float(venv.clip_obs), float(venv.epsilon))
+        policy_io.export_npz(policy_io.Sb3Policy(model, norm, str(out)), out / policy_io.NPZ_FILE)
+    finally:
+        venv.close()
+    return out

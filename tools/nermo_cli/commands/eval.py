@@ -1,0 +1,71 @@
+"""`nermo eval --policy PATH --terrain SPEC [--episodes N] [--seed S] [--json OUT] [--plot PNG]`: the paper's
+evaluation protocol (nermo_policy.evaluate); `--policy open-loop` is the baseline.
+`nermo eval --summary A.json B.json ... [--plot PNG] [--markdown MD]`: the results table and Fig. 8."""
+from __future__ import annotations
+
+import argparse
+import shlex
+import sys
+
+from nermo_cli import CliError
+
+HELP = "evaluate a policy by the paper's protocol (success rate, time cost), or --summary JSON files into a table"
+
+
+def register(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--policy", default=None,
+                   help="run directory, SB3 .zip, exported .npz, or 'open-loop' (the baseline). "
+                        ".zip/.pkl are pickles: load only files you trust")
+    p.add_argument("--terrain", default=None, help="terrain spec, e.g. ramp:slope_deg=10")
+    p.add_argument("--episodes", type=int, default=100, help="episodes (default 100)")
+    p.add_argument("--seed", type=int, default=1000, help="episode k uses seed S+k (default 1000, apart from training seeds)")
+    p.add_argument("--json", default=None, help="write the result JSON here")
+    p.add_argument("--plot", default=None, help="write a Fig. 8-style PNG (success rate bars, time-cost boxes)")
+    p.add_argument("--summary", nargs="+", default=None, metavar="JSON", help="gather result JSON files instead")
+    p.add_argument("--markdown", default=None, help="with --summary: write the results table (Markdown) here")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def run(args: argparse.Namespace) -> int:
+    from nermo_policy import evaluate as ev
+    if args.summary:
+        if args.policy or args.terrain:
+            raise CliError("--summary gathers JSON files; it takes no --policy/--terrain")
+        try:
+            results = ev.load_results(args.summary)
+        except ev.ResultFileError as exc:
+            raise CliError(str(exc)) from None
+        md = ev.markdown_table(results, command="./nermo " + shlex.join(sys.argv[1:]))
+        print(md)
+        if args.markdown:
+            from pathlib import Path
+            Path(args.markdown).parent.mkdir(parents=True, exist_ok=True)
+            Path(args.markdown).write_text(md)
+            print(f"wrote {args.markdown}")
+        if args.plot:
+            print(f"wrote {ev.plot_fig8(results, args.plot)}")
+        return 0
+    if args.markdown:
+        raise CliError("--markdown needs --summary JSON ...")
+    if not args.policy or not args.terrain:
+        raise CliError("need --policy PATH|open-loop and --terrain SPEC (or --summary JSON ...)")
+    if args.episodes < 1:
+        raise CliError(f"--episodes must be >= 1, got {args.episodes}")
+    from nermo_sim.terrain import TerrainSpecError, parse_terrain
+    from nermo_policy.policy_io import PolicyFileError, load_policy
+    try:
+        parse_terrain(args.terrain)
+    except TerrainSpecError as exc:
+        raise CliError(str(exc)) from None
+    try:
+        policy = load_policy(args.policy)
+    except PolicyFileError as exc:
+        raise CliError(str(exc)) from None
+    res = ev.evaluate(policy, args.terrain, args.episodes, args.seed, progress=not args.no_progress)
+    res["command"] = "./nermo " + shlex.join(sys.argv[1:])
+    print(ev.format_table(res))
+    if args.json:
+        print(f"wrote {ev.write_json(res, args.json)}")
+    if args.plot:
+        print(f"wrote {ev.plot_fig8([res], args.plot)}")
+    return 0

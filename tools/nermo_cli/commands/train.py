@@ -1,0 +1,52 @@
+"""`nermo train --terrain SPEC [--steps N] [--seed S] [--envs K] [--out DIR] [--config YAML]`: SB3 PPO on
+NermoTerrain-v0 (nermo_policy.train); writes a run directory (docs/training.md)."""
+from __future__ import annotations
+
+import argparse
+import shlex
+import sys
+import time
+from pathlib import Path
+
+from nermo_cli import CliError
+
+HELP = "train a PPO policy on a terrain (SB3; hyper-parameters from config/ppo/FAMILY.yaml)"
+
+
+def register(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--terrain", default=None, help="terrain spec, e.g. flat, ramp:slope_deg=10, stairs:step_height=0.01")
+    p.add_argument("--steps", type=int, default=None, help="total timesteps (strides); default from the config (250000)")
+    p.add_argument("--seed", type=int, default=None, help="seed (default from the config: 0)")
+    p.add_argument("--envs", type=int, default=None, help="parallel envs, SubprocVecEnv (default from the config: 2)")
+    p.add_argument("--out", default=None, help="run directory (default runs/<terrain>_s<seed>_<time>)")
+    p.add_argument("--config", default=None, help="YAML merged over the family defaults (e.g. a run's config.yaml)")
+    p.add_argument("--checkpoint-every", type=int, default=None, help="[timesteps] checkpoint period")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def _slug(spec: str) -> str:
+    return "".join(c if c.isalnum() or c in "._-" else "_" for c in spec)
+
+
+def run(args: argparse.Namespace) -> int:
+    from nermo_sim.terrain import TerrainSpecError
+    from nermo_policy.train import ConfigError, resolve, train
+    try:
+        cfg = resolve(args.terrain, args.config, total_timesteps=args.steps, seed=args.seed, n_envs=args.envs,
+                      checkpoint_every=args.checkpoint_every)
+    except (ConfigError, TerrainSpecError) as exc:
+        raise CliError(str(exc)) from None
+    out = Path(args.out) if args.out else Path("runs") / f"{_slug(cfg['terrain'])}_s{cfg['seed']}_{time.strftime('%Y%m%d-%H%M%S')}"
+    command = "./nermo " + shlex.join(sys.argv[1:])
+    print(f"training PPO on {cfg['terrain']}: {cfg['total_timesteps']} timesteps, {cfg['n_envs']} envs, seed {cfg['seed']} "
+          f"-> {out}")
+    t0 = time.monotonic()
+    try:
+        train(cfg, out, command=command, progress_bar=not args.no_progress)
+    except ConfigError as exc:
+        raise CliError(str(exc)) from None
+    dt = time.monotonic() - t0
+    print(f"done in {dt:.0f} s ({cfg['total_timesteps'] / dt:.0f} timesteps/s); wrote {out}/model.zip, "
+          f"vecnormalize.pkl, policy.npz, config.yaml, monitor/, logs/, checkpoints/")
+    print(f"evaluate: ./nermo eval --policy {out} --terrain {cfg['terrain']} --episodes 100 --json {out}/eval.json")
+    return 0
