@@ -1,89 +1,320 @@
-"""`nermo up --nodes sim --terrain SPEC --duration S [--record BAG.mcap]`: run nodes, optionally record.
+"""`nermo up`: start the stack, one process per node, run one evaluation episode, stop cleanly.
 
-This is the simulator subset of `up` (the full stack comes with the stack issue): it
-starts sim_node as its own process (`nermo run nermo_sim sim_node`), runs it for the
-given simulated seconds and, with --record, records every topic into a rosbag2 mcap bag
-(tools/nermo_cli/bag_recorder.py). With --record the sim node waits until the recorder
-has subscribed to its topics, so the bag starts at simulated time 0.
+    ./nermo up [--terrain SPEC] [--policy PATH] [--duration S] [--record BAG] [--nodes LIST]
+               [--real-time-factor X] [--seed S] [--via-bridge]
+
+Every node is started exactly as `./nermo run PKG EXE --ros-args ...` (the `ros2 run`
+equivalent) in its own process group, with use_sim_time on every node that consumes the
+clock. The consumers (perception, policy, decoder) start first; the clock source
+(sim_node, or robot_emulator + serial_bridge with --via-bridge) starts once they are in
+the ROS graph, so the episode starts at simulated time 0 with everything listening.
+An episode monitor (tools/nermo_cli/episode.py) watches /odom/ground_truth and
+/gait/stride and applies the evaluation protocol; the stack is stopped (SIGINT to each
+process group, SIGTERM/SIGKILL after timeouts) when the episode ends, after --duration
+simulated seconds, on Ctrl-C, or when a node dies (then the exit code is 1 and the node is
+named with the last lines of its log). Logs: out/logs/<node>.log (or --log-dir).
 """
 from __future__ import annotations
 
 import argparse
+import json
+import math
 import os
-import signal
-import subprocess
-import sys
 import time
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from nermo_cli import CliError
 
-HELP = "start nodes (here: --nodes sim) for a simulated duration, optionally recording every topic to an mcap bag"
-SUPPORTED_NODES = ("sim",)
+HELP = "start the stack (sim, perception, policy, decoder; or --via-bridge), run one evaluation episode, print a summary"
+NODE_NAMES = ("sim", "perception", "policy", "decoder")
+DEFAULT_NODES = "sim,perception,policy,decoder"
+ROOT = Path(__file__).resolve().parents[3]
+# the ROS node names the consumers register under (to wait for them in the graph)
+GRAPH_NAMES = {"perception": "perception_node", "policy": "policy_node", "decoder": "decoder_node"}
 
 
 def register(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--nodes", default="sim", help="comma-separated node set; supported now: " + ", ".join(SUPPORTED_NODES))
-    p.add_argument("--terrain", default="flat", help="terrain spec, e.g. flat, ramp:slope_deg=8, stairs:step_height=0.01, spiral")
-    p.add_argument("--duration", type=float, default=10.0, help="simulated seconds to run (default 10)")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--real-time-factor", type=float, default=1.0, help="1 = real time, 0 = as fast as possible")
-    p.add_argument("--start-mode", default="center", choices=("center", "random", "fixed"))
-    p.add_argument("--record", metavar="BAG.mcap", help="record every topic to this rosbag2 (mcap) bag")
+    p.add_argument("--terrain", default="flat", help="terrain spec, e.g. flat, ramp:slope_deg=10, stairs:step_height=0.01, spiral")
+    p.add_argument("--policy", metavar="PATH",
+                   help="trained policy (run dir, .zip or .npz) for policy_node; without it (or with 'open-loop') "
+                        "the decoder walks the open-loop trot (baseline) and no policy node runs")
+    p.add_argument("--nodes", default=DEFAULT_NODES, help=f"comma-separated subset of {', '.join(NODE_NAMES)} (default: all)")
+    p.add_argument("--duration", type=float, default=0.0,
+                   help="stop after this many simulated seconds (0: when the episode ends; needed with --nodes sim)")
+    p.add_argument("--seed", type=int, default=0, help="simulation seed (IMU noise, bias)")
+    p.add_argument("--real-time-factor", type=float, default=1.0,
+                   help="1 = real time, 2 = twice as fast, 0 = as fast as possible (via the bridge: lockstep)")
+    p.add_argument("--start-mode", default="center", choices=("center", "random", "fixed"), help="sim_node start pose")
+    p.add_argument("--record", metavar="BAG", help="record every topic to this rosbag2 mcap bag (BAG or BAG.mcap)")
+    p.add_argument("--via-bridge", action="store_true",
+                   help="replace sim_node by robot_emulator + serial_bridge (the real robot's path through a pty)")
+    p.add_argument("--corrupt-rate", type=float, default=0.0, help="with --via-bridge: fraction of robot frames with a bad CRC")
+    p.add_argument("--max-strides", type=int, default=0, help="end the episode after this many strides (0: the task file's)")
+    p.add_argument("--log-dir", default=str(ROOT / "out" / "logs"), help="per-node logs (default out/logs)")
+    p.add_argument("--summary-json", metavar="FILE", help="also write the summary as JSON")
+    p.add_argument("--timeout", type=float, default=600.0, help="wall-clock limit in seconds (default 600)")
 
 
-def run(args: argparse.Namespace) -> int:
-    nodes = [n.strip() for n in args.nodes.split(",") if n.strip()]
-    bad = [n for n in nodes if n not in SUPPORTED_NODES]
+@dataclass
+class StackResult:
+    rc: int
+    outcome: object = None             # episode.Outcome
+    wall_s: float = 0.0
+    setup_s: float = 0.0
+    features: list = field(default_factory=list)
+    trajectory: list = field(default_factory=list)
+    strides: list = field(default_factory=list)
+    timing: dict = field(default_factory=dict)
+    bag: "Path | None" = None
+    bag_counts: dict = field(default_factory=dict)
+    policy: str = "open-loop"
+    stopped_by: str = ""
+    error: str = ""
+
+
+def parse_nodes(text: str) -> list[str]:
+    nodes = [n.strip() for n in text.split(",") if n.strip()]
+    bad = [n for n in nodes if n not in NODE_NAMES]
     if bad or not nodes:
-        raise CliError(f"unsupported --nodes {','.join(bad) or args.nodes!r}; supported now: {', '.join(SUPPORTED_NODES)}")
+        raise CliError(f"unknown --nodes entry {','.join(bad) or text!r}; choose from {', '.join(NODE_NAMES)}")
+    return nodes
+
+
+def resolve_policy(path: "str | None") -> "str | None":
+    """None for the open-loop baseline, else the absolute path (only paths the user names are loaded)."""
+    if path is None or path == "open-loop":
+        return None
+    p = Path(path).expanduser()
+    if not p.exists():
+        raise CliError(f"--policy {path}: no such file or directory (a run dir, .zip or .npz; or 'open-loop')")
+    return str(p.resolve())
+
+
+def build_specs(args, nodes: list[str], policy: "str | None", link: str) -> tuple[list, list]:
+    """(consumers, clock sources) as NodeSpecs, in start order."""
+    from nermo_cli.launcher import NodeSpec
+    consumers = []
+    if "perception" in nodes:
+        consumers.append(NodeSpec("perception", "nermo_perception", "perception_node", {"use_sim_time": True}))
+    if "policy" in nodes and policy is not None:
+        consumers.append(NodeSpec("policy", "nermo_policy", "policy_node",
+                                  {"use_sim_time": True, "policy": policy, "deterministic": True}))
+    if "decoder" in nodes:
+        mode = "stand" if policy is not None and "policy" in nodes else "open_loop"
+        consumers.append(NodeSpec("decoder", "nermo_policy", "decoder_node", {"use_sim_time": True, "start_mode": mode}))
+    sources = []
+    if "sim" in nodes:
+        if args.via_bridge:
+            emu = ["--link", link, "--terrain", args.terrain, "--seed", args.seed, "--ground-truth"]
+            emu += ["--lockstep"] if args.real_time_factor == 0 else ["--real-time-factor", args.real_time_factor]
+            if args.corrupt_rate:
+                emu += ["--corrupt-rate", args.corrupt_rate, "--fault-seed", args.seed]
+            sources.append(NodeSpec("emulator", "nermo_sim", "robot_emulator", args=emu, ros=False))
+            sources.append(NodeSpec("bridge", "nermo_sim", "serial_bridge", {"port": link, "publish_clock": True}))
+        else:
+            only_sim = nodes == ["sim"]
+            sources.append(NodeSpec("sim", "nermo_sim", "sim_node", {
+                "terrain": args.terrain, "seed": args.seed, "real_time_factor": float(args.real_time_factor),
+                "start_mode": args.start_mode, "duration": float(args.duration),
+                "wait_for_subscribers": bool(args.record) or not only_sim}))
+    return consumers, sources
+
+
+def _wait_in_graph(monitor, stack, names: list[str], timeout: float) -> None:
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        dead = stack.poll()
+        if dead:
+            raise _NodeDied(*dead[0])
+        have = set(monitor.node_names())
+        if all(n in have for n in names):
+            return
+        time.sleep(0.1)
+    raise CliError(f"nodes {', '.join(n for n in names if n not in set(monitor.node_names()))} did not appear in the "
+                   f"ROS graph within {timeout:.0f} s; see their logs in {stack.log_dir}")
+
+
+class _NodeDied(Exception):
+    pass
+
+
+def run_stack(args, quiet: bool = False) -> StackResult:
+    """Everything `up` does, returning the result instead of printing only (used by `demo` and tests)."""
+    say = (lambda *a: None) if quiet else (lambda *a: print(*a, flush=True))
+    nodes = parse_nodes(args.nodes)
     from nermo_sim.terrain import TerrainSpecError, parse_terrain
     try:
-        spec = parse_terrain(args.terrain)
+        args.terrain = str(parse_terrain(args.terrain))
     except TerrainSpecError as exc:
         raise CliError(str(exc)) from None
-    if not args.duration > 0:
-        raise CliError(f"--duration must be > 0 simulated seconds, got {args.duration}")
-    if args.real_time_factor < 0:
+    if not (args.duration >= 0 and math.isfinite(args.duration)):
+        raise CliError(f"--duration must be >= 0 simulated seconds, got {args.duration}")
+    if not (args.real_time_factor >= 0 and math.isfinite(args.real_time_factor)):
         raise CliError(f"--real-time-factor must be >= 0 (0 = as fast as possible), got {args.real_time_factor}")
+    if not 0 <= args.corrupt_rate <= 1:
+        raise CliError(f"--corrupt-rate must be within [0, 1], got {args.corrupt_rate}")
+    if args.corrupt_rate and not args.via_bridge:
+        raise CliError("--corrupt-rate needs --via-bridge (faults are injected by the robot emulator)")
+    policy = resolve_policy(args.policy)
+    if "policy" in nodes and policy is None and args.policy not in (None, "open-loop"):
+        raise CliError("--policy is required for the policy node")
+    watching = "sim" in nodes and "decoder" in nodes
+    if not watching and not args.duration:
+        raise CliError("without both sim and decoder there is no episode to end: give --duration S (simulated seconds)")
+    if nodes == ["sim"] and args.via_bridge:
+        raise CliError("--via-bridge replaces sim_node inside the stack; run it with the decoder (default --nodes)")
 
+    from nermo_cli.launcher import Launcher
+    result = StackResult(rc=0, policy=policy or "open-loop")
+    link = f"/tmp/nermo_robot_{os.getpid()}"
+    consumers, sources = build_specs(args, nodes, policy, link)
+
+    import rclpy
+    from nermo_cli.episode import EpisodeJudge, EpisodeMonitor, timing_check
+    context = rclpy.Context()
+    rclpy.init(context=context)
     recorder = None
-    context = None
     if args.record:
         from nermo_cli.bag_recorder import BagRecorder, bag_dir_for
         if bag_dir_for(args.record).exists():
-            raise CliError(f"bag {bag_dir_for(args.record)} already exists; choose another name or remove it")
-        import rclpy
-        context = rclpy.Context()
-        rclpy.init(context=context)
-        recorder = BagRecorder(args.record).start(context)
-
-    root = Path(__file__).resolve().parents[3]
-    cmd = [str(root / "nermo"), "run", "nermo_sim", "sim_node", "--ros-args",
-           "-p", f"terrain:={spec}", "-p", f"seed:={args.seed}", "-p", f"duration:={float(args.duration)}",
-           "-p", f"real_time_factor:={float(args.real_time_factor)}", "-p", f"start_mode:={args.start_mode}",
-           "-p", f"wait_for_subscribers:={'true' if recorder else 'false'}"]
-    print(f"nermo up: sim on {spec} for {args.duration:g} s simulated" + (f", recording to {bag_dir_for(args.record)}" if recorder else ""),
-          flush=True)
-    proc = subprocess.Popen(cmd, env=os.environ.copy())
-    rc = 0
-    try:
-        rc = proc.wait()
-    except KeyboardInterrupt:
-        proc.send_signal(signal.SIGINT)
-        rc = proc.wait(timeout=10)
-    finally:
-        if proc.poll() is None:
-            proc.terminate()
-            proc.wait(timeout=10)
-        if recorder is not None:
-            time.sleep(0.5)                 # the last messages in flight
-            counts = recorder.stop()
             context.try_shutdown()
-            total = sum(counts.values())
-            print(f"nermo up: recorded {total} messages on {len(counts)} topics to {recorder.dir}")
-            for topic, n in sorted(counts.items()):
-                print(f"  {topic:28s} {n}")
-    if rc != 0:
-        print(f"nermo up: sim_node exited with {rc}", file=sys.stderr)
-    return rc
+            raise CliError(f"bag {bag_dir_for(args.record)} already exists; choose another name or remove it")
+        recorder = BagRecorder(args.record).start(context)
+        result.bag = recorder.dir
+    judge = None
+    if watching:
+        judge = EpisodeJudge(args.terrain, first_stride=1 if policy is not None and "policy" in nodes else 0,
+                             max_strides=args.max_strides or None)
+    monitor = EpisodeMonitor(judge, context=context) if (watching or nodes != ["sim"]) else None
+
+    stack = Launcher(args.log_dir)
+    what = ", ".join(s.name for s in consumers + sources)
+    say(f"nermo up: {what} on {args.terrain}, seed {args.seed}, real_time_factor {args.real_time_factor:g}"
+        + (" (lockstep)" if args.via_bridge and args.real_time_factor == 0 else "")
+        + f"; policy: {policy or 'none - open-loop baseline (decoder start_mode open_loop)'}"
+        + (f"; recording to {recorder.dir}" if recorder else ""))
+    wall0 = time.monotonic()
+    walk_wall0 = None
+    try:
+        for spec in consumers:
+            stack.start(spec)
+        if consumers:
+            _wait_in_graph(monitor, stack, [GRAPH_NAMES[s.name] for s in consumers], timeout=90)
+        for spec in sources:
+            stack.start(spec)
+            if spec.name == "emulator":
+                end = time.monotonic() + 60
+                while not os.path.islink(link):
+                    if stack.poll():
+                        raise _NodeDied(*stack.poll()[0])
+                    if time.monotonic() > end:
+                        raise CliError(f"robot_emulator did not create {link} within 60 s; see {stack.log_dir}/emulator.log")
+                    time.sleep(0.05)
+        last_progress = (time.monotonic(), 0)
+        while True:
+            dead = stack.poll()
+            if dead:
+                r, rc = dead[0]
+                if r.spec.name == "sim" and rc == 0 and args.duration:
+                    result.stopped_by = "duration"
+                    break
+                raise _NodeDied(r, rc)
+            if judge is not None and judge.done:
+                result.stopped_by = "episode"
+                break
+            if args.duration and judge is not None and args.via_bridge and judge.last_time >= args.duration:
+                result.stopped_by = "duration"
+                break
+            if monitor is not None:
+                n = monitor.odom_count + len(monitor.strides)
+                if n != last_progress[1]:
+                    last_progress = (time.monotonic(), n)
+                    if walk_wall0 is None and monitor.odom_count:
+                        walk_wall0 = time.monotonic()      # the clock runs: set-up is over
+                elif watching and time.monotonic() - last_progress[0] > 60:
+                    raise CliError(f"no {'/odom/ground_truth or /gait/stride'} message for 60 s; is the stack stuck? "
+                                   f"logs in {stack.log_dir}")
+            if time.monotonic() - wall0 > args.timeout:
+                result.stopped_by = "timeout"
+                result.rc = 1
+                result.error = f"wall-clock limit of {args.timeout:g} s reached"
+                break
+            time.sleep(0.05)
+    except KeyboardInterrupt:
+        result.stopped_by = "ctrl-c"
+        result.rc = 130
+    except _NodeDied as exc:
+        r, rc = exc.args
+        result.rc = 1
+        result.error = stack.describe_death(r, rc)
+        result.stopped_by = f"{r.spec.name} died"
+    finally:
+        codes = stack.stop()
+        if recorder is not None:
+            time.sleep(0.3)
+            result.bag_counts = recorder.stop()
+        if monitor is not None:
+            monitor.close()
+        context.try_shutdown()
+        if os.path.islink(link):
+            os.unlink(link)
+    result.wall_s = time.monotonic() - (walk_wall0 or wall0)
+    result.setup_s = (walk_wall0 or wall0) - wall0
+    if monitor is not None:
+        result.features = list(monitor.features)
+        result.trajectory = list(monitor.trajectory)
+        result.strides = list(monitor.strides)
+        result.timing = timing_check(monitor.strides, monitor.features, monitor.command_ticks)
+    if judge is not None:
+        if not judge.done:
+            judge.outcome.reason = result.stopped_by or "stopped"
+        result.outcome = judge.outcome
+    result.exit_codes = codes
+    return result
+
+
+def summary_lines(result: StackResult, terrain: str) -> list[str]:
+    o = result.outcome
+    lines = []
+    if o is not None:
+        lines.append(f"terrain      {terrain}")
+        lines.append(f"policy       {result.policy}")
+        lines.append(f"strides      {o.strides}")
+        lines.append(f"distance     {o.progress:.3f} m along the track (lateral offset {o.lateral:+.3f} m)")
+        lines.append(f"success      {'yes' if o.success else 'no'} (episode ended by: {o.reason})")
+        lines.append(f"time cost    {o.sim_time:.2f} s simulated, {result.wall_s:.1f} s wall from the first sim step "
+                     f"({result.setup_s:.1f} s set-up before it)")
+    t = result.timing
+    if t:
+        lines.append(f"timing       decoder ticks per 10 ms of sim time {t['decoder_tick_ratio']:.3f}; stride period error "
+                     f"max {t['stride_period_error_max_s'] * 1e3:.1f} ms; IMU samples per window off by at most "
+                     f"{t['window_sample_error_max']}; invalid windows {t['invalid_windows']}/{t['windows']}")
+    if result.bag is not None:
+        total = sum(result.bag_counts.values())
+        lines.append(f"bag          {result.bag} ({total} messages on {len(result.bag_counts)} topics)")
+    return lines
+
+
+def run(args: argparse.Namespace) -> int:
+    result = run_stack(args)
+    if result.error:
+        print(f"nermo up: error: {result.error}", flush=True)
+    print("nermo up: summary")
+    for line in summary_lines(result, args.terrain):
+        print("  " + line)
+    if result.outcome is None and result.bag is not None:
+        for topic, n in sorted(result.bag_counts.items()):
+            print(f"  {topic:28s} {n}")
+    if args.summary_json:
+        write_summary_json(args.summary_json, result, args.terrain)
+    return result.rc
+
+
+def write_summary_json(path, result: StackResult, terrain: str) -> None:
+    d = {"rc": result.rc, "terrain": terrain, "policy": result.policy, "wall_s": result.wall_s,
+         "stopped_by": result.stopped_by, "error": result.error, "timing": result.timing,
+         "bag": str(result.bag) if result.bag else None, "bag_counts": result.bag_counts,
+         "outcome": result.outcome.as_dict() if result.outcome is not None else None}
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    Path(path).write_text(json.dumps(d, indent=2, default=float))

@@ -1,0 +1,279 @@
+"""The evaluation protocol applied to a running stack: when does the episode end, and how did it go.
+
+`EpisodeJudge` (no rclpy) takes ground-truth odometry samples and the decoder's stride
+boundaries and applies the protocol of the Gymnasium env (nermo_policy.env, paper
+Section V-C) with the same building blocks: the terrain's `progress`, `lateral_offset`,
+`heading_at` and `on_goal` (nermo_sim.terrain.Terrain), the task file's constants and
+its fall test (`RewardTask.fell` on `StrideSignals`): per stride, success (progress >= the
+task's success_progress, or on the goal platform), fall (|roll rate| > omega_f or tipped
+over), off the line (|lateral offset| > max), or max_strides strides.
+
+`EpisodeMonitor` is the ROS shell: it subscribes nermo_topics.ODOM_GROUND_TRUTH,
+STRIDE, ENV_FEATURES and SERVO_COMMANDS (counts, for the timing check) and feeds the judge.
+"""
+from __future__ import annotations
+
+import math
+import threading
+import time
+from collections import deque
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+def _wrap(a: float) -> float:
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def rpy_of(q_wxyz) -> tuple[float, float, float]:
+    w, x, y, z = q_wxyz
+    roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
+    yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    return roll, pitch, yaw
+
+
+@dataclass
+class Pose:
+    t: float
+    position: np.ndarray
+    quat: tuple
+    roll_rate: float                # body x angular velocity [rad/s]
+
+
+@dataclass
+class StrideRecord:
+    index: int
+    t_end: float
+    progress: float
+    lateral: float
+    position: tuple
+    fell: bool
+    max_roll_rate: float
+    tilt: float
+
+
+@dataclass
+class Outcome:
+    terrain: str
+    strides: int = 0
+    progress: float = 0.0          # [m] along the track from the episode's start
+    lateral: float = 0.0
+    success: bool = False
+    fell: bool = False
+    off_line: bool = False
+    reason: str = "running"        # success | fall | off_line | max_strides | stopped | duration
+    sim_time: float = 0.0          # [s] simulated time of the walk (first boundary -> end)
+    start_time: float | None = None
+    end_time: float | None = None
+    records: list = field(default_factory=list)
+
+    def as_dict(self) -> dict:
+        d = {k: getattr(self, k) for k in ("terrain", "strides", "progress", "lateral", "success", "fell", "off_line",
+                                          "reason", "sim_time")}
+        return d
+
+
+class EpisodeJudge:
+    """Feed on_odom() and on_stride(); `done` turns True when the protocol ends the episode."""
+
+    def __init__(self, terrain: str, task=None, first_stride: int = 0, max_strides: int | None = None):
+        from nermo_policy.reward import RewardTask
+        from nermo_sim.terrain import Terrain
+        self.terrain = Terrain(terrain)
+        self.task = RewardTask.resolve(task, self.terrain.name)
+        self.max_strides = int(max_strides) if max_strides else self.task.max_strides
+        self.first_stride = int(first_stride)
+        self.outcome = Outcome(terrain=str(self.terrain.spec))
+        self.done = False
+        self._odom: deque[Pose] = deque(maxlen=2000)
+        self._events: deque[tuple[int, float]] = deque()
+        self._start = None             # boundary state of the stride in progress
+        self._origin = None
+        self._max_roll = 0.0
+        self._lock = threading.Lock()
+
+    # -- inputs --------------------------------------------------------------------
+    def on_odom(self, t: float, position, quat_wxyz, roll_rate: float) -> None:
+        with self._lock:
+            p = Pose(float(t), np.asarray(position, float), tuple(float(v) for v in quat_wxyz), float(roll_rate))
+            if self._odom and p.t < self._odom[-1].t - 1e-9:      # time went back: a reset
+                self._odom.clear()
+            self._odom.append(p)
+            if self._start is not None:
+                self._max_roll = max(self._max_roll, abs(p.roll_rate))
+            self._drain()
+
+    def on_stride(self, index: int, stamp: float) -> None:
+        with self._lock:
+            self._events.append((int(index), float(stamp)))
+            self._drain()
+
+    # -- the protocol ----------------------------------------------------------------
+    def _state(self, pose: Pose) -> dict:
+        p = pose.position
+        return {"t": pose.t, "position": p, "yaw": rpy_of(pose.quat)[2], "progress": self.terrain.progress(p),
+                "lateral": self.terrain.lateral_offset(p), "heading": self.terrain.heading_at(p)}
+
+    def _drain(self) -> None:
+        while self._events and self._odom and not self.done:
+            index, stamp = self._events[0]
+            pose = next((o for o in self._odom if o.t >= stamp - 1e-6), None)
+            if pose is None:
+                return                      # the odometry of that instant has not arrived yet
+            self._events.popleft()
+            self._boundary(index, pose)
+
+    def _boundary(self, index: int, pose: Pose) -> None:
+        from nermo_policy.reward import StrideSignals
+        st = self._state(pose)
+        o = self.outcome
+        if self._start is None:
+            if index < self.first_stride:
+                return
+            self._start = self._origin = st
+            o.start_time = st["t"]
+            self._max_roll = 0.0
+            return
+        s0 = self._start
+        dt = max(st["t"] - s0["t"], 1e-6)
+        dyaw = _wrap(st["yaw"] - s0["yaw"])
+        roll, pitch, _ = rpy_of(pose.quat)
+        signals = StrideSignals(
+            duration=dt, forward_velocity=(st["progress"] - s0["progress"]) / dt,
+            upward_velocity=(st["position"][2] - s0["position"][2]) / dt, yaw_rate=dyaw / dt,
+            heading_deviation=abs(_wrap(dyaw - (st["heading"] - s0["heading"]))), lateral_offset=st["lateral"],
+            max_roll_rate=self._max_roll, tilt=max(abs(roll), abs(pitch)))
+        fell = self.task.fell(signals)
+        self._start = st
+        self._max_roll = 0.0
+        o.strides += 1
+        o.progress = float(st["progress"] - self._origin["progress"])
+        o.lateral = float(st["lateral"])
+        o.end_time = st["t"]
+        o.sim_time = float(st["t"] - self._origin["t"])
+        if self.task.goal == "platform":
+            success = bool(self.terrain.on_goal(st["position"]))
+        else:
+            success = o.progress >= self.task.success_progress
+        off_line = abs(o.lateral) > self.task.max_lateral_offset
+        o.records.append(StrideRecord(index - 1, st["t"], o.progress, o.lateral, tuple(float(v) for v in st["position"]),
+                                      fell, signals.max_roll_rate, signals.tilt))
+        o.fell, o.off_line = bool(fell), bool(off_line)
+        o.success = bool(success and not fell and not off_line)
+        if fell:
+            o.reason = "fall"
+        elif off_line:
+            o.reason = "off_line"
+        elif o.success:
+            o.reason = "success"
+        elif o.strides >= self.max_strides:
+            o.reason = "max_strides"
+        else:
+            return
+        self.done = True
+
+    @property
+    def last_time(self) -> float:
+        return self._odom[-1].t if self._odom else 0.0
+
+
+class EpisodeMonitor:
+    """An rclpy node (own executor thread) that feeds an EpisodeJudge and keeps what the summary needs."""
+
+    def __init__(self, judge: EpisodeJudge | None, context=None, keep_features: bool = True,
+                 extra_subscriptions: "tuple[str, ...]" = ()):
+        import rclpy  # noqa: F401
+        from nav_msgs.msg import Odometry
+        from nermo_msgs.msg import EnvFeatures, StrideEvent
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.node import Node
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        from sensor_msgs.msg import JointState
+
+        import nermo_topics
+        self.judge = judge
+        self.node = Node("episode_monitor", context=context)
+        qos = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE)
+        self.features = []             # (stride_index, stamp, EnvFeatures)
+        self.strides = []              # (index, stamp, period, previous_start)
+        self.trajectory = []           # (t, x, y, z)
+        self.servo_commands = 0
+        self.command_ticks = set()     # decoder ticks seen, in units of 10 ms of ROS time
+        self.odom_count = 0
+        self.last_odom_wall = None
+        self.keep_features = keep_features
+        self._lock = threading.Lock()
+        self.node.create_subscription(Odometry, nermo_topics.ODOM_GROUND_TRUTH, self._on_odom, qos)
+        self.node.create_subscription(StrideEvent, nermo_topics.STRIDE, self._on_stride, qos)
+        self.node.create_subscription(EnvFeatures, nermo_topics.ENV_FEATURES, self._on_features, qos)
+        self.node.create_subscription(JointState, nermo_topics.SERVO_COMMANDS, self._on_cmd, qos)
+        # sim_node waits for a subscriber on each of its outputs before it starts its clock
+        self.node.create_subscription(JointState, nermo_topics.JOINT_STATES, lambda m: None, qos)
+        self.executor = SingleThreadedExecutor(context=context)
+        self.executor.add_node(self.node)
+        self.thread = threading.Thread(target=self.executor.spin, daemon=True)
+        self.thread.start()
+
+    @staticmethod
+    def _t(stamp) -> float:
+        return stamp.sec + stamp.nanosec * 1e-9
+
+    def _on_odom(self, m) -> None:
+        t = self._t(m.header.stamp)
+        p, q = m.pose.pose.position, m.pose.pose.orientation
+        self.odom_count += 1
+        self.last_odom_wall = time.monotonic()
+        if self.odom_count % 5 == 1:
+            self.trajectory.append((t, p.x, p.y, p.z))
+        if self.judge is not None:
+            self.judge.on_odom(t, (p.x, p.y, p.z), (q.w, q.x, q.y, q.z), m.twist.twist.angular.x)
+
+    def _on_stride(self, m) -> None:
+        t = self._t(m.header.stamp)
+        self.strides.append((int(m.stride_index), t, float(m.period), float(m.previous_start)))
+        if self.judge is not None:
+            self.judge.on_stride(m.stride_index, t)
+
+    def _on_features(self, m) -> None:
+        if self.keep_features:
+            self.features.append(m)
+
+    def _on_cmd(self, m) -> None:
+        self.servo_commands += 1
+        self.command_ticks.add(round((m.header.stamp.sec + m.header.stamp.nanosec * 1e-9) * 100))
+
+    def subscribers_of(self, topic: str) -> list[str]:
+        return sorted(i.node_name for i in self.node.get_subscriptions_info_by_topic(topic))
+
+    def node_names(self) -> list[str]:
+        return sorted(self.node.get_node_names())
+
+    def close(self) -> None:
+        self.executor.shutdown(timeout_sec=1.0)
+        self.thread.join(timeout=2.0)
+        self.node.destroy_node()
+
+
+def timing_check(strides, features, command_ticks: set) -> dict:
+    """Is the stack keeping up? Decoder ticks seen per 10 ms of sim time between the first and
+    the last stride boundary, stride periods against the planned ones, perception samples
+    per window against period x 100 Hz."""
+    out = {"decoder_tick_ratio": float("nan")}
+    if len(strides) > 1:
+        k0, k1 = round(strides[0][1] * 100), round(strides[-1][1] * 100)
+        seen = sum(1 for k in command_ticks if k0 <= k < k1)
+        out["decoder_tick_ratio"] = seen / max(1, k1 - k0)
+    errs = []
+    by_index = {i: (t, period) for i, t, period, _ in strides}
+    for i, t, period, prev in strides:
+        if i - 1 in by_index:
+            planned = by_index[i - 1][1]
+            errs.append(abs((t - by_index[i - 1][0]) - planned))
+    out["stride_period_error_max_s"] = max(errs) if errs else float("nan")
+    short = [abs(f.sample_count - round(f.stride_period * 100)) for f in features]
+    out["window_sample_error_max"] = max(short) if short else float("nan")
+    out["invalid_windows"] = sum(1 for f in features if not f.valid)
+    out["windows"] = len(features)
+    return out
