@@ -1,5 +1,7 @@
 """`nermo figures --bag BAG --out DIR`: the paper's Fig. 3 panels for one stride and channel,
-and a Fig. 4-style plot of the Env parameters over the strides of a recorded bag."""
+and a Fig. 4-style plot of the Env parameters over the strides of a recorded bag.
+`nermo figures --runs RUN_DIR [RUN_DIR ...] --out PNG`: training curves like the paper's
+Fig. 6 from `./nermo train` run directories (nermo_policy.curves)."""
 from __future__ import annotations
 
 import argparse
@@ -7,12 +9,16 @@ from pathlib import Path
 
 from nermo_cli import CliError
 
-HELP = "draw the perception figures (paper Fig. 3 panels, Fig. 4-style Env over strides) from a rosbag2 bag"
+HELP = ("draw the perception figures (paper Fig. 3 panels, Fig. 4-style Env over strides) from a rosbag2 bag, "
+        "or training curves (Fig. 6) with --runs")
 
 
 def register(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--bag", required=True, help="rosbag2 bag directory (mcap or sqlite3) with /imu/data_raw")
-    p.add_argument("--out", required=True, help="directory for the PNGs (created)")
+    p.add_argument("--bag", default=None, help="rosbag2 bag directory (mcap or sqlite3) with /imu/data_raw")
+    p.add_argument("--runs", nargs="+", default=None, metavar="RUN_DIR",
+                   help="instead of --bag: ./nermo train run directories -> training curves PNG at --out")
+    p.add_argument("--window", type=int, default=50, help="with --runs: moving-average window [episodes]")
+    p.add_argument("--out", required=True, help="directory for the PNGs (created); with --runs: the PNG file")
     p.add_argument("--stride", type=int, default=None, help="stride index for Fig. 3 (default: the first one)")
     p.add_argument("--channel", default="gyro_y",
                    help="gyro_x, gyro_y, gyro_z or accel_x (default gyro_y: the paper's gyro_x, pitch rate)")
@@ -43,7 +49,25 @@ def windows_of(bag, stride_period):
     return stamps, gyro, accel, wins
 
 
+def run_curves(args: argparse.Namespace) -> int:
+    from nermo_policy.curves import RunDirError, plot_runs
+    if args.bag:
+        raise CliError("give either --bag or --runs, not both")
+    if args.window < 1:
+        raise CliError(f"--window must be >= 1, got {args.window}")
+    try:
+        out = plot_runs(args.runs, args.out, window=args.window)
+    except RunDirError as exc:
+        raise CliError(str(exc)) from None
+    print(f"wrote {out}")
+    return 0
+
+
 def run(args: argparse.Namespace) -> int:
+    if args.runs:
+        return run_curves(args)
+    if not args.bag:
+        raise CliError("need --bag BAG (perception figures) or --runs RUN_DIR ... (training curves)")
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt

@@ -1,0 +1,74 @@
+"""./nermo eval: the open-loop baseline over 2 episodes writes a valid JSON; --summary makes the
+table and Fig. 8; bad input is one line and a non-zero exit."""
+import json
+import subprocess
+import sys
+
+import pytest
+
+from nermo_policy import evaluate as ev
+from nermo_policy.policy_io import OpenLoopPolicy
+
+
+def test_open_loop_two_episodes_json_and_summary(tmp_path):
+    out = tmp_path / "ol.json"
+    r = subprocess.run([sys.executable, "-m", "nermo_cli", "eval", "--policy", "open-loop", "--terrain", "flat",
+                        "--episodes", "2", "--seed", "3", "--json", str(out), "--plot", str(tmp_path / "one.png"),
+                        "--no-progress"], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stderr
+    d = json.loads(out.read_text())
+    assert d["n"] == 2 and d["policy_kind"] == "open-loop" and d["terrain"] == "flat"
+    assert 0.0 <= d["success_rate"] <= 1.0 and d["successes"] == sum(e["success"] for e in d["episodes"])
+    assert sum(d["failures"].values()) + d["successes"] == 2
+    assert [e["seed"] for e in d["episodes"]] == [3, 4]
+    assert d["episodes"][0]["start"] != d["episodes"][1]["start"]
+    for e in d["episodes"]:
+        assert e["reason"] in ("success", *ev.FAILURE_REASONS)
+        if e["success"]:
+            assert e["progress_m"] >= 3.0 and 0 < e["time_s"] <= 60 * 2.0 and e["strides"] <= 60
+    t = d["time_cost_s"]
+    assert t["n"] == d["successes"]
+    if t["n"]:
+        assert t["min"] <= t["q1"] <= t["median"] <= t["q3"] <= t["max"]
+    assert (tmp_path / "one.png").stat().st_size > 1000
+    # a second result (timeout-limited) to gather
+    short = ev.evaluate(OpenLoopPolicy(), "ramp:slope_deg=5", episodes=1, seed=0, progress=False, max_strides=3)
+    assert short["failures"]["timeout"] == 1 and short["success_rate"] == 0.0
+    short["policy_kind"] = "sb3"                         # pretend a learned one, for the table layout
+    ev.write_json(short, tmp_path / "ramp.json")
+    md = tmp_path / "README.md"
+    r = subprocess.run([sys.executable, "-m", "nermo_cli", "eval", "--summary", str(out), str(tmp_path / "ramp.json"),
+                        "--plot", str(tmp_path / "fig8.png"), "--markdown", str(md)], capture_output=True, text=True,
+                       timeout=60)
+    assert r.returncode == 0, r.stderr
+    text = md.read_text()
+    assert "| `flat` |" in text and "| `ramp:slope_deg=5` |" in text and "Regenerate:" in text
+    assert f"{d['success_rate'] * 100:.0f} %" in text and (tmp_path / "fig8.png").stat().st_size > 1000
+
+
+def test_stats_quartiles():
+    s = ev._stats([1.0, 2.0, 3.0, 4.0, 5.0])
+    assert (s["min"], s["q1"], s["median"], s["q3"], s["max"]) == (1.0, 2.0, 3.0, 4.0, 5.0)
+    assert ev._stats([])["median"] is None
+
+
+@pytest.mark.parametrize("args, needle", [
+    (["--policy", "open-loop", "--terrain", "lava"], "unknown terrain 'lava'"),
+    (["--policy", "/nonexistent/run", "--terrain", "flat"], "no policy at"),
+    (["--policy", "open-loop"], "need --policy"),
+    (["--summary", "/nonexistent.json"], "no result file"),
+])
+def test_bad_input_one_line_nonzero(args, needle, capsys):
+    from nermo_cli.__main__ import main
+    rc = main(["eval", *args, "--no-progress"] if "--summary" not in args else ["eval", *args])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1 and needle in err[0] and err[0].startswith("nermo eval: error:")
+
+
+def test_corrupt_policy_cli(tmp_path, capsys):
+    from nermo_cli.__main__ import main
+    bad = tmp_path / "model.zip"
+    bad.write_bytes(b"PK\x03\x04 truncated")
+    rc = main(["eval", "--policy", str(bad), "--terrain", "flat", "--episodes", "1", "--no-progress"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1 and "not a zip file" in err[0]

@@ -1,0 +1,103 @@
+"""Policy files: each bad file is one clear PolicyFileError; the weights-only export acts like SB3."""
+import numpy as np
+import pytest
+
+pytest.importorskip("stable_baselines3")
+import gymnasium as gym  # noqa: E402
+from stable_baselines3 import PPO  # noqa: E402
+from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize  # noqa: E402
+
+import nermo_policy  # noqa: E402,F401
+from nermo_policy import env as nenv  # noqa: E402
+from nermo_policy import policy_io as io  # noqa: E402
+from nermo_policy.decoder import OPEN_LOOP_TROT, ActionBounds  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory):
+    """An untrained SB3 PPO (random weights) + VecNormalize with non-trivial statistics."""
+    d = tmp_path_factory.mktemp("pol")
+    venv = VecNormalize(DummyVecEnv([lambda: gym.make("NermoTerrain-v0", terrain="flat", seed=0)]), clip_obs=5.0)
+    rng = np.random.default_rng(1)
+    venv.obs_rms.mean = rng.normal(size=40)
+    venv.obs_rms.var = rng.uniform(0.1, 4.0, size=40)
+    model = PPO("MlpPolicy", venv, seed=0, device="cpu", n_steps=64, batch_size=32,
+                policy_kwargs={"net_arch": dict(pi=[32, 16], vf=[32])})
+    with __import__("torch").no_grad():                  # make the action mean non-trivial
+        model.policy.action_net.weight.mul_(150.0)    # SB3 initialises it with gain 0.01
+        model.policy.action_net.bias.add_(0.3)
+    model.save(d / io.MODEL_FILE)
+    venv.save(str(d / io.VECNORM_FILE))
+    venv.close()
+    return d
+
+
+def test_obs_size_matches_env():
+    assert io.OBS_SIZE == nenv.OBS_SIZE and io.FEATURE_SIZE == nenv.FEATURE_SIZE
+
+
+def test_export_gives_the_same_actions(run_dir, tmp_path):
+    sb3 = io.load_policy(run_dir)
+    assert isinstance(sb3, io.Sb3Policy) and sb3.obs_norm.clip == 5.0
+    out = io.export_npz(sb3, tmp_path / "p.npz")
+    npz = io.load_policy(out)
+    rng = np.random.default_rng(2)
+    obs = rng.normal(scale=3.0, size=(300, 40)).astype(np.float32)
+    a = np.array([sb3.act(o) for o in obs])
+    b = np.array([npz.act(o) for o in obs])
+    assert a.std() > 0.05                                   # not a constant: the test can fail
+    assert np.abs(a).max() <= 1.0 and (np.abs(a) == 1.0).any()   # the clip to the action box is exercised
+    np.testing.assert_allclose(a, b, atol=1e-5)
+    # without the normalisation the actions differ: the statistics are really applied
+    raw = io.NumpyMlpPolicy(npz.weights, npz.biases, npz.activation, None)
+    assert np.abs(np.array([raw.act(o) for o in obs]) - b).max() > 1e-2
+
+
+def test_open_loop_policy_is_the_trot():
+    a = io.load_policy("open-loop").act(np.zeros(40))
+    np.testing.assert_allclose(ActionBounds.load().to_physical(a), OPEN_LOOP_TROT.as_vector(), atol=1e-6)
+
+
+def test_bad_policy_files(run_dir, tmp_path):
+    with pytest.raises(io.PolicyFileError, match="no policy at"):
+        io.load_policy(tmp_path / "nothing.zip")
+    corrupt = tmp_path / "corrupt.zip"
+    corrupt.write_bytes((run_dir / io.MODEL_FILE).read_bytes()[:500])
+    with pytest.raises(io.PolicyFileError, match="not a zip file"):
+        io.load_policy(corrupt)
+    junk = tmp_path / "junk.npz"
+    junk.write_bytes(b"not numpy at all")
+    with pytest.raises(io.PolicyFileError, match="not a readable .npz"):
+        io.load_policy(junk)
+    with pytest.raises(io.PolicyFileError, match="unknown policy file type"):
+        io.load_policy(_touch(tmp_path / "p.txt"))
+    # missing normalisation statistics
+    lonely = tmp_path / "lonely"
+    lonely.mkdir()
+    (lonely / io.MODEL_FILE).write_bytes((run_dir / io.MODEL_FILE).read_bytes())
+    with pytest.raises(io.PolicyFileError, match="missing normalisation statistics"):
+        io.load_policy(lonely)
+    with pytest.raises(io.PolicyFileError, match="missing normalisation statistics"):
+        io.load_policy(lonely / io.MODEL_FILE)
+    with pytest.raises(io.PolicyFileError, match="no model.zip or policy.npz"):
+        io.load_policy(tmp_path)
+
+
+def _touch(p):
+    p.write_text("x")
+    return p
+
+
+def test_wrong_observation_size(tmp_path):
+    model = PPO("MlpPolicy", gym.make("Pendulum-v1"), device="cpu", n_steps=64, batch_size=32)
+    model.save(tmp_path / "pendulum.zip")
+    with pytest.raises(io.PolicyFileError, match="observation size 3 and action size 1; NermoTerrain-v0 needs 40 and 12"):
+        io.load_policy(tmp_path / "pendulum.zip")
+    # an npz whose MLP takes 3 numbers
+    w = {"format": np.array(io.NPZ_FORMAT), "n_layers": np.array(2), "activation": np.array("tanh"),
+         "w0": np.zeros((8, 3)), "b0": np.zeros(8), "w1": np.zeros((12, 8)), "b1": np.zeros(12),
+         "norm_obs": np.array(False), "obs_mean": np.zeros(3), "obs_var": np.ones(3),
+         "clip_obs": np.array(10.0), "epsilon": np.array(1e-8)}
+    np.savez(tmp_path / "small.npz", **w)
+    with pytest.raises(io.PolicyFileError, match="observation size 3"):
+        io.load_policy(tmp_path / "small.npz")

@@ -1,0 +1,100 @@
+"""./nermo train: a tiny run writes every artefact; same seed + config -> the same first update;
+the saved config.yaml reproduces the run's config; bad config keys are one clear error."""
+import csv
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+pytest.importorskip("stable_baselines3")
+from nermo_policy import train as T  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[4]
+TINY = {"ppo": {"n_steps": 128, "batch_size": 64, "n_epochs": 2}, "checkpoint_every": 256}
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory):
+    d = tmp_path_factory.mktemp("train")
+    cfg = d / "tiny.yaml"
+    cfg.write_text(yaml.safe_dump(TINY))
+    out = d / "run"
+    r = subprocess.run([str(ROOT / "nermo"), "train", "--terrain", "flat", "--steps", "512", "--seed", "5",
+                        "--envs", "2", "--out", str(out), "--config", str(cfg), "--no-progress"],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr[-2000:]
+    return out
+
+
+def test_tiny_run_writes_every_artefact(run_dir):
+    for f in ("config.yaml", "model.zip", "vecnormalize.pkl", "policy.npz", "logs/progress.csv",
+              "checkpoints/model_256_steps.zip", "checkpoints/model_vecnormalize_256_steps.pkl",
+              "monitor/env0.monitor.csv", "monitor/env1.monitor.csv"):
+        assert (run_dir / f).is_file(), f
+    assert list((run_dir / "logs").glob("events.out.tfevents.*")), "no TensorBoard file"
+    cfg = yaml.safe_load((run_dir / "config.yaml").read_text())
+    assert cfg["terrain"] == "flat" and cfg["seed"] == 5 and cfg["n_envs"] == 2 and cfg["total_timesteps"] == 512
+    assert cfg["ppo"]["n_steps"] == 128 and cfg["ppo"]["learning_rate"] == pytest.approx(3e-4)
+    assert "--steps 512" in cfg["meta"]["command"] and len(cfg["meta"]["git_commit"]) >= 7
+    rows = list(csv.DictReader(l for l in open(run_dir / "monitor/env0.monitor.csv") if not l.startswith("#")))
+    assert rows and {"r", "l", "success", "progress"} <= set(rows[0])
+    assert all(1 <= int(r["l"]) <= 60 for r in rows)
+
+
+def test_saved_config_reproduces_the_resolved_config(run_dir):
+    saved = yaml.safe_load((run_dir / "config.yaml").read_text())
+    again = T.resolve(config=str(run_dir / "config.yaml"))
+    strip = lambda c: {k: v for k, v in c.items() if k != "meta"}  # noqa: E731
+    assert strip(again) == strip(saved)
+    cli = T.resolve(config=str(run_dir / "config.yaml"), seed=9)
+    assert cli["seed"] == 9 and cli["ppo"] == saved["ppo"]
+
+
+def _first_update(out):
+    rows = list(csv.DictReader(open(out / "logs/progress.csv")))
+    row = next(r for r in rows if r.get("train/loss"))
+    return {k: float(v) for k, v in row.items() if k.startswith("train/") and v}
+
+
+def test_same_seed_same_first_update(tmp_path):
+    cfg = T.resolve("flat", None, seed=11, n_envs=1, total_timesteps=128, checkpoint_every=10_000)
+    cfg["ppo"].update(n_steps=64, batch_size=32, n_epochs=1)
+    a = _first_update(T.train(cfg, tmp_path / "a", progress_bar=False))
+    b = _first_update(T.train(cfg, tmp_path / "b", progress_bar=False))
+    assert a and a == b
+    cfg["seed"] = 12
+    c = _first_update(T.train(cfg, tmp_path / "c", progress_bar=False))
+    assert c["train/loss"] != a["train/loss"]
+
+
+def test_config_errors_are_one_line(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("ppo:\n  lerning_rate: 0.001\n")
+    with pytest.raises(T.ConfigError, match=r"unknown key 'ppo.lerning_rate'; allowed in ppo: learning_rate"):
+        T.resolve("flat", str(bad))
+    bad.write_text("n_envs: two\n")
+    with pytest.raises(T.ConfigError, match="'n_envs' must be int"):
+        T.resolve("flat", str(bad))
+    bad.write_text("ppo: {gamma: 1.5}\n")
+    with pytest.raises(T.ConfigError, match=r"'ppo.gamma' must be in \(0, 1\]"):
+        T.resolve("flat", str(bad))
+    with pytest.raises(T.ConfigError, match="no terrain"):
+        T.resolve(None, None)
+    for fam in T.FAMILIES:                          # the shipped files are valid and complete
+        T.resolve({"flat": "flat", "ramp": "ramp:slope_deg=5", "stairs": "stairs:step_height=0.01",
+                   "spiral": "spiral"}[fam])
+
+
+def test_cli_bad_key_and_terrain_exit_nonzero(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("ppo:\n  lerning_rate: 0.001\n")
+    for extra in (["--terrain", "flat", "--config", str(bad)], ["--terrain", "lava"]):
+        r = subprocess.run([sys.executable, "-m", "nermo_cli", "train", *extra, "--out", str(tmp_path / "x")],
+                           capture_output=True, text=True, timeout=60)
+        assert r.returncode == 2
+        lines = r.stderr.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith("nermo train: error:"), r.stderr
+    assert not (tmp_path / "x").exists()
