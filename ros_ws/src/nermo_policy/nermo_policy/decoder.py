@@ -28,6 +28,34 @@ PARAMETERS = ("rho", "theta", "frequency")
 TROT_PHASE_OFFSETS = np.array([0.0, math.pi, math.pi, 0.0])   # LF, RF, LH, RH
 
 
+@dataclass(frozen=True)
+class Gait:
+    """A footfall pattern: when each leg starts its swing (fraction of the stride, legs in
+    the order LF, RF, LH, RH) and the stance duty factor (fraction of the stride a foot is
+    on the ground). A leg's phase is clock phase + offset; its stance is [0, 2 pi duty)."""
+    name: str
+    swing_start: tuple          # clock fraction at which each leg lifts off
+    duty_factor: float
+
+    @property
+    def phase_offsets(self) -> np.ndarray:
+        return 2.0 * math.pi * np.mod(self.duty_factor - np.asarray(self.swing_start, float), 1.0)
+
+
+#: The named gaits (docs/decoder.md). trot: the plain trot of the open-loop baseline
+#: (duty 0.5, two feet on the ground at every instant, a knife edge on the support
+#: diagonal). walk: the lateral-sequence walk of slow rodents and of small robots on
+#: steps: LH, LF, RH, RF lift off a quarter stride apart and, with duty 0.75, three
+#: feet are always on the ground (the body rests on a support triangle, so a swing foot
+#: really leaves the ground instead of the body tipping onto it).
+GAITS = {
+    "trot": Gait("trot", (0.5, 0.0, 0.0, 0.5), 0.5),
+    "walk": Gait("walk", (0.25, 0.75, 0.0, 0.5), 0.75),
+}
+#: The gait of the no-learning baseline OPEN_LOOP_TROT (Decoder(gait=BASELINE_GAIT)).
+BASELINE_GAIT = "trot"
+
+
 class ActionBoundsError(ValueError):
     """The action bounds file is missing a key or holds a bad value."""
 
@@ -73,6 +101,7 @@ class ActionBounds:
     high: np.ndarray             # (12,)
     neutral_angle: float = 0.0
     source: str = ""
+    gait: str = "trot"           # the default gait of the action space (a key of GAITS)
 
     @staticmethod
     def load(path: str | Path | None = None) -> "ActionBounds":
@@ -81,7 +110,7 @@ class ActionBounds:
             raw = yaml.safe_load(p.read_text())
         except (OSError, yaml.YAMLError) as exc:
             raise ActionBoundsError(f"cannot read action bounds {p}: {exc}") from exc
-        allowed = set(PARAMETERS) | {"neutral_angle"}
+        allowed = set(PARAMETERS) | {"neutral_angle", "gait"}
         if not isinstance(raw, dict):
             raise ActionBoundsError(f"{p}: expected a mapping with keys {sorted(allowed)}")
         unknown = set(raw) - allowed
@@ -102,7 +131,10 @@ class ActionBounds:
             raise ActionBoundsError(f"{p}: 'neutral_angle' must be a number [rad], got {neutral!r}")
         if low[8] <= 0.0:
             raise ActionBoundsError(f"{p}: frequency.low must be > 0 Hz, got {low[8]}")
-        return ActionBounds(np.array(low), np.array(high), float(neutral), str(p))
+        gait = raw.get("gait", "trot")
+        if gait not in GAITS:
+            raise ActionBoundsError(f"{p}: 'gait' must be one of {sorted(GAITS)}, got {gait!r}")
+        return ActionBounds(np.array(low), np.array(high), float(neutral), str(p), gait)
 
     # -- the one affine map, both ways -------------------------------------------------
     def to_physical(self, normalised) -> np.ndarray:
@@ -122,23 +154,26 @@ class ActionBounds:
         return c, int(np.count_nonzero(c != p))
 
 
-def foot_polar(phase, rho, theta, r0: float, psi0: float = 0.0):
+def foot_polar(phase, rho, theta, r0: float, psi0: float = 0.0, duty: float = 0.5):
     """Foot position (r, psi) of legs at their own stride phase in [0, 2 pi).
 
-    stance [0, pi): psi goes linearly from psi0 + theta to psi0 - theta at r = r0 (the foot
-                    moves backwards under the hip, so the body moves forwards);
-    swing [pi, 2 pi): psi returns as a half cosine from psi0 - theta to psi0 + theta while
-                    r = r0 - rho * sin(phase - pi) (the foot lifts by up to rho).
+    With b = 2 pi duty the stance part of the stride (duty 0.5: b = pi):
+    stance [0, b), s = phase / b: psi goes linearly from psi0 + theta to psi0 - theta at
+                   r = r0 (the foot moves backwards under the hip, so the body moves forwards);
+    swing [b, 2 pi), s = (phase - b) / (2 pi - b): psi returns as a half cosine from
+                   psi0 - theta to psi0 + theta while r = r0 - rho sin(pi s) (the foot lifts
+                   by up to rho at mid-swing).
     Vectorised over legs (all arguments broadcast).
     """
     phase = np.mod(np.asarray(phase, dtype=float), 2.0 * math.pi)
     rho = np.asarray(rho, dtype=float)
     theta = np.asarray(theta, dtype=float)
-    stance = phase < math.pi
-    s_stance = phase / math.pi
-    s_swing = (phase - math.pi) / math.pi
+    b = 2.0 * math.pi * float(duty)
+    stance = phase < b
+    s_stance = phase / b
+    s_swing = np.clip((phase - b) / (2.0 * math.pi - b), 0.0, 1.0)
     psi = np.where(stance, theta * (1.0 - 2.0 * s_stance), -theta * np.cos(math.pi * s_swing)) + psi0
-    r = np.where(stance, r0, r0 - rho * np.sin(phase - math.pi))
+    r = np.where(stance, r0, r0 - rho * np.sin(math.pi * s_swing))
     return r, psi
 
 
@@ -224,7 +259,8 @@ class DecoderCounters:
 
 
 class Decoder:
-    """Gait clock + trot + foot trajectories + IK. One instance per robot.
+    """Gait clock + footfall pattern (GAITS; default: action_bounds.yaml 'gait', the
+    baseline uses BASELINE_GAIT) + foot trajectories + IK. One instance per robot.
 
     submit() hands in a new action; it takes effect at the next tick() (the real robot's
     one-tick delay): rho and theta from that tick on, the frequency at the next stride
@@ -239,11 +275,16 @@ class Decoder:
 
     def __init__(self, description: RobotDescription | None = None, bounds: ActionBounds | None = None,
                  start_mode: str = "stand", dt: float = CONTROL_DT,
-                 keep_walking_strides: int = 2, stand_after_strides: int = 4):
+                 keep_walking_strides: int = 2, stand_after_strides: int = 4, gait: str | None = None):
         if start_mode not in self.START_MODES:
             raise ValueError(f"start_mode must be one of {self.START_MODES}, got {start_mode!r}")
-        self.description = description or load_description()
         self.bounds = bounds or ActionBounds.load()
+        name = self.bounds.gait if gait is None else gait
+        if name not in GAITS:
+            raise ValueError(f"gait must be one of {sorted(GAITS)}, got {name!r}")
+        self.gait = GAITS[name]
+        self.phase_offsets = self.gait.phase_offsets
+        self.description = description or load_description()
         self.kin = LegKinematics(self.description)
         self.r0 = float(self.description.leg.neutral_radius)
         self.joint_names = self.description.joint_names
@@ -300,7 +341,8 @@ class Decoder:
     # -- output --------------------------------------------------------------------------
     def targets_at(self, phase: float, action: PolarAction) -> tuple[np.ndarray, int]:
         """13 servo targets for the clock phase `phase` under `action`; (targets, n clipped)."""
-        r, psi = foot_polar(phase + TROT_PHASE_OFFSETS, action.rho, action.theta, self.r0, self.bounds.neutral_angle)
+        r, psi = foot_polar(phase + self.phase_offsets, action.rho, action.theta, self.r0, self.bounds.neutral_angle,
+                            self.gait.duty_factor)
         q1, q2 = self.kin.inverse(r, psi)
         q = self.standing_targets.copy()
         q[self.hip_idx] = q1
@@ -311,8 +353,8 @@ class Decoder:
     def stride_table(self, ticks: int, action: PolarAction) -> tuple[np.ndarray, np.ndarray]:
         """targets_at() for every tick of a `ticks`-tick stride at once: ((ticks, 13), clips per tick)."""
         phases = 2.0 * math.pi * np.arange(ticks) / ticks       # as GaitClock.phase
-        r, psi = foot_polar(phases[:, None] + TROT_PHASE_OFFSETS[None, :], action.rho, action.theta, self.r0,
-                            self.bounds.neutral_angle)
+        r, psi = foot_polar(phases[:, None] + self.phase_offsets[None, :], action.rho, action.theta, self.r0,
+                            self.bounds.neutral_angle, self.gait.duty_factor)
         q1, q2 = self.kin.inverse(r, psi)
         q = np.tile(self.standing_targets, (ticks, 1))
         q[:, self.hip_idx] = q1

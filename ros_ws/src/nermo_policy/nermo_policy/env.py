@@ -43,7 +43,7 @@ class NermoTerrainEnv(gym.Env):
     metadata = {"render_modes": []}
 
     def __init__(self, terrain: str = "flat", seed: int | None = None, task=None, max_strides: int | None = None,
-                 imu=None, stop_on_success: bool = True):
+                 imu=None, stop_on_success: bool = True, gait: str | None = None):
         super().__init__()
         self.sim = Simulation(terrain, seed=seed, imu=imu)     # raises TerrainSpecError on a bad spec
         self.terrain = self.sim.terrain
@@ -53,7 +53,8 @@ class NermoTerrainEnv(gym.Env):
             raise ValueError(f"max_strides must be >= 1, got {max_strides}")
         self.stop_on_success = bool(stop_on_success)
         self.bounds = ActionBounds.load()
-        self.decoder = Decoder(self.sim.description, self.bounds, start_mode="stand", dt=self.sim.CONTROL_DT)
+        # gait: None = the action space's gait (action_bounds.yaml); 'trot' for OPEN_LOOP_TROT
+        self.decoder = Decoder(self.sim.description, self.bounds, start_mode="stand", dt=self.sim.CONTROL_DT, gait=gait)
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(ACTION_SIZE,), dtype=np.float32)
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(OBS_SIZE,), dtype=np.float32)
         self._init_seed = seed

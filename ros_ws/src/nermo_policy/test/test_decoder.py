@@ -6,7 +6,7 @@ import pytest
 
 from nermo_sim.kinematics import LegKinematics, standing_pose
 from nermo_sim.robot import LEG_ORDER, load_description
-from nermo_policy.decoder import (ACTION_SIZE, OPEN_LOOP_TROT, STAND, TROT_PHASE_OFFSETS, ActionBounds,
+from nermo_policy.decoder import (ACTION_SIZE, BASELINE_GAIT, GAITS, OPEN_LOOP_TROT, STAND, TROT_PHASE_OFFSETS, ActionBounds,
                                   ActionBoundsError, Decoder, GaitClock, PolarAction, foot_polar)
 
 DESC = load_description()
@@ -39,21 +39,24 @@ def test_foot_polar_shape_of_one_stride():
     assert psi_end == pytest.approx(theta, abs=1e-6) and r_end == pytest.approx(R0, abs=1e-6)
 
 
-def test_ik_round_trip_through_the_decoder():
-    dec = Decoder(start_mode="open_loop")
+@pytest.mark.parametrize("gait", sorted(GAITS))
+def test_ik_round_trip_through_the_decoder(gait):
+    dec = Decoder(start_mode="open_loop", gait=gait)
     action = PolarAction(np.array([0.02, 0.01, 0.015, 0.005]), np.array([0.6, 0.3, 0.5, 0.1]), np.full(4, 1.0))
     for phase in np.linspace(0, 2 * math.pi, 37, endpoint=False):
         q, clipped = dec.targets_at(phase, action)
         assert clipped == 0
         r, psi = leg_feet(dec, q)
-        r_cmd, psi_cmd = foot_polar(phase + TROT_PHASE_OFFSETS, action.rho, action.theta, R0)
+        r_cmd, psi_cmd = foot_polar(phase + GAITS[gait].phase_offsets, action.rho, action.theta, R0,
+                                    duty=GAITS[gait].duty_factor)
         assert np.allclose(r, r_cmd, atol=1e-9) and np.allclose(psi, psi_cmd, atol=1e-9)
         others = np.setdiff1d(np.arange(13), np.r_[dec.hip_idx, dec.knee_idx])
         assert np.all(q[others] == 0.0)                      # spine, head, tail held at 0
 
 
 def test_trot_phase_relations():
-    dec = Decoder(start_mode="open_loop")
+    assert np.allclose(GAITS[BASELINE_GAIT].phase_offsets, TROT_PHASE_OFFSETS) and GAITS["trot"].duty_factor == 0.5
+    dec = Decoder(start_mode="open_loop", gait="trot")
     a = OPEN_LOOP_TROT
     for phase in np.linspace(0, 2 * math.pi, 16, endpoint=False):
         q, _ = dec.targets_at(phase, a)
@@ -68,6 +71,34 @@ def test_trot_phase_relations():
     q, _ = dec.targets_at(0.0, a)
     r, psi = leg_feet(dec, q)
     assert psi[0] == pytest.approx(a.theta[0]) and psi[1] == pytest.approx(-a.theta[1])
+
+
+def test_walk_keeps_three_feet_down_and_lifts_in_lateral_sequence():
+    dec = Decoder(start_mode="open_loop")            # the action space's gait (action_bounds.yaml)
+    assert dec.gait.name == ActionBounds.load().gait == "walk" and dec.gait.duty_factor == 0.75
+    a = PolarAction.uniform(0.02, 0.5, 1.0)
+    n = 400
+    lifted = np.zeros((n, 4), bool)
+    for k, phase in enumerate(2 * math.pi * np.arange(n) / n):
+        q, _ = dec.targets_at(phase, a)
+        r, _ = leg_feet(dec, q)
+        lifted[k] = r < R0 - 1e-6
+    assert lifted.sum(axis=1).max() == 1                 # never more than one foot in the air
+    assert np.allclose(lifted.mean(axis=0), 0.25, atol=0.01)   # each foot swings a quarter stride
+    first = [int(np.argmax(lifted[:, i])) for i in range(4)]   # lift-off tick per leg LF, RF, LH, RH
+    assert first[2] < first[0] < first[3] < first[1]     # LH, LF, RH, RF
+
+
+def test_foot_polar_duty_factor_splits_stance_and_swing():
+    phases = np.linspace(0, 2 * math.pi, 800, endpoint=False)
+    r, psi = foot_polar(phases, 0.02, 0.5, R0, duty=0.75)
+    stance = phases < 1.5 * math.pi
+    assert np.allclose(r[stance], R0) and np.all(r[~stance][1:] < R0)
+    assert psi[0] == pytest.approx(0.5) and np.all(np.diff(psi[stance]) < 0)
+    mid = np.argmin(np.abs(phases - 1.75 * math.pi))
+    assert r[mid] == pytest.approx(R0 - 0.02, abs=1e-6)
+    with pytest.raises(ValueError, match="gait must be one of"):
+        Decoder(gait="gallop")
 
 
 def test_gait_clock_boundaries_and_phase_continuity():
@@ -119,8 +150,9 @@ def test_bounds_allow_the_sweep_and_lift_the_tasks_need_and_stay_in_joint_limits
         q, clipped = dec.targets_at(phase, extreme)
         assert clipped == 0, f"extreme action needs joint clipping at phase {phase}"
     # the foot really sweeps that far: FK of the extreme stance
-    q_front, _ = dec.targets_at(0.0, extreme)
-    q_back, _ = dec.targets_at(math.pi - 1e-9, extreme)
+    o = dec.phase_offsets[0]                                   # LF: its stance starts at clock phase -o
+    q_front, _ = dec.targets_at(-o, extreme)
+    q_back, _ = dec.targets_at(2 * math.pi * dec.gait.duty_factor - o - 1e-9, extreme)
     x_front, _ = KIN.forward(q_front[dec.hip_idx[0]], q_front[dec.knee_idx[0]])
     x_back, _ = KIN.forward(q_back[dec.hip_idx[0]], q_back[dec.knee_idx[0]])
     assert x_front - x_back >= 0.05
