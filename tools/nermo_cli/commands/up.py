@@ -37,8 +37,9 @@ GRAPH_NAMES = {"perception": "perception_node", "policy": "policy_node", "decode
 def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--terrain", default="flat", help="terrain spec, e.g. flat, ramp:slope_deg=10, stairs:step_height=0.01, spiral")
     p.add_argument("--policy", metavar="PATH",
-                   help="trained policy (run dir, .zip or .npz) for policy_node; without it (or with 'open-loop') "
-                        "the decoder walks the open-loop trot (baseline) and no policy node runs")
+                   help="trained policy (run dir, .zip or .npz) for policy_node; without it (or 'open-loop') "
+                        "policy_node sends the open-loop trot (the baseline). Only the path named is loaded: SB3 .zip "
+                        "files are pickles, load only files you trust")
     p.add_argument("--nodes", default=DEFAULT_NODES, help=f"comma-separated subset of {', '.join(NODE_NAMES)} (default: all)")
     p.add_argument("--duration", type=float, default=0.0,
                    help="stop after this many simulated seconds (0: when the episode ends; needed with --nodes sim)")
@@ -73,6 +74,12 @@ class StackResult:
     error: str = ""
 
 
+def describe_baseline(nodes) -> str:
+    if "policy" in nodes:
+        return "none given - policy_node runs the open-loop baseline (policy:=open-loop)"
+    return "no policy node - the decoder walks the open-loop baseline (start_mode open_loop)"
+
+
 def parse_nodes(text: str) -> list[str]:
     nodes = [n.strip() for n in text.split(",") if n.strip()]
     bad = [n for n in nodes if n not in NODE_NAMES]
@@ -97,11 +104,11 @@ def build_specs(args, nodes: list[str], policy: "str | None", link: str) -> tupl
     consumers = []
     if "perception" in nodes:
         consumers.append(NodeSpec("perception", "nermo_perception", "perception_node", {"use_sim_time": True}))
-    if "policy" in nodes and policy is not None:
+    if "policy" in nodes:
         consumers.append(NodeSpec("policy", "nermo_policy", "policy_node",
-                                  {"use_sim_time": True, "policy": policy, "deterministic": True}))
+                                  {"use_sim_time": True, "policy": policy or "open-loop", "deterministic": True}))
     if "decoder" in nodes:
-        mode = "stand" if policy is not None and "policy" in nodes else "open_loop"
+        mode = "stand" if "policy" in nodes else "open_loop"
         consumers.append(NodeSpec("decoder", "nermo_policy", "decoder_node", {"use_sim_time": True, "start_mode": mode}))
     sources = []
     if "sim" in nodes:
@@ -157,8 +164,6 @@ def run_stack(args, quiet: bool = False) -> StackResult:
     if args.corrupt_rate and not args.via_bridge:
         raise CliError("--corrupt-rate needs --via-bridge (faults are injected by the robot emulator)")
     policy = resolve_policy(args.policy)
-    if "policy" in nodes and policy is None and args.policy not in (None, "open-loop"):
-        raise CliError("--policy is required for the policy node")
     watching = "sim" in nodes and "decoder" in nodes
     if not watching and not args.duration:
         raise CliError("without both sim and decoder there is no episode to end: give --duration S (simulated seconds)")
@@ -184,7 +189,7 @@ def run_stack(args, quiet: bool = False) -> StackResult:
         result.bag = recorder.dir
     judge = None
     if watching:
-        judge = EpisodeJudge(args.terrain, first_stride=1 if policy is not None and "policy" in nodes else 0,
+        judge = EpisodeJudge(args.terrain, first_stride=1 if "policy" in nodes else 0,
                              max_strides=args.max_strides or None)
     monitor = EpisodeMonitor(judge, context=context) if (watching or nodes != ["sim"]) else None
 
@@ -192,7 +197,7 @@ def run_stack(args, quiet: bool = False) -> StackResult:
     what = ", ".join(s.name for s in consumers + sources)
     say(f"nermo up: {what} on {args.terrain}, seed {args.seed}, real_time_factor {args.real_time_factor:g}"
         + (" (lockstep)" if args.via_bridge and args.real_time_factor == 0 else "")
-        + f"; policy: {policy or 'none - open-loop baseline (decoder start_mode open_loop)'}"
+        + f"; policy: {policy or describe_baseline(nodes)}"
         + (f"; recording to {recorder.dir}" if recorder else ""))
     wall0 = time.monotonic()
     walk_wall0 = None
