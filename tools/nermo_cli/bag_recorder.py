@@ -11,7 +11,8 @@ does not know (our nermo_msgs) are read from the installed .msg files.
     ...
     rec.stop()                              # flush, close, return per-topic counts
 
-Reusable (issue 6 adds replay): no CLI code in here.
+Reusable (`./nermo up --record`, `./nermo record`; replay: bag_replay.py): no CLI code in here.
+Storage: mcap (default) or sqlite3 (`storage="sqlite3"`), both rosbag2 version 9 bags.
 """
 from __future__ import annotations
 
@@ -21,10 +22,13 @@ import time
 from pathlib import Path
 
 
+STORAGES = ("mcap", "sqlite3")
+
+
 def bag_dir_for(path: "str | Path") -> Path:
-    """'x/run.mcap' or 'x/run' -> the rosbag2 directory x/run."""
+    """'x/run.mcap', 'x/run.db3' or 'x/run' -> the rosbag2 directory x/run."""
     p = Path(path)
-    return p.with_suffix("") if p.suffix == ".mcap" else p
+    return p.with_suffix("") if p.suffix in (".mcap", ".db3") else p
 
 
 def message_class(type_name: str):
@@ -75,8 +79,10 @@ class BagRecorder:
     """Record all topics (or the listed ones) into a rosbag2 mcap bag."""
 
     def __init__(self, path: "str | Path", topics: "list[str] | None" = None, exclude: "tuple[str, ...]" = ("/rosout", "/parameter_events"),
-                 discovery_period: float = 0.05):
+                 discovery_period: float = 0.05, storage: str = "mcap"):
         from rosbags.rosbag2 import StoragePlugin, Writer
+        if storage not in STORAGES:
+            raise ValueError(f"storage must be one of {', '.join(STORAGES)}, got {storage!r}")
         self.dir = bag_dir_for(path)
         if self.dir.exists():
             raise FileExistsError(f"bag {self.dir} already exists; choose another name or remove it")
@@ -85,7 +91,8 @@ class BagRecorder:
         self.exclude = set(exclude)
         self.discovery_period = discovery_period
         self.store = make_typestore()
-        self.writer = Writer(self.dir, version=9, storage_plugin=StoragePlugin.MCAP)
+        self.writer = Writer(self.dir, version=9,
+                             storage_plugin=StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3)
         self.counts: dict[str, int] = {}
         self._conns: dict[str, object] = {}
         self._lock = threading.Lock()

@@ -1,0 +1,218 @@
+"""Read rosbag2 bags (mcap or sqlite3) robustly and republish them: the `ros2 bag play` stand-in.
+
+    bag = BagReader("out/demo/episode")           # a bag directory, or a bare .mcap file
+    for m in bag.messages(): ...                  # BagMessage(topic, msgtype, timestamp ns, raw CDR bytes)
+    bag.problems                                  # one line per problem met (truncation, unknown type)
+
+A bag that rosbags cannot open as a whole (an mcap cut short mid-write has no footer and
+no summary; a missing metadata.yaml) is read record by record with the mcap stream reader
+up to the last complete record, and `problems` says where and why it stopped. A topic
+whose message type is not installed is skipped (named in `problems`); the others replay.
+
+    Replayer(bag, context, rate=1.0, topics=None, clock=False).play()
+
+republishes the raw CDR bytes unchanged (bit-identical messages) with the recorded
+spacing of the bag timestamps divided by `rate` (rate 0: as fast as possible), and with
+`clock=True` publishes /clock from the bag timestamps at every message (and stops
+republishing a recorded /clock topic, which would contradict it). No CLI code in here.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+
+class BagError(Exception):
+    """A bag that cannot be read at all (the message names the path and the reason)."""
+
+
+@dataclass
+class BagMessage:
+    topic: str
+    msgtype: str
+    timestamp: int          # [ns] the bag's log time
+    data: bytes             # serialized CDR
+
+
+def _mcap_files(d: Path) -> list[Path]:
+    return sorted(d.glob("*.mcap"))
+
+
+class BagReader:
+    def __init__(self, path: "str | Path"):
+        p = Path(path)
+        if p.suffix in (".mcap", ".db3") and not p.exists() and p.with_suffix("").is_dir():
+            p = p.with_suffix("")
+        if not p.exists():
+            raise BagError(f"bag {path}: no such file or directory")
+        self.path = p
+        self.problems: list[str] = []
+        self.mode = None
+        self.topics: dict[str, str] = {}          # topic -> type
+        self.counts: dict[str, int] = {}          # from metadata (may be absent)
+        self._reader = None
+        if p.is_dir():
+            try:
+                from rosbags.rosbag2 import Reader
+                r = Reader(p)
+                r.open()
+                self._reader = r
+                self.mode = "rosbags"
+                for c in r.connections:
+                    self.topics[c.topic] = c.msgtype
+                    self.counts[c.topic] = self.counts.get(c.topic, 0) + c.msgcount
+            except Exception as exc:  # noqa: BLE001 - fall back to the record-by-record reader
+                files = _mcap_files(p)
+                if not files:
+                    raise BagError(f"bag {p}: cannot open it ({type(exc).__name__}: {exc}) and it holds no .mcap file "
+                                   "to read record by record") from None
+                self.problems.append(f"bag {p}: not readable as a whole ({type(exc).__name__}: {exc}); "
+                                     "reading its mcap file record by record")
+                self.mode = "stream"
+                self._files = files
+        else:
+            if p.suffix != ".mcap":
+                raise BagError(f"bag {p}: not a bag directory or an .mcap file")
+            self.mode = "stream"
+            self._files = [p]
+        if self.mode == "stream":
+            self._scan_stream()
+
+    # -- record-by-record mcap ----------------------------------------------------
+    def _stream(self, f):
+        from mcap.exceptions import McapError
+        from mcap.records import Channel, Message, Schema
+        from mcap.stream_reader import StreamReader
+        schemas, channels = {}, {}
+        n = 0
+        try:
+            for rec in StreamReader(f, skip_magic=False).records:
+                if isinstance(rec, Schema):
+                    schemas[rec.id] = rec.name
+                elif isinstance(rec, Channel):
+                    channels[rec.id] = (rec.topic, schemas.get(rec.schema_id, ""))
+                    yield ("channel", channels[rec.id])
+                elif isinstance(rec, Message):
+                    topic, msgtype = channels.get(rec.channel_id, (None, None))
+                    if topic is None:
+                        continue
+                    n += 1
+                    yield ("message", BagMessage(topic, msgtype, rec.log_time, bytes(rec.data)))
+        except (McapError, EOFError, ValueError, OSError, Exception) as exc:  # noqa: BLE001
+            yield ("error", f"{type(exc).__name__}: {exc}".rstrip(": "), n)
+
+    def _scan_stream(self) -> None:
+        for path in self._files:
+            with open(path, "rb") as f:
+                for kind, *rest in self._stream(f):
+                    if kind == "channel":
+                        self.topics[rest[0][0]] = rest[0][1]
+                    elif kind == "message":
+                        m = rest[0]
+                        self.counts[m.topic] = self.counts.get(m.topic, 0) + 1
+                    else:
+                        err, n = rest
+                        self.problems.append(f"{path}: truncated or damaged after {n} complete messages "
+                                             f"({err}); the rest is unreadable")
+
+    # -- public --------------------------------------------------------------------
+    def messages(self, topics: "set[str] | None" = None):
+        if self.mode == "rosbags":
+            conns = [c for c in self._reader.connections if topics is None or c.topic in topics]
+            try:
+                for c, ts, raw in self._reader.messages(connections=conns):
+                    yield BagMessage(c.topic, c.msgtype, ts, bytes(raw))
+            except Exception as exc:  # noqa: BLE001 - e.g. a damaged sqlite file: stop, say so
+                self.problems.append(f"bag {self.path}: reading stopped: {type(exc).__name__}: {exc}")
+            return
+        for path in self._files:
+            with open(path, "rb") as f:
+                for kind, *rest in self._stream(f):
+                    if kind == "message" and (topics is None or rest[0].topic in topics):
+                        yield rest[0]
+
+    def close(self) -> None:
+        if self._reader is not None:
+            self._reader.close()
+            self._reader = None
+
+
+def message_class_or_none(type_name: str):
+    from nermo_cli.bag_recorder import message_class
+    try:
+        return message_class(type_name)
+    except Exception:  # noqa: BLE001 - not installed / not a message type
+        return None
+
+
+class Replayer:
+    def __init__(self, bag: BagReader, context=None, rate: float = 1.0, topics: "list[str] | None" = None,
+                 clock: bool = False, exclude: "tuple[str, ...]" = ()):
+        from rclpy.node import Node
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        from rosgraph_msgs.msg import Clock
+
+        import nermo_topics
+        if not rate >= 0:
+            raise ValueError(f"rate must be >= 0 (0 = as fast as possible), got {rate}")
+        self.bag, self.rate, self.clock = bag, float(rate), bool(clock)
+        self.node = Node("bag_replayer", context=context)
+        want = set(topics) if topics else None
+        if want:
+            missing = sorted(want - set(bag.topics))
+            if missing:
+                bag.problems.append(f"topics not in the bag: {', '.join(missing)} (it has {', '.join(sorted(bag.topics))})")
+        qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+        self.publishers, self.skipped = {}, {}
+        for topic, msgtype in sorted(bag.topics.items()):
+            if (want is not None and topic not in want) or topic in exclude:
+                continue
+            if clock and topic == nermo_topics.CLOCK:
+                continue                     # --clock drives /clock from the bag timestamps instead
+            cls = message_class_or_none(msgtype)
+            if cls is None:
+                self.skipped[topic] = msgtype
+                bag.problems.append(f"topic {topic}: unknown message type {msgtype!r} (not installed here); its "
+                                    "messages are skipped, the other topics replay")
+                continue
+            self.publishers[topic] = self.node.create_publisher(cls, topic, qos)
+        self.clock_pub = self.node.create_publisher(Clock, nermo_topics.CLOCK, qos) if clock else None
+        self._Clock = Clock
+        self.counts: dict[str, int] = {t: 0 for t in self.publishers}
+
+    def wait_for_subscribers(self, timeout: float, topics: "list[str] | None" = None) -> bool:
+        """Wait until each listed replayed topic (default: all) has a subscriber."""
+        pubs = [self.publishers[t] for t in (topics or self.publishers) if t in self.publishers]
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            if all(p.get_subscription_count() > 0 for p in pubs):
+                return True
+            time.sleep(0.05)
+        return False
+
+    def play(self, stop=None) -> dict[str, int]:
+        from builtin_interfaces.msg import Time
+        wall0 = bag0 = None
+        for m in self.bag.messages(set(self.publishers) if not self.clock else None):
+            if stop is not None and stop.is_set():
+                break
+            if m.topic not in self.publishers and not self.clock:
+                continue
+            if wall0 is None:
+                wall0, bag0 = time.monotonic(), m.timestamp
+            if self.rate > 0:
+                delay = wall0 + (m.timestamp - bag0) * 1e-9 / self.rate - time.monotonic()
+                if delay > 0:
+                    time.sleep(delay)
+            if self.clock_pub is not None:
+                self.clock_pub.publish(self._Clock(clock=Time(sec=m.timestamp // 1_000_000_000,
+                                                             nanosec=m.timestamp % 1_000_000_000)))
+            pub = self.publishers.get(m.topic)
+            if pub is not None:
+                pub.publish(m.data)          # the recorded bytes, unchanged
+                self.counts[m.topic] += 1
+        return dict(self.counts)
+
+    def close(self) -> None:
+        self.node.destroy_node()

@@ -1,0 +1,62 @@
+"""`nermo replay BAG [--rate X] [--topics T ...] [--clock]`: the `ros2 bag play` stand-in.
+
+Republishes the recorded messages byte for byte with the recorded spacing (÷ --rate;
+--rate 0: as fast as possible). --clock publishes /clock from the bag timestamps (and
+does not republish a recorded /clock). A truncated bag or a topic of a message type that is
+not installed is reported in one line each, and everything readable is replayed; the
+exit code is then 3 (2 for a bag that cannot be read at all).
+"""
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+import threading
+
+from nermo_cli import CliError
+
+HELP = "replay a rosbag2 bag (mcap or sqlite3) with its recorded timing, optionally driving /clock"
+
+
+def register(p: argparse.ArgumentParser) -> None:
+    p.add_argument("bag", help="bag directory (or a bare .mcap file)")
+    p.add_argument("--rate", type=float, default=1.0, help="speed factor (default 1; 0 = as fast as possible)")
+    p.add_argument("--topics", nargs="+", metavar="TOPIC", help="replay only these topics")
+    p.add_argument("--clock", action="store_true", help="publish /clock from the bag timestamps")
+    p.add_argument("--wait", type=float, default=0.0, metavar="S",
+                   help="wait up to S seconds for a subscriber on every replayed topic before starting")
+
+
+def run(args: argparse.Namespace) -> int:
+    from nermo_cli.bag_replay import BagError, BagReader, Replayer
+    if not args.rate >= 0:
+        raise CliError(f"--rate must be >= 0 (0 = as fast as possible), got {args.rate}")
+    try:
+        bag = BagReader(args.bag)
+    except BagError as exc:
+        raise CliError(str(exc)) from None
+    import rclpy
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    stop = threading.Event()
+    signal.signal(signal.SIGINT, lambda *_: stop.set())
+    try:
+        rep = Replayer(bag, context, rate=args.rate, topics=args.topics, clock=args.clock)
+        for line in bag.problems:
+            print(f"nermo replay: warning: {line}", file=sys.stderr, flush=True)
+        n_before = len(bag.problems)
+        if args.wait:
+            rep.wait_for_subscribers(args.wait)
+        print(f"nermo replay: {bag.path}: {len(rep.publishers)} topics at rate {args.rate:g}"
+              + (", driving /clock" if args.clock else ""), flush=True)
+        counts = rep.play(stop)
+        for line in bag.problems[n_before:]:
+            print(f"nermo replay: warning: {line}", file=sys.stderr, flush=True)
+        rep.close()
+    finally:
+        bag.close()
+        context.try_shutdown()
+    print(f"nermo replay: {sum(counts.values())} messages replayed")
+    for topic, n in sorted(counts.items()):
+        print(f"  {topic:28s} {n}")
+    return 3 if bag.problems else 0
