@@ -12,10 +12,4 @@ rho:       {low: 0.0, high: 0.025}   # [m]   radius shortening at mid-swing (foo
 theta:     {low: 0.0, high: 0.7}     # [rad] sweep half-amplitude around the neutral angle
 frequency: {low: 0.5, high: 2.0}     # [Hz]  stride frequency f'
 neutral_angle: 0.0                   # [rad] psi0, the sweep centre (0 = foot under the hip)
-# Footfall pattern of the action space (a key of nermo_policy.decoder.GAITS): 'walk' = the
-# lateral-sequence walk, duty 0.75 (three feet always down). The plain trot (duty 0.5) tips
-# about its support diagonal onto the hind swing foot (measured: the hind feet rise only
-# ~1 mm in the world for 25 mm of commanded lift), so no trot action clears a 10 mm step;
-# the walk lifts the hind feet ~14 mm. The baseline OPEN_LOOP_TROT runs the trot
-# (decoder.BASELINE_GAIT). See docs/decoder.md.
-gait: walk
+# The footfall pattern (trot or walk) is chosen per task family: config/tasks/*.yaml 'gait'.

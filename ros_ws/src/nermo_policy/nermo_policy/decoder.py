@@ -101,7 +101,6 @@ class ActionBounds:
     high: np.ndarray             # (12,)
     neutral_angle: float = 0.0
     source: str = ""
-    gait: str = "trot"           # the default gait of the action space (a key of GAITS)
 
     @staticmethod
     def load(path: str | Path | None = None) -> "ActionBounds":
@@ -110,7 +109,7 @@ class ActionBounds:
             raw = yaml.safe_load(p.read_text())
         except (OSError, yaml.YAMLError) as exc:
             raise ActionBoundsError(f"cannot read action bounds {p}: {exc}") from exc
-        allowed = set(PARAMETERS) | {"neutral_angle", "gait"}
+        allowed = set(PARAMETERS) | {"neutral_angle"}
         if not isinstance(raw, dict):
             raise ActionBoundsError(f"{p}: expected a mapping with keys {sorted(allowed)}")
         unknown = set(raw) - allowed
@@ -131,10 +130,7 @@ class ActionBounds:
             raise ActionBoundsError(f"{p}: 'neutral_angle' must be a number [rad], got {neutral!r}")
         if low[8] <= 0.0:
             raise ActionBoundsError(f"{p}: frequency.low must be > 0 Hz, got {low[8]}")
-        gait = raw.get("gait", "trot")
-        if gait not in GAITS:
-            raise ActionBoundsError(f"{p}: 'gait' must be one of {sorted(GAITS)}, got {gait!r}")
-        return ActionBounds(np.array(low), np.array(high), float(neutral), str(p), gait)
+        return ActionBounds(np.array(low), np.array(high), float(neutral), str(p))
 
     # -- the one affine map, both ways -------------------------------------------------
     def to_physical(self, normalised) -> np.ndarray:
@@ -279,7 +275,7 @@ class Decoder:
         if start_mode not in self.START_MODES:
             raise ValueError(f"start_mode must be one of {self.START_MODES}, got {start_mode!r}")
         self.bounds = bounds or ActionBounds.load()
-        name = self.bounds.gait if gait is None else gait
+        name = BASELINE_GAIT if gait is None else gait
         if name not in GAITS:
             raise ValueError(f"gait must be one of {sorted(GAITS)}, got {name!r}")
         self.gait = GAITS[name]

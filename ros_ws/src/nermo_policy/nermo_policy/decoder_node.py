@@ -45,6 +45,13 @@ def action_vector(msg: FootPolarAction) -> np.ndarray:
     return np.concatenate([np.asarray(msg.rho, float), np.asarray(msg.theta, float), np.asarray(msg.frequency, float)])
 
 
+def gait_for_terrain(spec: str) -> str:
+    """The footfall pattern of a terrain's task family (what the policy was trained with)."""
+    from nermo_policy.reward import RewardTask
+    from nermo_sim.terrain import parse_terrain
+    return RewardTask.for_terrain(parse_terrain(spec).name).gait
+
+
 class DecoderNode(Node):
     def __init__(self, **kwargs):
         super().__init__("decoder_node", **kwargs)
@@ -52,7 +59,11 @@ class DecoderNode(Node):
         mode = self.get_parameter("start_mode").value
         if mode not in Decoder.START_MODES:
             raise ValueError(f"parameter start_mode must be one of {', '.join(Decoder.START_MODES)}, got {mode!r}")
-        self.decoder = Decoder(start_mode=mode)
+        # gait: 'trot' | 'walk'; '' = the footfall pattern of the terrain's task file, as in training
+        self.declare_parameter("gait", "")
+        self.declare_parameter("terrain", "flat")
+        gait = self.get_parameter("gait").value or gait_for_terrain(self.get_parameter("terrain").value)
+        self.decoder = Decoder(start_mode=mode, gait=gait)
         self.joint_names = list(self.decoder.joint_names)
         self.pub_servo = self.create_publisher(JointState, nermo_topics.SERVO_COMMANDS, 10)
         self.pub_stride = self.create_publisher(StrideEvent, nermo_topics.STRIDE, 10)
@@ -61,7 +72,7 @@ class DecoderNode(Node):
         self.timer = self.create_timer(CONTROL_DT, self._tick)
         self.diag_timer = self.create_timer(1.0, self._diagnostics)
         self._warned = set()
-        self.get_logger().info(f"decoder_node: start_mode={mode}, {1 / CONTROL_DT:.0f} Hz, "
+        self.get_logger().info(f"decoder_node: start_mode={mode}, gait={gait}, {1 / CONTROL_DT:.0f} Hz, "
                                f"action on {nermo_topics.ACTION}, commands on {nermo_topics.SERVO_COMMANDS}")
 
     def _once(self, key: str, text: str, level: str = "warn") -> None:

@@ -53,8 +53,9 @@ class NermoTerrainEnv(gym.Env):
             raise ValueError(f"max_strides must be >= 1, got {max_strides}")
         self.stop_on_success = bool(stop_on_success)
         self.bounds = ActionBounds.load()
-        # gait: None = the action space's gait (action_bounds.yaml); 'trot' for OPEN_LOOP_TROT
-        self.decoder = Decoder(self.sim.description, self.bounds, start_mode="stand", dt=self.sim.CONTROL_DT, gait=gait)
+        # gait: None = the task's footfall pattern (config/tasks/*.yaml 'gait')
+        self.gait = self.task.gait if gait is None else gait
+        self.decoder = Decoder(self.sim.description, self.bounds, start_mode="stand", dt=self.sim.CONTROL_DT, gait=self.gait)
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(ACTION_SIZE,), dtype=np.float32)
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(OBS_SIZE,), dtype=np.float32)
         self._init_seed = seed

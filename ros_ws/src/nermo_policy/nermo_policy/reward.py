@@ -36,7 +36,8 @@ SCHEMA: dict[str, dict[str, tuple]] = {
     "episode": {"success_progress": (float, True), "max_lateral_offset": (float, True),
                 "max_strides": (int, True), "goal": (str, True)},
 }
-TOP_KEYS = ("name", "description", "sub_rewards", *SCHEMA)
+TOP_KEYS = ("name", "description", "gait", "sub_rewards", *SCHEMA)
+GAIT_NAMES = ("trot", "walk")          # the keys of nermo_policy.decoder.GAITS (checked by a test)
 GOALS = ("progress", "platform")
 TASK_FOR_TERRAIN = {"flat": "flat", "ramp": "ramp", "stairs": "stairs", "spiral": "spiral"}
 
@@ -148,6 +149,7 @@ class RewardTask:
     max_lateral_offset: float    # [m]
     max_strides: int
     goal: str                    # 'progress' (>= success_progress) or 'platform' (spiral top)
+    gait: str = "trot"           # footfall pattern the decoder uses for this task (decoder.GAITS)
     source: str = ""
 
     @staticmethod
@@ -165,6 +167,9 @@ class RewardTask:
         name = raw.get("name")
         if not isinstance(name, str):
             raise TaskFileError(f"{p}: key 'name' must be a string, got {name!r}")
+        gait = raw.get("gait")
+        if gait not in GAIT_NAMES:
+            raise TaskFileError(f"{p}: key 'gait' must be one of {', '.join(GAIT_NAMES)}, got {gait!r}")
         subs_raw = raw.get("sub_rewards")
         if not isinstance(subs_raw, dict) or not subs_raw:
             raise TaskFileError(f"{p}: missing section 'sub_rewards' (a mapping from one or more of "
@@ -201,7 +206,7 @@ class RewardTask:
             heading_threshold=heading["threshold"], heading_loss=heading["loss"],
             drift=DriftLoss(**drift),
             success_progress=episode["success_progress"], max_lateral_offset=episode["max_lateral_offset"],
-            max_strides=episode["max_strides"], goal=episode["goal"], source=str(p))
+            max_strides=episode["max_strides"], goal=episode["goal"], gait=gait, source=str(p))
 
     @staticmethod
     def for_terrain(terrain_name: str) -> "RewardTask":

@@ -74,8 +74,8 @@ def test_trot_phase_relations():
 
 
 def test_walk_keeps_three_feet_down_and_lifts_in_lateral_sequence():
-    dec = Decoder(start_mode="open_loop")            # the action space's gait (action_bounds.yaml)
-    assert dec.gait.name == ActionBounds.load().gait == "walk" and dec.gait.duty_factor == 0.75
+    dec = Decoder(start_mode="open_loop", gait="walk")
+    assert dec.gait.name == "walk" and dec.gait.duty_factor == 0.75
     a = PolarAction.uniform(0.02, 0.5, 1.0)
     n = 400
     lifted = np.zeros((n, 4), bool)
@@ -256,3 +256,11 @@ def test_tick_targets_equal_the_direct_computation_across_action_and_period_chan
         r = dec.tick(k * 0.01)
         q, _ = dec.targets_at(dec.clock.phase, dec.action)
         assert np.allclose(r.targets, q, rtol=0, atol=1e-12)
+
+
+def test_task_files_name_known_gaits_and_env_uses_them():
+    from nermo_policy.reward import GAIT_NAMES, RewardTask
+    assert set(GAIT_NAMES) == set(GAITS)
+    assert RewardTask.for_terrain("ramp").gait == "trot"
+    assert RewardTask.for_terrain("stairs").gait == "walk"
+    assert Decoder().gait.name == "trot"              # no task: the baseline's plain trot

@@ -3,6 +3,9 @@
 # every constant and the numbers the open-loop trot gets.
 name: ramp
 description: ascend and descend the ramps walking straight (paper Section V-A)
+# Footfall pattern (nermo_policy.decoder.GAITS): the plain trot is fastest on level
+# ground and slopes (docs/decoder.md).
+gait: trot
 sub_rewards:                  # r(s) = k (sigmoid(alpha (s + beta)) - gamma)
   forward_velocity: {k: 2.0, alpha: 40.0, beta: -0.05, gamma: 0.5}   # s [m/s]; 0 at 0.05 m/s (3 m / 60 strides at 1 Hz)
   upward_velocity: {k: 1.0, alpha: 100.0, beta: 0.0, gamma: 0.5}    # s [m/s] trunk rise / stride duration; 0 on the level

@@ -3,6 +3,10 @@
 # every constant and the numbers the open-loop trot gets.
 name: spiral
 description: climb the left-turning spiral stairs to the top platform (paper Section V-D)
+# Footfall pattern (nermo_policy.decoder.GAITS): the lateral-sequence walk, three feet
+# always down; a trot tips about its support diagonal onto the hind swing foot and
+# cannot clear a step (measured in docs/decoder.md).
+gait: walk
 sub_rewards:                  # r(s) = k (sigmoid(alpha (s + beta)) - gamma)
   yaw_rate: {k: 2.0, alpha: 30.0, beta: -0.05, gamma: 0.5}           # s [rad/s], + = left; the helix (R 0.6 m) at 0.06 m/s turns 0.1 rad/s
   upward_velocity: {k: 1.0, alpha: 100.0, beta: 0.0, gamma: 0.5}    # s [m/s] trunk rise / stride duration; 0 on the level

@@ -3,6 +3,10 @@
 # every constant and the numbers the open-loop trot gets.
 name: stairs
 description: ascend and descend the stairs walking straight (paper Section V-A)
+# Footfall pattern (nermo_policy.decoder.GAITS): the lateral-sequence walk, three feet
+# always down; a trot tips about its support diagonal onto the hind swing foot and
+# cannot clear a step (measured in docs/decoder.md).
+gait: walk
 sub_rewards:                  # r(s) = k (sigmoid(alpha (s + beta)) - gamma)
   forward_velocity: {k: 2.0, alpha: 40.0, beta: -0.05, gamma: 0.5}   # s [m/s]; 0 at 0.05 m/s (3 m / 60 strides at 1 Hz)
   upward_velocity: {k: 1.0, alpha: 100.0, beta: 0.0, gamma: 0.5}    # s [m/s] trunk rise / stride duration; 0 on the level
