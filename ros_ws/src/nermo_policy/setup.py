@@ -13,6 +13,7 @@ setup(
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/config', glob('config/*.yaml')),
         ('share/' + package_name + '/config/tasks', glob('config/tasks/*.yaml')),
+        ('share/' + package_name + '/config/ppo', glob('config/ppo/*.yaml')),
     ],
     install_requires=['setuptools'],
     zip_safe=False,
