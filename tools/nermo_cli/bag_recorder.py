@@ -79,7 +79,7 @@ class BagRecorder:
     """Record all topics (or the listed ones) into a rosbag2 mcap bag."""
 
     def __init__(self, path: "str | Path", topics: "list[str] | None" = None, exclude: "tuple[str, ...]" = ("/rosout", "/parameter_events"),
-                 discovery_period: float = 0.05, storage: str = "mcap"):
+                 discovery_period: float = 0.05, storage: str = "mcap", defer: "tuple[str, ...]" = ()):
         from rosbags.rosbag2 import StoragePlugin, Writer
         if storage not in STORAGES:
             raise ValueError(f"storage must be one of {', '.join(STORAGES)}, got {storage!r}")
@@ -89,6 +89,7 @@ class BagRecorder:
         self.dir.parent.mkdir(parents=True, exist_ok=True)
         self.topics = set(topics) if topics else None
         self.exclude = set(exclude)
+        self.deferred = set(defer)       # not subscribed until release() (a launcher's start-up gate)
         self.discovery_period = discovery_period
         self.store = make_typestore()
         self.writer = Writer(self.dir, version=9,
@@ -115,6 +116,10 @@ class BagRecorder:
         self._thread.start()
         return self
 
+    def release(self) -> None:
+        """Subscribe to the deferred topics too (at the next discovery tick)."""
+        self.deferred = set()
+
     def subscribed_topics(self) -> list[str]:
         return sorted(self._subs) if self.node else []
 
@@ -133,7 +138,7 @@ class BagRecorder:
     # ---------------------------------------------------------------- internals
     def _discover(self) -> None:
         for topic, types in self.node.get_topic_names_and_types():
-            if topic in self._subs or topic in self.exclude or (self.topics is not None and topic not in self.topics):
+            if topic in self._subs or topic in self.exclude or topic in self.deferred or (self.topics is not None and topic not in self.topics):
                 continue
             if not types:
                 continue

@@ -183,7 +183,7 @@ class EpisodeMonitor:
     """An rclpy node (own executor thread) that feeds an EpisodeJudge and keeps what the summary needs."""
 
     def __init__(self, judge: EpisodeJudge | None, context=None, keep_features: bool = True,
-                 extra_subscriptions: "tuple[str, ...]" = ()):
+                 hold_joint_states: bool = False):
         import rclpy  # noqa: F401
         from nav_msgs.msg import Odometry
         from nermo_msgs.msg import EnvFeatures, StrideEvent
@@ -209,8 +209,11 @@ class EpisodeMonitor:
         self.node.create_subscription(StrideEvent, nermo_topics.STRIDE, self._on_stride, qos)
         self.node.create_subscription(EnvFeatures, nermo_topics.ENV_FEATURES, self._on_features, qos)
         self.node.create_subscription(JointState, nermo_topics.SERVO_COMMANDS, self._on_cmd, qos)
-        # sim_node waits for a subscriber on each of its outputs before it starts its clock
-        self.node.create_subscription(JointState, nermo_topics.JOINT_STATES, lambda m: None, qos)
+        # sim_node waits for a subscriber on each of its outputs before it starts its clock; the
+        # launcher withholds this one until the consumers have had time to match the sim's publishers
+        self._js_args = (JointState, nermo_topics.JOINT_STATES, lambda m: None, qos)
+        if not hold_joint_states:
+            self.release_joint_states()
         self.executor = SingleThreadedExecutor(context=context)
         self.executor.add_node(self.node)
         self.thread = threading.Thread(target=self.executor.spin, daemon=True)
@@ -243,6 +246,12 @@ class EpisodeMonitor:
     def _on_cmd(self, m) -> None:
         self.servo_commands += 1
         self.command_ticks.add(round((m.header.stamp.sec + m.header.stamp.nanosec * 1e-9) * 100))
+
+    def release_joint_states(self) -> None:
+        self.node.create_subscription(*self._js_args)
+
+    def publishers_of(self, topic: str) -> list[str]:
+        return sorted(i.node_name for i in self.node.get_publishers_info_by_topic(topic))
 
     def subscribers_of(self, topic: str) -> list[str]:
         return sorted(i.node_name for i in self.node.get_subscriptions_info_by_topic(topic))

@@ -19,6 +19,8 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--terrain", default=None, help="terrain spec, e.g. ramp:slope_deg=10")
     p.add_argument("--episodes", type=int, default=100, help="episodes (default 100)")
     p.add_argument("--seed", type=int, default=1000, help="episode k uses seed S+k (default 1000, apart from training seeds)")
+    p.add_argument("--gait", default=None, choices=("trot", "walk"),
+                   help="footfall pattern (default: the task's, as in training); e.g. --policy open-loop --gait trot")
     p.add_argument("--json", default=None, help="write the result JSON here")
     p.add_argument("--plot", default=None, help="write a Fig. 8-style PNG (success rate bars, time-cost boxes)")
     p.add_argument("--summary", nargs="+", default=None, metavar="JSON", help="gather result JSON files instead")
@@ -61,7 +63,7 @@ def run(args: argparse.Namespace) -> int:
         policy = load_policy(args.policy)
     except PolicyFileError as exc:
         raise CliError(str(exc)) from None
-    res = ev.evaluate(policy, args.terrain, args.episodes, args.seed, progress=not args.no_progress)
+    res = ev.evaluate(policy, args.terrain, args.episodes, args.seed, progress=not args.no_progress, gait=args.gait)
     res["command"] = "./nermo " + shlex.join(sys.argv[1:])
     print(ev.format_table(res))
     if args.json:

@@ -179,19 +179,25 @@ def run_stack(args, quiet: bool = False) -> StackResult:
     from nermo_cli.episode import EpisodeJudge, EpisodeMonitor, timing_check
     context = rclpy.Context()
     rclpy.init(context=context)
+    import nermo_topics as topics
+    # start-up gate: sim_node starts its clock once each output has a subscriber; /joint_states is
+    # subscribed here only after the sim's publishers have been visible for a while, so that every
+    # consumer (each in its own process) has matched them and nobody misses the first samples
+    gated = "sim" in nodes and not args.via_bridge and nodes != ["sim"]
     recorder = None
     if args.record:
         from nermo_cli.bag_recorder import BagRecorder, bag_dir_for
         if bag_dir_for(args.record).exists():
             context.try_shutdown()
             raise CliError(f"bag {bag_dir_for(args.record)} already exists; choose another name or remove it")
-        recorder = BagRecorder(args.record).start(context)
+        gate = (topics.JOINT_STATES,) if gated else ()
+        recorder = BagRecorder(args.record, defer=gate).start(context)
         result.bag = recorder.dir
     judge = None
     if watching:
         judge = EpisodeJudge(args.terrain, first_stride=1 if "policy" in nodes else 0,
                              max_strides=args.max_strides or None)
-    monitor = EpisodeMonitor(judge, context=context) if (watching or nodes != ["sim"]) else None
+    monitor = EpisodeMonitor(judge, context=context, hold_joint_states=gated) if (watching or nodes != ["sim"]) else None
 
     stack = Launcher(args.log_dir)
     what = ", ".join(s.name for s in consumers + sources)
@@ -216,6 +222,18 @@ def run_stack(args, quiet: bool = False) -> StackResult:
                     if time.monotonic() > end:
                         raise CliError(f"robot_emulator did not create {link} within 60 s; see {stack.log_dir}/emulator.log")
                     time.sleep(0.05)
+            if spec.name == "sim" and gated:
+                end = time.monotonic() + 60
+                while not all(monitor.publishers_of(t) for t in (topics.CLOCK, topics.IMU, topics.ODOM_GROUND_TRUTH)):
+                    if stack.poll():
+                        raise _NodeDied(*stack.poll()[0])
+                    if time.monotonic() > end:
+                        raise CliError(f"sim_node's publishers did not appear within 60 s; see {stack.log_dir}/sim.log")
+                    time.sleep(0.05)
+                time.sleep(1.0)              # discovery of the sim by the other processes
+                monitor.release_joint_states()
+                if recorder is not None:
+                    recorder.release()
         last_progress = (time.monotonic(), 0)
         while True:
             dead = stack.poll()

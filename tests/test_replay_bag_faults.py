@@ -1,0 +1,114 @@
+"""Damaged bags: a real recorded mcap truncated at several offsets, a topic of a message type
+that is not installed, a missing bag. The reader must say what is wrong in one line and
+yield everything readable; `./nermo replay` must replay that and exit 3."""
+import shutil
+import subprocess
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def recorded_bag(tmp_path_factory):
+    d = tmp_path_factory.mktemp("bag")
+    r = subprocess.run([str(ROOT / "nermo"), "up", "--nodes", "sim", "--terrain", "flat", "--duration", "1",
+                        "--real-time-factor", "0", "--record", str(d / "run"), "--log-dir", str(d / "logs")],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stdout + r.stderr
+    return d / "run"
+
+
+def _count(reader):
+    return sum(1 for _ in reader.messages())
+
+
+def test_truncated_mcap_reports_and_reads_the_complete_part(recorded_bag, tmp_path):
+    from nermo_cli.bag_replay import BagError, BagReader
+    full = BagReader(recorded_bag)
+    assert full.mode == "rosbags" and not full.problems
+    n_full = _count(full)
+    assert n_full > 300
+    data = (recorded_bag / "run.mcap").read_bytes()
+    previous = -1
+    for frac in (0.2, 0.5, 0.8, 0.97):
+        cut = tmp_path / f"cut{int(frac * 100)}"
+        shutil.copytree(recorded_bag, cut)
+        (cut / "run.mcap").write_bytes(data[:int(len(data) * frac)])
+        bag = BagReader(cut)
+        n = _count(bag)
+        assert bag.mode == "stream"
+        assert any("truncated" in p for p in bag.problems), bag.problems
+        assert 0 <= n <= n_full and n >= previous and (frac > 0.9 or n < n_full), (frac, n, n_full)
+        previous = n
+    assert previous > 0.5 * n_full            # 97 % of the file: most messages survive
+    # a file cut inside its magic/header: nothing readable, still a clear message and no exception
+    tiny = tmp_path / "tiny.mcap"
+    tiny.write_bytes(data[:5])
+    bag = BagReader(tiny)
+    assert _count(bag) == 0 and bag.problems
+    with pytest.raises(BagError, match="no such file"):
+        BagReader(tmp_path / "absent")
+
+
+def test_replay_cli_on_a_truncated_bag_replays_the_rest_and_exits_3(recorded_bag, tmp_path):
+    cut = tmp_path / "cut"
+    shutil.copytree(recorded_bag, cut)
+    data = (cut / "run.mcap").read_bytes()
+    (cut / "run.mcap").write_bytes(data[:len(data) // 2])
+    r = subprocess.run([str(ROOT / "nermo"), "replay", str(cut), "--rate", "0"], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 3, r.stdout + r.stderr
+    assert "truncated" in r.stderr and "messages replayed" in r.stdout
+    replayed = int(r.stdout.split("messages replayed")[0].split()[-1])
+    assert replayed > 0
+
+
+def test_unknown_message_type_is_skipped_and_named(recorded_bag, tmp_path, ros_context):
+    from rosbags.rosbag2 import Writer
+    from rosbags.typesys import Stores, get_typestore, get_types_from_msg
+
+    from nermo_cli.bag_replay import BagReader, Replayer
+    store = get_typestore(Stores.ROS2_JAZZY)
+    store.register(get_types_from_msg("float64 x", "nowhere_msgs/msg/Thing"))
+    d = tmp_path / "mixed"
+    with Writer(d, version=9) as w:
+        c1 = w.add_connection("/thing", "nowhere_msgs/msg/Thing", typestore=store)
+        c2 = w.add_connection("/chatter", "std_msgs/msg/String", typestore=store)
+        Thing = store.types["nowhere_msgs/msg/Thing"]
+        String = store.types["std_msgs/msg/String"]
+        for i in range(5):
+            w.write(c1, 1000 + i, store.serialize_cdr(Thing(x=float(i)), "nowhere_msgs/msg/Thing"))
+            w.write(c2, 1000 + i, store.serialize_cdr(String(data=str(i)), "std_msgs/msg/String"))
+    bag = BagReader(d)
+    rep = Replayer(bag, ros_context, rate=0)
+    counts = rep.play()
+    rep.close()
+    assert counts == {"/chatter": 5}
+    assert any("/thing" in p and "nowhere_msgs/msg/Thing" in p and "unknown message type" in p for p in bag.problems)
+
+
+def test_sqlite3_storage_round_trip(tmp_path, ros_context):
+    import time
+
+    from rclpy.node import Node
+    from std_msgs.msg import String
+
+    from nermo_cli.bag_recorder import BagRecorder
+    from nermo_cli.bag_replay import BagReader
+    node = Node("talker", context=ros_context)
+    pub = node.create_publisher(String, "/chatter_sql", 10)
+    rec = BagRecorder(tmp_path / "sq", topics=["/chatter_sql"], storage="sqlite3").start(ros_context)
+    end = time.monotonic() + 20
+    while "/chatter_sql" not in rec.subscribed_topics() and time.monotonic() < end:
+        time.sleep(0.05)
+    time.sleep(0.5)
+    for i in range(10):
+        pub.publish(String(data=f"m{i}"))
+        time.sleep(0.01)
+    time.sleep(0.5)
+    rec.stop()
+    node.destroy_node()
+    assert list((tmp_path / "sq").glob("*.db3"))
+    bag = BagReader(tmp_path / "sq")
+    assert [m.topic for m in bag.messages()] == ["/chatter_sql"] * 10 and not bag.problems
