@@ -57,12 +57,12 @@ def run_episode(env, policy, seed: int) -> dict:
 
 
 def evaluate(policy, terrain: str, episodes: int = 100, seed: int = 0, progress: bool = True,
-             max_strides: int | None = None) -> dict:
-    """Run the protocol; returns the JSON-able result dict."""
+             max_strides: int | None = None, gait: str | None = None) -> dict:
+    """Run the protocol; returns the JSON-able result dict. gait: None = the task's footfall pattern."""
     from nermo_policy.env import NermoTerrainEnv
     if episodes < 1:
         raise ValueError(f"episodes must be >= 1, got {episodes}")
-    env = NermoTerrainEnv(terrain, seed=seed, max_strides=max_strides)
+    env = NermoTerrainEnv(terrain, seed=seed, max_strides=max_strides, gait=gait)
     it = range(episodes)
     if progress:
         from tqdm import tqdm
@@ -72,6 +72,7 @@ def evaluate(policy, terrain: str, episodes: int = 100, seed: int = 0, progress:
     fails = {r: sum(e["reason"] == r for e in eps) for r in FAILURE_REASONS}
     return {
         "terrain": terrain, "policy": getattr(policy, "source", ""), "policy_kind": policy.kind,
+        "gait": env.gait, "task_gait": env.task.gait,
         "n": len(eps), "seed": int(seed), "max_strides": env.max_strides,
         "success_progress_m": env.task.success_progress, "goal": env.task.goal,
         "successes": len(ok), "success_rate": len(ok) / len(eps),
@@ -127,13 +128,20 @@ def load_results(paths) -> list[dict]:
     return out
 
 
+def _kind(r) -> str:
+    """learned | baseline (open-loop in the task's gait) | baseline_trot (open-loop plain trot where the task walks)."""
+    if r["policy_kind"] != "open-loop":
+        return "learned"
+    return "baseline" if r.get("gait", "trot") == r.get("task_gait", "trot") else "baseline_trot"
+
+
 def _by_terrain(results):
     terrains, table = [], {}
     for r in results:
         if r["terrain"] not in table:
             terrains.append(r["terrain"])
             table[r["terrain"]] = {}
-        table[r["terrain"]]["baseline" if r["policy_kind"] == "open-loop" else "learned"] = r
+        table[r["terrain"]][_kind(r)] = r
     return terrains, table
 
 
@@ -151,7 +159,7 @@ def plot_fig8(results, out) -> Path:
         if all(np.isnan(rates)):
             continue
         bars = ax[0].bar(x + dx, rates, width=0.38, color=color,
-                         label="learned (PPO)" if kind == "learned" else "open-loop trot (baseline)")
+                         label="learned (PPO)" if kind == "learned" else "open-loop baseline (task gait)")
         for b, v in zip(bars, rates):
             if np.isfinite(v):
                 ax[0].text(b.get_x() + b.get_width() / 2, v + 1, f"{v:.0f}", ha="center", fontsize=8)
@@ -191,17 +199,20 @@ def markdown_table(results, command: str | None = None) -> str:
              "Success = at least 3 m forward (spiral: the top platform) within 60 strides, no fall, "
              "|lateral offset| <= 0.3 m; uniform start in a 0.5 m x 0.2 m zone; deterministic actions. "
              "Time = simulated seconds of the successful episodes, median (quartiles).", "",
-             "| terrain | policy | success rate | median time [s] | baseline success rate | baseline median time [s] | failures (fell/deviated/timeout) |",
-             "| --- | --- | --- | --- | --- | --- | --- |"]
+             "| terrain | gait | policy | success rate | median time [s] | baseline success rate | baseline median time [s] | open-loop plain trot | failures (fell/deviated/timeout) |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for t in terrains:
-        L, B = table[t].get("learned"), table[t].get("baseline")
+        L, B, T = table[t].get("learned"), table[t].get("baseline"), table[t].get("baseline_trot")
         ls, lt = _cell(L)
         bs, bt = _cell(B)
-        src = L or B
+        ts, _ = _cell(T)
+        src = L or B or T
         f = src["failures"]
-        lines.append(f"| `{t}` | {L['policy'] if L else '-'} | {ls} | {lt} | {bs} | {bt} | "
+        lines.append(f"| `{t}` | {src.get('task_gait', '-')} | {L['policy'] if L else '-'} | {ls} | {lt} | {bs} | {bt} | {ts} | "
                      f"{f.get('fell', 0)}/{f.get('deviated', 0)}/{f.get('timeout', 0)} |")
-    lines += ["", "Failures are those of the learned policy (of the baseline where there is none).",
+    lines += ["", "Baseline = the fixed action OPEN_LOOP_TROT every stride, decoded with the task's footfall pattern "
+              "(the learned policy's decoder, no learning); where the task walks, the plain trot of that action is "
+              "shown too. Failures are those of the learned policy (of the baseline where there is none).",
               "Files: " + ", ".join(f"`{r['_file']}`" for r in results if "_file" in r)]
     if command:
         lines += ["", f"Regenerate: `{command}`"]
