@@ -129,9 +129,11 @@ class NermoTerrainEnv(gym.Env):
         dyaw = _wrap(end["yaw"] - start["yaw"])
         signals = StrideSignals(
             duration=dt,
-            forward_velocity=(end["progress"] - start["progress"]) / dt,
-            upward_velocity=(end["position"][2] - start["position"][2]) / dt,
-            yaw_rate=dyaw / dt,
+            # per stride, the RL timestep: success is counted in strides (3 m within 60), so
+            # the reward asks for distance per stride, not per second (docs/reward.md)
+            forward_velocity=end["progress"] - start["progress"],
+            upward_velocity=end["position"][2] - start["position"][2],
+            yaw_rate=dyaw,
             heading_deviation=abs(_wrap(dyaw - (end["heading"] - start["heading"]))),
             lateral_offset=end["lateral"],
             max_roll_rate=max_roll,

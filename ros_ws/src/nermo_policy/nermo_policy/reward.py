@@ -7,9 +7,10 @@ driven by a YAML task file per terrain family (config/tasks/{flat,ramp,stairs,sp
     L0 = -1 (heading.loss) if theta_d > theta_u, else 0
     L1 = -k' * (|l_x| + delta)^alpha' + beta'
 
-Signals are ground truth over one stride (docs/reward.md): forward_velocity = progress
-along the intended path / stride duration [m/s]; upward_velocity = rise of the trunk /
-duration [m/s]; yaw_rate = wrapped yaw change / duration [rad/s]; theta_d = |yaw change
+Signals are ground truth over one stride (docs/reward.md), as rates per stride (the RL
+timestep; the evaluation counts strides, not seconds): forward_velocity = progress along
+the intended path [m/stride]; upward_velocity = rise of the trunk [m/stride]; yaw_rate =
+wrapped yaw change [rad/stride]; theta_d = |yaw change
 minus the intended path's heading change| between two stride boundaries [rad]; l_x =
 lateral offset from the intended line at the stride's end [m] (the paper's x axis is our
 lateral axis, docs/ARCHITECTURE.md); omega_d = largest |roll rate| (body x) in the stride.
@@ -80,9 +81,9 @@ class DriftLoss:
 class StrideSignals:
     """Ground-truth quantities of one stride, as the reward needs them."""
     duration: float              # [s]
-    forward_velocity: float      # [m/s] along the intended path
-    upward_velocity: float       # [m/s]
-    yaw_rate: float              # [rad/s]
+    forward_velocity: float      # [m/stride] along the intended path
+    upward_velocity: float       # [m/stride]
+    yaw_rate: float              # [rad/stride]
     heading_deviation: float     # theta_d [rad], >= 0
     lateral_offset: float        # l_x [m] at the end of the stride
     max_roll_rate: float         # max |omega_x| in the stride [rad/s]

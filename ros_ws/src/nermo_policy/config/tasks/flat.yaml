@@ -7,7 +7,7 @@ description: walk straight ahead along +x on flat ground
 # ground and slopes (docs/decoder.md).
 gait: trot
 sub_rewards:                  # r(s) = k (sigmoid(alpha (s + beta)) - gamma)
-  forward_velocity: {k: 2.0, alpha: 40.0, beta: -0.05, gamma: 0.5}   # s [m/s]; 0 at 0.05 m/s (3 m / 60 strides at 1 Hz)
+  forward_velocity: {k: 2.0, alpha: 60.0, beta: -0.05, gamma: 0.5}   # s [m/stride]; 0 at 5 cm/stride (3 m in 60 strides), -0.9 standing, +0.9 at 10 cm
 fall:
   roll_rate: 6.0              # omega_f [rad/s]: |roll rate| above it = fall (P_f, episode ends)
   tilt: 1.0                   # [rad] |roll| or |pitch| above it = fall too (tipped over slowly)
