@@ -13,7 +13,7 @@ ROOT = Path(__file__).resolve().parents[1]
 @pytest.fixture(scope="module")
 def recorded_bag(tmp_path_factory):
     d = tmp_path_factory.mktemp("bag")
-    r = subprocess.run([str(ROOT / "nermo"), "up", "--nodes", "sim", "--terrain", "flat", "--duration", "1",
+    r = subprocess.run([str(ROOT / "nermo"), "up", "--nodes", "sim", "--terrain", "flat", "--duration", "3",
                         "--real-time-factor", "0", "--record", str(d / "run"), "--log-dir", str(d / "logs")],
                        capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stdout + r.stderr
@@ -56,7 +56,7 @@ def test_replay_cli_on_a_truncated_bag_replays_the_rest_and_exits_3(recorded_bag
     cut = tmp_path / "cut"
     shutil.copytree(recorded_bag, cut)
     data = (cut / "run.mcap").read_bytes()
-    (cut / "run.mcap").write_bytes(data[:len(data) // 2])
+    (cut / "run.mcap").write_bytes(data[:int(len(data) * 0.97)])       # the summary section is lost
     r = subprocess.run([str(ROOT / "nermo"), "replay", str(cut), "--rate", "0"], capture_output=True, text=True, timeout=60)
     assert r.returncode == 3, r.stdout + r.stderr
     assert "truncated" in r.stderr and "messages replayed" in r.stdout
@@ -100,15 +100,16 @@ def test_sqlite3_storage_round_trip(tmp_path, ros_context):
     pub = node.create_publisher(String, "/chatter_sql", 10)
     rec = BagRecorder(tmp_path / "sq", topics=["/chatter_sql"], storage="sqlite3").start(ros_context)
     end = time.monotonic() + 20
-    while "/chatter_sql" not in rec.subscribed_topics() and time.monotonic() < end:
+    while pub.get_subscription_count() == 0 and time.monotonic() < end:
         time.sleep(0.05)
-    time.sleep(0.5)
+    time.sleep(0.3)
     for i in range(10):
         pub.publish(String(data=f"m{i}"))
         time.sleep(0.01)
     time.sleep(0.5)
-    rec.stop()
+    counts = rec.stop()
     node.destroy_node()
+    assert counts == {"/chatter_sql": 10}
     assert list((tmp_path / "sq").glob("*.db3"))
     bag = BagReader(tmp_path / "sq")
     assert [m.topic for m in bag.messages()] == ["/chatter_sql"] * 10 and not bag.problems

@@ -102,19 +102,49 @@ class BagRecorder:
 
     # ---------------------------------------------------------------- lifecycle
     def start(self, context=None) -> "BagRecorder":
+        """Open the bag and record in a thread of its own. Every writer call (open, add_connection,
+        write, close) happens in that thread: sqlite3 connections may not change threads."""
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.node import Node
-        self.writer.open()
-        self._open = True
         self.node = Node("bag_recorder", context=context)
         self._subs = {}
-        self.node.create_timer(self.discovery_period, self._discover)
         self._executor = SingleThreadedExecutor(context=context)
         self._executor.add_node(self.node)
-        self._thread = threading.Thread(target=self._executor.spin, daemon=True)
-        self._discover()
+        self._stop = threading.Event()
+        self._started = threading.Event()
+        self._error = None
+        self._thread = threading.Thread(target=self._loop, daemon=True)
         self._thread.start()
+        self._started.wait(10.0)
+        if self._error is not None:
+            raise self._error
         return self
+
+    def _loop(self) -> None:
+        try:
+            self.writer.open()
+            self._open = True
+            self._discover()
+        except Exception as exc:  # noqa: BLE001 - reported by start()
+            self._error = exc
+            self._started.set()
+            return
+        self._started.set()
+        next_discovery = time.monotonic() + self.discovery_period
+        try:
+            while not self._stop.is_set():
+                self._executor.spin_once(timeout_sec=0.02)
+                if time.monotonic() >= next_discovery:
+                    self._discover()
+                    next_discovery = time.monotonic() + self.discovery_period
+            # drain what is already queued, then close in this thread
+            for _ in range(200):
+                self._executor.spin_once(timeout_sec=0.0)
+        finally:
+            with self._lock:
+                if self._open:
+                    self.writer.close()
+                    self._open = False
 
     def release(self) -> None:
         """Subscribe to the deferred topics too (at the next discovery tick)."""
@@ -125,14 +155,11 @@ class BagRecorder:
 
     def stop(self) -> dict[str, int]:
         if self.node is not None:
+            self._stop.set()
+            self._thread.join(timeout=10.0)
             self._executor.shutdown(timeout_sec=1.0)
-            self._thread.join(timeout=2.0)
             self.node.destroy_node()
             self.node = None
-        with self._lock:
-            if self._open:
-                self.writer.close()
-                self._open = False
         return dict(self.counts)
 
     # ---------------------------------------------------------------- internals
