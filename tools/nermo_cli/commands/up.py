@@ -46,7 +46,8 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int, default=0, help="simulation seed (IMU noise, bias)")
     p.add_argument("--real-time-factor", type=float, default=1.0,
                    help="1 = real time, 2 = twice as fast, 0 = as fast as possible (via the bridge: lockstep)")
-    p.add_argument("--start-mode", default="center", choices=("center", "random", "fixed"), help="sim_node start pose")
+    p.add_argument("--start-mode", default="center", choices=("center", "random"),
+                   help="start pose: the start zone centre, or drawn uniformly in the zone from --seed")
     p.add_argument("--record", metavar="BAG", help="record every topic to this rosbag2 mcap bag (BAG or BAG.mcap)")
     p.add_argument("--via-bridge", action="store_true",
                    help="replace sim_node by robot_emulator + serial_bridge (the real robot's path through a pty)")
@@ -98,6 +99,18 @@ def resolve_policy(path: "str | None") -> "str | None":
     return str(p.resolve())
 
 
+def start_pose(args):
+    """None (start zone centre) or the (x, y, yaw) start: --start-mode random draws it from --seed
+    with the terrain's own sample_start (as sim_node's start_mode random does), here, so that
+    sim_node and the robot emulator start at the same pose."""
+    if args.start_mode == "random":
+        import numpy as np
+
+        from nermo_sim.terrain import Terrain
+        return tuple(float(v) for v in Terrain(args.terrain).sample_start(np.random.default_rng(args.seed)))
+    return None
+
+
 def build_specs(args, nodes: list[str], policy: "str | None", link: str) -> tuple[list, list]:
     """(consumers, clock sources) as NodeSpecs, in start order."""
     from nermo_cli.launcher import NodeSpec
@@ -111,9 +124,12 @@ def build_specs(args, nodes: list[str], policy: "str | None", link: str) -> tupl
         mode = "stand" if "policy" in nodes else "open_loop"
         consumers.append(NodeSpec("decoder", "nermo_policy", "decoder_node", {"use_sim_time": True, "start_mode": mode}))
     sources = []
+    start = start_pose(args)
     if "sim" in nodes:
         if args.via_bridge:
             emu = ["--link", link, "--terrain", args.terrain, "--seed", args.seed, "--ground-truth"]
+            if start is not None:
+                emu += ["--start", *(repr(float(v)) for v in start)]
             emu += ["--lockstep"] if args.real_time_factor == 0 else ["--real-time-factor", args.real_time_factor]
             if args.corrupt_rate:
                 emu += ["--corrupt-rate", args.corrupt_rate, "--fault-seed", args.seed]
@@ -123,7 +139,8 @@ def build_specs(args, nodes: list[str], policy: "str | None", link: str) -> tupl
             only_sim = nodes == ["sim"]
             sources.append(NodeSpec("sim", "nermo_sim", "sim_node", {
                 "terrain": args.terrain, "seed": args.seed, "real_time_factor": float(args.real_time_factor),
-                "start_mode": args.start_mode, "duration": float(args.duration),
+                "start_mode": "fixed" if start is not None else "center", "duration": float(args.duration),
+                **({"start_x": float(start[0]), "start_y": float(start[1]), "start_yaw": float(start[2])} if start else {}),
                 "wait_for_subscribers": bool(args.record) or not only_sim}))
     return consumers, sources
 

@@ -40,6 +40,10 @@ class SerialBridge(Node):
         self.backoff_max = float(self.declare_parameter("reconnect_max_s", 2.0).value)
         self.stale_s = float(self.declare_parameter("imu_stale_s", 0.1).value)
         self.standing_hz = float(self.declare_parameter("standing_repeat_hz", 20.0).value)
+        # publish_clock: the robot's sensor clock is the stack's clock (/clock from the frame
+        # timestamps, stamps = sensor time); how `./nermo up --via-bridge` drives time
+        self.publish_clock = bool(self.declare_parameter("publish_clock", False).value)
+        self._clock_t = -1.0
 
         d = load_description()
         self.names = list(d.joint_names)
@@ -56,6 +60,10 @@ class SerialBridge(Node):
         self.joint_pub = self.create_publisher(JointState, nermo_topics.JOINT_STATES, qos)
         self.diag_pub = self.create_publisher(DiagnosticArray, nermo_topics.DIAGNOSTICS, 10)
         self.create_subscription(JointState, nermo_topics.SERVO_COMMANDS, self._on_command, qos)
+        if self.publish_clock:
+            from rosgraph_msgs.msg import Clock
+            self._Clock = Clock
+            self.clock_pub = self.create_publisher(Clock, nermo_topics.CLOCK, qos)
 
         self._lock = threading.Lock()          # guards the port and the link state below
         self._ser: serial.Serial | None = None
@@ -193,7 +201,7 @@ class SerialBridge(Node):
     def _handle_frame(self, f: P.Frame, now: float) -> None:
         if f.type == P.IMU:
             self.last_imu_rx = time.monotonic()
-            stamp = self.clock_est.stamp(f.payload.timestamp_us, now)
+            stamp = self._stamp(f.payload.timestamp_us, now)
             gyro, accel, _sat = imu_to_si(f.payload)
             m = Imu()
             m.header.stamp = _to_time(stamp)
@@ -213,13 +221,22 @@ class SerialBridge(Node):
                 self._log_once("jointcount", f"robot sent {len(pos)} joint positions, the description has {len(self.names)}")
                 return
             m = JointState()
-            m.header.stamp = _to_time(self.clock_est.stamp(f.payload.timestamp_us, now))
+            m.header.stamp = _to_time(self._stamp(f.payload.timestamp_us, now))
             m.name = self.names
             m.position = [P.centideg_to_rad(v) for v in pos]
             self.joint_pub.publish(m)
             self.joints_published += 1
         elif f.type == P.HELLO:
             self._on_robot_hello(f.payload)
+
+    def _stamp(self, ts_us: int, now: float) -> float:
+        if not self.publish_clock:
+            return self.clock_est.stamp(ts_us, now)
+        t = self.clock_est.sensor_time(ts_us)
+        if t > self._clock_t:                   # IMU and joint frames of a step share one timestamp
+            self._clock_t = t
+            self.clock_pub.publish(self._Clock(clock=_to_time(t)))
+        return t
 
     def _on_robot_hello(self, h: P.Hello) -> None:
         self.robot_hello = h

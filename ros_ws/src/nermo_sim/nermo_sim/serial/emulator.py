@@ -97,13 +97,13 @@ class SimBackend:
 
     name = "simulation"
 
-    def __init__(self, terrain: str, seed: int):
+    def __init__(self, terrain: str, seed: int, start=None):
         try:
             from nermo_sim import Simulation
         except ImportError as exc:   # the simulator not built/installed
             raise RuntimeError(f"nermo_sim.Simulation is not available ({exc}); use --backend static") from exc
         self.sim = Simulation(terrain=terrain, seed=seed)
-        self.sim.reset(seed=seed)
+        self.sim.reset(start=tuple(start) if start is not None else None, seed=seed)
         dt = getattr(self.sim, "CONTROL_DT", CONTROL_DT)
         if abs(dt - CONTROL_DT) > 1e-12:
             raise RuntimeError(f"Simulation.CONTROL_DT is {dt}, the robot runs at {CONTROL_DT}")
@@ -223,6 +223,51 @@ class RobotEmulator:
                 "faults": dict(self.faults.counts), "rx": self.decoder.stats.as_dict()}
 
 
+class GroundTruthPublisher:
+    """/odom/ground_truth of the emulated robot (the same message sim_node publishes: odom ->
+    base_link, twist in base_link), stamped with the robot's sensor time. rclpy is imported
+    only when this is used."""
+
+    def __init__(self):
+        import rclpy
+        from nav_msgs.msg import Odometry
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+        import nermo_topics
+        self._rclpy = rclpy
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, args=[])
+        self.node = rclpy.create_node("robot_emulator", context=self.context)
+        self.pub = self.node.create_publisher(Odometry, nermo_topics.ODOM_GROUND_TRUTH,
+                                              QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
+        self.msg = Odometry()
+        self.msg.header.frame_id = nermo_topics.ODOM_FRAME
+        self.msg.child_frame_id = nermo_topics.BASE_FRAME
+
+    def publish(self, sim, t: float) -> None:
+        import numpy as np
+        from builtin_interfaces.msg import Time
+        ns = int(round(t * 1e9))
+        o = self.msg
+        o.header.stamp = Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+        p, q = sim.base_position(), sim.base_quaternion()
+        o.pose.pose.position.x, o.pose.pose.position.y, o.pose.pose.position.z = (float(v) for v in p)
+        o.pose.pose.orientation.w, o.pose.pose.orientation.x = float(q[0]), float(q[1])
+        o.pose.pose.orientation.y, o.pose.pose.orientation.z = float(q[2]), float(q[3])
+        w, x, y, z = q
+        R = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                      [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                      [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+        v = R.T @ sim.base_linear_velocity()
+        o.twist.twist.linear.x, o.twist.twist.linear.y, o.twist.twist.linear.z = (float(c) for c in v)
+        o.twist.twist.angular.x, o.twist.twist.angular.y, o.twist.twist.angular.z = (float(c) for c in sim.base_angular_velocity())
+        self.pub.publish(o)
+
+    def close(self) -> None:
+        self.node.destroy_node()
+        self.context.try_shutdown()
+
+
 # ---------------------------------------------------------------- the pty process
 def _make_link(link: str, target: str) -> None:
     tmp = f"{link}.{os.getpid()}.tmp"
@@ -238,6 +283,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--link", help="create a symlink to the pty's slave at this path (e.g. /tmp/nermo_robot)")
     p.add_argument("--terrain", default="flat", help="terrain spec for the simulation (default: flat)")
     p.add_argument("--seed", type=int, default=0, help="simulation seed (IMU noise, bias)")
+    p.add_argument("--start", type=float, nargs=3, metavar=("X", "Y", "YAW"),
+                   help="start pose [m, m, rad] (default: the start zone centre)")
     p.add_argument("--backend", choices=("simulation", "static"), default="simulation",
                    help="simulation: nermo_sim.Simulation (default); static: a robot standing still, no MuJoCo")
     mode = p.add_mutually_exclusive_group()
@@ -245,6 +292,12 @@ def build_parser() -> argparse.ArgumentParser:
                       help="paced mode: simulated seconds per wall-clock second (default 1.0)")
     mode.add_argument("--lockstep", action="store_true",
                       help="advance one control period per servo command frame (deterministic)")
+    p.add_argument("--lockstep-timeout", type=float, default=0.1,
+                   help="lockstep: step anyway after this long without a servo command once the host is talking [s] "
+                        "(a lost frame must not stall a stack whose clock this robot drives)")
+    p.add_argument("--ground-truth", action="store_true",
+                   help="also publish the simulation's ground truth on /odom/ground_truth (rclpy; stamps = sensor time), "
+                        "the emulator's stand-in for a motion-capture system")
     p.add_argument("--host-timeout", type=float, default=0.5,
                    help="paced mode: fall back to the standing pose after this long without a host frame [s]")
     p.add_argument("--corrupt-rate", type=float, default=0.0, help="fraction of frames with a flipped CRC bit")
@@ -263,12 +316,18 @@ def main(argv=None) -> int:
         return 2
     try:
         faults = FaultInjector(args.corrupt_rate, args.garbage_rate, args.truncate_rate, args.fault_seed)
-        backend = SimBackend(args.terrain, args.seed) if args.backend == "simulation" else StaticBackend()
+        backend = SimBackend(args.terrain, args.seed, args.start) if args.backend == "simulation" else StaticBackend()
     except (ValueError, RuntimeError) as exc:
         print(f"robot_emulator: {exc}", file=sys.stderr)
         return 2
     log = open(args.log, "w", buffering=1 << 16) if args.log else None
     emu = RobotEmulator(backend, faults, log, host_timeout=args.host_timeout)
+    truth = None
+    if args.ground_truth:
+        if args.backend != "simulation":
+            print("robot_emulator: --ground-truth needs --backend simulation", file=sys.stderr)
+            return 2
+        truth = GroundTruthPublisher()
 
     master, slave = os.openpty()
     tty.setraw(slave)              # no echo, no line discipline: a serial line's behaviour
@@ -284,6 +343,8 @@ def main(argv=None) -> int:
     signal.signal(signal.SIGTERM, lambda *_: stop.append(1))
     signal.signal(signal.SIGINT, lambda *_: stop.append(1))
     tx_overflow = 0
+    lockstep_timeouts = 0
+    last_step = time.monotonic()
 
     def send(data: bytes) -> None:
         nonlocal tx_overflow
@@ -321,11 +382,23 @@ def main(argv=None) -> int:
                 if args.lockstep:
                     for _ in range(ncmd):
                         send(emu.tick())
+                        if truth is not None:
+                            truth.publish(backend.sim, emu.steps * CONTROL_DT)
+                    if ncmd:
+                        last_step = time.monotonic()
+            if args.lockstep and emu.commands and time.monotonic() - last_step > args.lockstep_timeout:
+                lockstep_timeouts += 1               # the host went quiet (a frame lost?): keep the clock going
+                send(emu.tick())
+                if truth is not None:
+                    truth.publish(backend.sim, emu.steps * CONTROL_DT)
+                last_step = time.monotonic()
             if not args.lockstep:
                 now = time.monotonic()
                 if now >= t_next:
                     emu.check_host_timeout(now)
                     send(emu.tick())
+                    if truth is not None:
+                        truth.publish(backend.sim, emu.steps * CONTROL_DT)
                     t_next += period
                     if now - t_next > 0.1:          # fell behind by > 100 ms: do not burst to catch up
                         overruns += 1
@@ -334,7 +407,10 @@ def main(argv=None) -> int:
                         send(emu._frame(P.HELLO, emu.hello()))
     finally:
         stats = emu.stats()
-        stats.update(tx_overflow=tx_overflow, overruns=overruns, wall_s=time.monotonic() - start)
+        stats.update(tx_overflow=tx_overflow, overruns=overruns, lockstep_timeouts=lockstep_timeouts,
+                     wall_s=time.monotonic() - start)
+        if truth is not None:
+            truth.close()
         if log:
             log.write(json.dumps({"t": "stats", **stats}) + "\n")
             log.close()
