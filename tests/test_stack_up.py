@@ -1,0 +1,36 @@
+"""`./nermo up` as a launcher: a node that dies makes it exit non-zero naming the node with its last
+log lines (the others are stopped); bad options are one-line errors."""
+import subprocess
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.mark.system
+def test_a_dying_node_is_named_with_its_last_lines_and_the_exit_code_is_1(tmp_path):
+    bogus = tmp_path / "broken.npz"
+    bogus.write_bytes(b"this is not a policy")
+    r = subprocess.run([str(ROOT / "nermo"), "up", "--terrain", "flat", "--policy", str(bogus),
+                        "--log-dir", str(tmp_path / "logs")], capture_output=True, text=True, timeout=180)
+    assert r.returncode == 1, r.stdout + r.stderr
+    assert "node 'policy' (nermo_policy/policy_node) died" in r.stdout, r.stdout
+    log = (tmp_path / "logs" / "policy.log").read_text()
+    last = [line for line in log.strip().splitlines() if line.strip()][-1]
+    assert last in r.stdout                       # its last lines are shown
+    ps = subprocess.run(["pgrep", "-f", str(tmp_path)], capture_output=True, text=True)
+    assert ps.stdout.strip() == "", "nodes of the stack outlived the launcher"
+
+
+@pytest.mark.parametrize("args, text", [
+    (["--terrain", "moon"], "terrain"),
+    (["--nodes", "sim,brain"], "unknown --nodes entry 'brain'"),
+    (["--real-time-factor", "-1"], "--real-time-factor must be >= 0"),
+    (["--policy", "/nonexistent/run"], "no such file or directory"),
+    (["--corrupt-rate", "0.1"], "--corrupt-rate needs --via-bridge"),
+    (["--nodes", "perception"], "give --duration"),
+])
+def test_bad_options_are_one_line_errors(args, text):
+    r = subprocess.run([str(ROOT / "nermo"), "up", *args], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and text in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
