@@ -19,8 +19,11 @@ def test_a_dying_node_is_named_with_its_last_lines_and_the_exit_code_is_1(tmp_pa
     log = (tmp_path / "logs" / "policy.log").read_text()
     last = [line for line in log.strip().splitlines() if line.strip()][-1]
     assert last in r.stdout                       # its last lines are shown
-    ps = subprocess.run(["pgrep", "-f", str(tmp_path)], capture_output=True, text=True)
-    assert ps.stdout.strip() == "", "nodes of the stack outlived the launcher"
+    # every node's stdout/stderr is its log file: a process still holding one outlived the launcher
+    logs = [str(p) for p in (tmp_path / "logs").glob("*.log")]
+    assert len(logs) >= 3
+    held = subprocess.run(["fuser", *logs], capture_output=True, text=True)
+    assert held.stdout.strip() == "", f"nodes of the stack outlived the launcher: {held.stdout} {held.stderr}"
 
 
 @pytest.mark.parametrize("args, text", [
