@@ -222,6 +222,10 @@ def run_stack(args, quiet: bool = False) -> StackResult:
         + (" (lockstep)" if args.via_bridge and args.real_time_factor == 0 else "")
         + f"; policy: {policy or describe_baseline(nodes)}"
         + (f"; recording to {recorder.dir}" if recorder else ""))
+    if "decoder" in nodes and "sim" in nodes and not args.via_bridge and (args.real_time_factor == 0 or args.real_time_factor > 1.5):
+        say(f"nermo up: warning: at real_time_factor {args.real_time_factor:g} sim_node outruns the decoder's 100 Hz ticks "
+            "(measured: 0 keeps ~20 %, 2 ~95-98 %); 1 is exact within ~0.5 %, and --via-bridge --real-time-factor 0 "
+            "(lockstep) keeps every tick (docs/stack.md)")
     wall0 = time.monotonic()
     walk_wall0 = None
     try:
