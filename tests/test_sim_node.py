@@ -120,5 +120,5 @@ def test_up_records_every_topic_to_an_mcap_bag(tmp_path):
     for t in ("/clock", "/imu/data_raw", "/joint_states", "/odom/ground_truth", "/diagnostics"):
         assert t in topics
     assert topics["/imu/data_raw"] == 200 and imu_t[0] == pytest.approx(0.01) and imu_t[-1] == pytest.approx(2.0)
-    r = subprocess.run([str(ROOT / "nermo"), "up", "--nodes", "sim,policy", "--duration", "1"], capture_output=True, text=True)
-    assert r.returncode == 2 and "supported now: sim" in r.stderr
+    r = subprocess.run([str(ROOT / "nermo"), "up", "--nodes", "sim,teleport", "--duration", "1"], capture_output=True, text=True)
+    assert r.returncode == 2 and "unknown --nodes entry 'teleport'; choose from sim, perception, policy, decoder" in r.stderr
