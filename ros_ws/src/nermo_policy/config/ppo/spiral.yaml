@@ -1,8 +1,11 @@
 # PPO hyper-parameters for the 'spiral' terrain family: spiral stairs 15 mm, reach the top platform (paper Section V-D).
 # Read by nermo_policy.train (validated: an unknown or mistyped key is an error).
 # One timestep = one stride. The paper's budget is 0.25M timesteps.
-# Not tuned per family yet: SB3/RL Zoo MuJoCo-style defaults, with a narrower initial
-# action noise (log_std_init -1 -> std 0.37 in the normalised [-1, 1] action space).
+# SB3/RL Zoo MuJoCo-style defaults, except: more, smaller updates (n_steps 256 per env) and
+# a wider initial action noise (log_std_init -0.5 -> std 0.61). A first 10 mm stairs run with
+# n_steps 1024 and log_std_init -1 moved its mean progress only from 0.94 to 1.22 m in 57k
+# strides (runs/stairs_10mm_try1_nsteps1024, not shipped): the policy has to drift from the
+# centre of the action space to large steps and lifts, which needs many updates.
 seed: 0
 n_envs: 2                     # SubprocVecEnv workers (this machine has 2 cores)
 total_timesteps: 250000
@@ -15,7 +18,7 @@ normalize:                    # VecNormalize
   clip_reward: 10.0
 ppo:
   learning_rate: 3.0e-4
-  n_steps: 1024               # per env -> 2048 strides per update with 2 envs
+  n_steps: 256                # per env -> 512 strides per update with 2 envs
   batch_size: 64
   n_epochs: 10
   gamma: 0.99
@@ -28,5 +31,5 @@ ppo:
 policy:                       # SB3 MlpPolicy, separate actor and critic MLPs
   net_arch: [64, 64]
   activation: tanh
-  log_std_init: -1.0
+  log_std_init: -0.5
   ortho_init: true
