@@ -2,18 +2,16 @@
 
 `EpisodeJudge` (no rclpy) takes ground-truth odometry samples and the decoder's stride
 boundaries and applies the protocol of the Gymnasium env (nermo_policy.env, paper
-Section V-C) with the same building blocks: the terrain's `progress`, `lateral_offset`,
-`heading_at` and `on_goal` (nermo_sim.terrain.Terrain), the task file's constants and
-its fall test (`RewardTask.fell` on `StrideSignals`): per stride, success (progress >= the
-task's success_progress, or on the goal platform), fall (|roll rate| > omega_f or tipped
-over), off the line (|lateral offset| > max), or max_strides strides.
+Section V-C) with the same functions (nermo_policy.protocol: boundary_state,
+stride_signals, judge_stride on the terrain and the task file): per stride, success
+(progress >= the task's success_progress, or on the goal platform), fall (|roll rate| >
+omega_f or tipped over), off the line (|lateral offset| > max), or max_strides strides.
 
 `EpisodeMonitor` is the ROS shell: it subscribes nermo_topics.ODOM_GROUND_TRUTH,
 STRIDE, ENV_FEATURES and SERVO_COMMANDS (counts, for the timing check) and feeds the judge.
 """
 from __future__ import annotations
 
-import math
 import threading
 import time
 from collections import deque
@@ -22,16 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 
-def _wrap(a: float) -> float:
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
-
-
-def rpy_of(q_wxyz) -> tuple[float, float, float]:
-    w, x, y, z = q_wxyz
-    roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
-    pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
-    yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-    return roll, pitch, yaw
+from nermo_policy.protocol import boundary_state, judge_stride, rpy_of, stride_signals  # noqa: F401 (rpy_of re-exported)
 
 
 @dataclass
@@ -112,9 +101,7 @@ class EpisodeJudge:
 
     # -- the protocol ----------------------------------------------------------------
     def _state(self, pose: Pose) -> dict:
-        p = pose.position
-        return {"t": pose.t, "position": p, "yaw": rpy_of(pose.quat)[2], "progress": self.terrain.progress(p),
-                "lateral": self.terrain.lateral_offset(p), "heading": self.terrain.heading_at(p)}
+        return boundary_state(self.terrain, pose.position, rpy_of(pose.quat)[2], pose.t)
 
     def _drain(self) -> None:
         while self._events and self._odom and not self.done:
@@ -126,52 +113,32 @@ class EpisodeJudge:
             self._boundary(index, pose)
 
     def _boundary(self, index: int, pose: Pose) -> None:
-        from nermo_policy.reward import StrideSignals
         st = self._state(pose)
         o = self.outcome
         if self._start is None:
             if index < self.first_stride:
                 return
             self._start = self._origin = st
-            o.start_time = st["t"]
+            o.start_time = st["time"]
             self._max_roll = 0.0
             return
-        s0 = self._start
-        dt = max(st["t"] - s0["t"], 1e-6)
-        dyaw = _wrap(st["yaw"] - s0["yaw"])
         roll, pitch, _ = rpy_of(pose.quat)
-        signals = StrideSignals(
-            duration=dt, forward_velocity=(st["progress"] - s0["progress"]) / dt,
-            upward_velocity=(st["position"][2] - s0["position"][2]) / dt, yaw_rate=dyaw / dt,
-            heading_deviation=abs(_wrap(dyaw - (st["heading"] - s0["heading"]))), lateral_offset=st["lateral"],
-            max_roll_rate=self._max_roll, tilt=max(abs(roll), abs(pitch)))
-        fell = self.task.fell(signals)
+        signals = stride_signals(self._start, st, self._max_roll, max(abs(roll), abs(pitch)))
         self._start = st
         self._max_roll = 0.0
         o.strides += 1
         o.progress = float(st["progress"] - self._origin["progress"])
         o.lateral = float(st["lateral"])
-        o.end_time = st["t"]
-        o.sim_time = float(st["t"] - self._origin["t"])
-        if self.task.goal == "platform":
-            success = bool(self.terrain.on_goal(st["position"]))
-        else:
-            success = o.progress >= self.task.success_progress
-        off_line = abs(o.lateral) > self.task.max_lateral_offset
-        o.records.append(StrideRecord(index - 1, st["t"], o.progress, o.lateral, tuple(float(v) for v in st["position"]),
-                                      fell, signals.max_roll_rate, signals.tilt))
-        o.fell, o.off_line = bool(fell), bool(off_line)
-        o.success = bool(success and not fell and not off_line)
-        if fell:
-            o.reason = "fall"
-        elif off_line:
-            o.reason = "off_line"
-        elif o.success:
-            o.reason = "success"
-        elif o.strides >= self.max_strides:
-            o.reason = "max_strides"
-        else:
+        o.end_time = st["time"]
+        o.sim_time = float(st["time"] - self._origin["time"])
+        v = judge_stride(self.task, self.terrain, signals, o.progress, o.lateral, st["position"], o.strides,
+                         self.max_strides)
+        o.records.append(StrideRecord(index - 1, st["time"], o.progress, o.lateral,
+                                      tuple(float(x) for x in st["position"]), v.fell, signals.max_roll_rate, signals.tilt))
+        o.fell, o.off_line, o.success = v.fell, v.off_line, v.success
+        if v.reason is None:
             return
+        o.reason = v.reason
         self.done = True
 
     @property

@@ -19,24 +19,19 @@ arriving early forfeits reward (docs/reward.md).
 """
 from __future__ import annotations
 
-import math
-
 import gymnasium as gym
 import numpy as np
 
 from nermo_perception import stride_features
 from nermo_sim import Simulation
 from nermo_policy.decoder import ACTION_SIZE, CONTROL_DT, STAND, ActionBounds, Decoder
-from nermo_policy.reward import RewardTask, StrideSignals
+from nermo_policy.protocol import boundary_state, judge_stride, stride_signals
+from nermo_policy.reward import RewardTask
 
 ENV_ID = "NermoTerrain-v0"
 FEATURE_SIZE = 28
 OBS_SIZE = FEATURE_SIZE + ACTION_SIZE
 MAX_TICKS_PER_STRIDE = 256        # > 1 / (0.5 Hz * 0.01 s) = 200
-
-
-def _wrap(a: float) -> float:
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
 class NermoTerrainEnv(gym.Env):
@@ -70,10 +65,7 @@ class NermoTerrainEnv(gym.Env):
 
     # ------------------------------------------------------------------ helpers
     def _boundary_state(self):
-        p = self.sim.base_position()
-        return {"position": p, "yaw": self.sim.base_yaw(), "progress": self.terrain.progress(p),
-                "lateral": self.terrain.lateral_offset(p), "heading": self.terrain.heading_at(p),
-                "time": self.sim.time}
+        return boundary_state(self.terrain, self.sim.base_position(), self.sim.base_yaw(), self.sim.time)
 
     def _run_stride(self):
         """Tick until the next stride boundary, then step that boundary tick too.
@@ -123,22 +115,10 @@ class NermoTerrainEnv(gym.Env):
             return None, None, True
         stamps[1], gyro[1], accel[1], sat[1] = res.imu.stamp, res.imu.gyro, res.imu.accel, res.imu.saturated
         self._n_buf = 2
-        start = self._start_state
-        dt = end["time"] - start["time"]
         rpy = sim.base_roll_pitch_yaw()
-        dyaw = _wrap(end["yaw"] - start["yaw"])
-        signals = StrideSignals(
-            duration=dt,
-            # per stride, the RL timestep: success is counted in strides (3 m within 60), so
-            # the reward asks for distance per stride, not per second (docs/reward.md)
-            forward_velocity=end["progress"] - start["progress"],
-            upward_velocity=end["position"][2] - start["position"][2],
-            yaw_rate=dyaw,
-            heading_deviation=abs(_wrap(dyaw - (end["heading"] - start["heading"]))),
-            lateral_offset=end["lateral"],
-            max_roll_rate=max_roll,
-            tilt=max(abs(rpy[0]), abs(rpy[1])),
-        )
+        # per stride, the RL timestep: success is counted in strides (3 m within 60), so
+        # the reward asks for distance per stride, not per second (docs/reward.md)
+        signals = stride_signals(self._start_state, end, max_roll, max(abs(rpy[0]), abs(rpy[1])))
         self._start_state = end
         return feats, signals, False
 
@@ -199,15 +179,9 @@ class NermoTerrainEnv(gym.Env):
         pos = self._start_state["position"]
         progress = float(self._start_state["progress"] - self._origin["progress"])
         lateral = float(self._start_state["lateral"])
-        if self.task.goal == "platform":
-            success = bool(self.terrain.on_goal(pos))
-        else:
-            success = progress >= self.task.success_progress
-        off_line = abs(lateral) > self.task.max_lateral_offset
-        fell = terms.fell
-        success = success and not fell and not off_line
-        terminated = fell or off_line
-        truncated = (not terminated) and ((success and self.stop_on_success) or self._strides >= self.max_strides)
+        v = judge_stride(self.task, self.terrain, signals, progress, lateral, pos, self._strides, self.max_strides,
+                         stop_on_success=self.stop_on_success)
+        fell, off_line, success, terminated, truncated = v.fell, v.off_line, v.success, v.terminated, v.truncated
         self._return += terms.total
         self._last_feats = feats
         info = terms.as_info()

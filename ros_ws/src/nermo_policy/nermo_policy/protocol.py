@@ -1,0 +1,100 @@
+"""The evaluation protocol per stride (paper Section V-C), in one place.
+
+Used by every consumer that judges a stride: the in-process env (nermo_policy.env), the
+online env over the topics (nermo_policy.topic_env) and `./nermo up`'s episode monitor
+(tools/nermo_cli/episode.py):
+
+    boundary_state(terrain, position, yaw, t)   the ground truth at a stride boundary
+    stride_signals(start, end, max_roll, tilt)  -> reward.StrideSignals, rates per stride
+    judge_stride(task, terrain, signals, ...)   -> StrideVerdict: success / fall / off the
+                                                 line / max strides -> terminated, truncated
+
+terminated: a fall (task.fell: |roll rate| > omega_f or tipped over) or |lateral offset| >
+the task's max; truncated: success (progress >= success_progress, or on the spiral's top
+platform; only with stop_on_success) or max_strides strides. Success is a truncation
+(docs/reward.md). numpy only, no ROS, no MuJoCo.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from nermo_policy.reward import RewardTask, StrideSignals
+
+
+def wrap_angle(a: float) -> float:
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def rpy_of(q_wxyz) -> tuple[float, float, float]:
+    """Roll, pitch, yaw [rad] of a unit quaternion (w, x, y, z), ZYX convention (as nermo_sim)."""
+    w, x, y, z = q_wxyz
+    roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
+    yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    return roll, pitch, yaw
+
+
+def boundary_state(terrain, position, yaw: float, t: float) -> dict:
+    """What a stride boundary contributes to the signals: position, yaw, the terrain's
+    progress / lateral offset / intended heading there, and the time."""
+    return {"position": position, "yaw": yaw, "progress": terrain.progress(position),
+            "lateral": terrain.lateral_offset(position), "heading": terrain.heading_at(position), "time": t}
+
+
+def stride_signals(start: dict, end: dict, max_roll_rate: float, tilt: float) -> StrideSignals:
+    """The reward's signals of the stride between two boundary states, per stride (the RL
+    timestep: success is counted in strides, docs/reward.md)."""
+    dyaw = wrap_angle(end["yaw"] - start["yaw"])
+    return StrideSignals(
+        duration=end["time"] - start["time"],
+        forward_velocity=end["progress"] - start["progress"],
+        upward_velocity=end["position"][2] - start["position"][2],
+        yaw_rate=dyaw,
+        heading_deviation=abs(wrap_angle(dyaw - (end["heading"] - start["heading"]))),
+        lateral_offset=end["lateral"],
+        max_roll_rate=max_roll_rate,
+        tilt=tilt,
+    )
+
+
+@dataclass(frozen=True)
+class StrideVerdict:
+    success: bool          # goal reached this stride (and neither fell nor left the line)
+    fell: bool
+    off_line: bool
+    terminated: bool       # fall or off the line
+    truncated: bool        # success (with stop_on_success) or max_strides, if not terminated
+    reason: str | None     # 'fall' | 'off_line' | 'success' | 'max_strides' | None (goes on)
+
+    @property
+    def done(self) -> bool:
+        return self.terminated or self.truncated
+
+
+def judge_stride(task: RewardTask, terrain, signals: StrideSignals, progress: float, lateral: float, position,
+                 strides: int, max_strides: int, stop_on_success: bool = True) -> StrideVerdict:
+    """The protocol's decision after `strides` strides of the episode.
+
+    progress: [m] along the track since the episode's first boundary; lateral: [m] offset
+    from the intended line now; position: world position now (for the spiral's platform)."""
+    if task.goal == "platform":
+        success = bool(terrain.on_goal(position))
+    else:
+        success = progress >= task.success_progress
+    off_line = abs(lateral) > task.max_lateral_offset
+    fell = task.fell(signals)
+    success = success and not fell and not off_line
+    terminated = fell or off_line
+    truncated = (not terminated) and ((success and stop_on_success) or strides >= max_strides)
+    if fell:
+        reason = "fall"
+    elif off_line:
+        reason = "off_line"
+    elif success and stop_on_success:
+        reason = "success"
+    elif truncated:
+        reason = "max_strides"
+    else:
+        reason = None
+    return StrideVerdict(bool(success), bool(fell), bool(off_line), bool(terminated), bool(truncated), reason)
