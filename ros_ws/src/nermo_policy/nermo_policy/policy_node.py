@@ -6,7 +6,12 @@
     parameters  policy: run directory | model .zip | exported .npz | 'open-loop' (default)
                 deterministic: true (the only mode of the loaded policies: the Gaussian's mean;
                                 false is refused with a clear error rather than ignored)
-                mode: 'run' (default) | 'train' (not implemented yet: refused with a clear error)
+                mode: 'run' (default) | 'train' (online PPO through the topics, below)
+    mode:=train parameters  terrain (must be the sim's), steps (0: the config's), out (run
+                directory; default runs/online_<terrain>_s<seed>_<time>), seed, config (a PPO
+                YAML merged over the family's, as ./nermo train --config), max_strides (0: the
+                config's/task's), features_timeout [s], policy (a run directory or SB3 .zip to
+                continue from; 'open-loop' = start from scratch)
 
 Observation = the 28-number Env vector of the message (nermo_perception.features_from_msg,
 the same channel/field order the env uses, non-finite values -> 0 as in the env) + the
@@ -14,12 +19,23 @@ previous normalised action (standing before the first one, as after env.reset())
 exactly NermoTerrainEnv's observation. An invalid features message (valid=false, wrong
 or non-finite numbers) is counted and answered with the previous action again.
 
+mode:=train runs SB3 PPO (nermo_policy.train's config resolution, model and run directory)
+in a background thread on nermo_policy.topic_env.TopicEnv: every step publishes the action,
+waits for the next EnvFeatures, takes the reward from /odom/ground_truth and resets through
+/sim/reset. It writes config.yaml first, then model.zip, vecnormalize.pkl and policy.npz when
+the steps are done or on Ctrl-C (what was learned so far), as ./nermo train does.
+
 Start:  ./nermo run nermo_policy policy_node --ros-args -p policy:=policies/ramp10
+        ./nermo run nermo_policy policy_node --ros-args -p mode:=train -p terrain:=flat -p steps:=20000 \
+            -p out:=runs/online_flat -p use_sim_time:=true          (docs/training.md)
 """
 from __future__ import annotations
 
+import shlex
 import sys
+import threading
 import time
+from pathlib import Path
 
 import numpy as np
 import rclpy
@@ -31,14 +47,11 @@ import nermo_topics
 from nermo_perception import features_from_msg
 from nermo_policy.decoder import STAND, ActionBounds, PolarAction
 from nermo_policy.policy_io import FEATURE_SIZE, PolicyFileError, load_policy
+from nermo_policy.topic_env import observation  # noqa: F401  (the env's observation; re-exported)
 
 MODES = ("run", "train")
-
-
-def observation(features: np.ndarray, prev_action: np.ndarray) -> np.ndarray:
-    """The env's observation from a 28-vector and the previous normalised action."""
-    v = np.nan_to_num(np.asarray(features, dtype=np.float64), nan=0.0, posinf=0.0, neginf=0.0)
-    return np.concatenate([v, prev_action]).astype(np.float32)
+TRAIN_PARAMETERS = {"terrain": "flat", "steps": 0, "out": "", "seed": 0, "config": "", "max_strides": 0,
+                    "features_timeout": 10.0}
 
 
 class PolicyCore:
@@ -75,31 +88,208 @@ class PolicyCore:
         return self.last_physical, True
 
 
+def _continue_paths(path: str):
+    """(model .zip, VecNormalize .pkl or None) to continue training from a run directory or SB3 zip."""
+    from nermo_policy import policy_io
+    p = Path(path)
+    if p.is_dir():
+        z = p / policy_io.MODEL_FILE
+        if not z.is_file():
+            raise PolicyFileError(f"{p}: no {policy_io.MODEL_FILE} to continue training from (policy.npz holds the "
+                                  "actor only, not the critic: it cannot be trained further)")
+        stats = p / policy_io.VECNORM_FILE
+        stats = stats if stats.is_file() else None
+    elif p.suffix == ".zip":
+        z, stats = p, policy_io._stats_for_zip(p)
+    elif p.suffix == ".npz":
+        raise PolicyFileError(f"{p}: a weights-only export cannot be trained further; give a run directory or SB3 .zip")
+    else:
+        raise PolicyFileError(f"no policy at {p} to continue from (give a run directory or an SB3 .zip)")
+    policy_io.load_sb3_zip(z, stats=stats if stats is not None else None)   # sizes, readability (PolicyFileError)
+    return z, stats
+
+
+class OnlineTrainer:
+    """SB3 PPO on a TopicEnv in a background thread, written as ./nermo train writes a run (no rclpy here:
+    the env's link carries the messages). `stop()` makes the env's waits return and saves what was learned."""
+
+    def __init__(self, env, cfg: dict, out: Path, *, continue_from: str | None = None, command: str | None = None,
+                 log=print):
+        self.env, self.cfg, self.out = env, cfg, Path(out)
+        self.continue_from = continue_from
+        self._continue = _continue_paths(continue_from) if continue_from else None   # PolicyFileError now
+        self.command = command
+        self.log = log
+        self.error: BaseException | None = None
+        self.saved = False
+        self._stop = threading.Event()
+        self.thread = threading.Thread(target=self._run, name="online_ppo", daemon=True)
+
+    def start(self) -> "OnlineTrainer":
+        self.thread.start()
+        return self
+
+    def stop(self) -> None:
+        self._stop.set()
+        self.env.request_stop()
+
+    def _run(self) -> None:
+        try:
+            self.train()
+        except BaseException as exc:          # reported by the node (one line), not a traceback in a thread
+            self.error = exc
+
+    def prepare(self) -> None:
+        """Check and write the run directory (config.yaml) before anything runs."""
+        from nermo_policy import policy_io, train as T
+        out = self.out
+        if (out / policy_io.MODEL_FILE).exists() or (out / policy_io.CONFIG_FILE).exists():
+            raise T.ConfigError(f"{out} already holds a run; choose another out:=")
+        out.mkdir(parents=True, exist_ok=True)
+        cfg = self.cfg
+        cfg["meta"]["online"] = {"mode": "train", "transport": "ROS 2 topics (nermo_policy.topic_env)",
+                                 "continued_from": self.continue_from}
+        p = T.write_config(cfg, out, self.command)
+        text = p.read_text().replace(f"./nermo train --config {out / 'config.yaml'} --out NEW_DIR",
+                                     f"{self.command or 'policy_node mode:=train'} (with -p out:=NEW_DIR)")
+        p.write_text(text)
+
+    def train(self) -> Path:
+        import torch
+        from stable_baselines3 import PPO
+        from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback
+        from stable_baselines3.common.logger import configure
+        from stable_baselines3.common.monitor import Monitor
+        from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+        from nermo_policy import policy_io, train as T
+        torch.set_num_threads(1)
+        cfg, out, env = self.cfg, self.out, self.env
+        (out / "monitor").mkdir(parents=True, exist_ok=True)
+        vec = DummyVecEnv([lambda: Monitor(T._EpisodeKeys(env), filename=str(out / "monitor" / "env0"),
+                                           info_keywords=T.EPISODE_KEYS)])
+        vec.seed(cfg["seed"])
+        norm = cfg["normalize"]
+        if self.continue_from:
+            zip_path, stats = self._continue
+            if stats is not None:
+                venv = VecNormalize.load(str(stats), vec)
+                venv.training, venv.norm_reward = True, norm["reward"]
+            else:
+                venv = VecNormalize(vec, norm_obs=norm["obs"], norm_reward=norm["reward"], clip_obs=norm["clip_obs"],
+                                    clip_reward=norm["clip_reward"], gamma=cfg["ppo"]["gamma"])
+            model = PPO.load(zip_path, env=venv, device="cpu", **cfg["ppo"])
+            self.log(f"continuing from {zip_path} ({model.num_timesteps} timesteps before)")
+        else:
+            venv = VecNormalize(vec, norm_obs=norm["obs"], norm_reward=norm["reward"], clip_obs=norm["clip_obs"],
+                                clip_reward=norm["clip_reward"], gamma=cfg["ppo"]["gamma"])
+            model = T.build_model(cfg, venv)
+        model.set_logger(configure(str(out / "logs"), ["csv", "tensorboard"]))
+        trainer, total = self, cfg["total_timesteps"]
+
+        class Progress(BaseCallback):
+            def _on_step(self) -> bool:
+                for info in self.locals.get("infos", []):
+                    ep = info.get("episode")
+                    if ep:
+                        trainer.log(f"episode {env.counts['episodes']}: reward {ep['r']:.3f}, {ep['l']} strides, "
+                                    f"ended by {info.get('reason') or ('timeout' if info.get('timeout') else 'stop')}, "
+                                    f"progress {info.get('progress', float('nan')):.3f} m")
+                return not trainer._stop.is_set()
+
+            def _on_rollout_end(self) -> None:
+                rs = [e["r"] for e in self.model.ep_info_buffer]
+                c = env.counts
+                trainer.log(f"timesteps {self.num_timesteps}/{total}: episodes {c['episodes']}, resets {c['resets']}, "
+                            f"mean episode reward {np.mean(rs) if rs else float('nan'):.3f}, timeouts {c['timeouts']}, "
+                            f"late steps {c['late_steps']}, invalid features {c['invalid_features']}")
+
+        ckpt = CheckpointCallback(save_freq=max(cfg["checkpoint_every"], 1), save_path=str(out / "checkpoints"),
+                                  name_prefix="model", save_vecnormalize=True)
+        try:
+            model.learn(total_timesteps=total, callback=CallbackList([ckpt, Progress()]),
+                        reset_num_timesteps=not self.continue_from)
+        finally:                               # done, stopped (Ctrl-C) or failed: keep what was learned
+            model.save(out / policy_io.MODEL_FILE)
+            venv.save(str(out / policy_io.VECNORM_FILE))
+            obs_norm = None
+            if norm["obs"]:
+                rms = venv.obs_rms
+                obs_norm = policy_io.ObsNorm(np.asarray(rms.mean, float), np.asarray(rms.var, float),
+                                             float(venv.clip_obs), float(venv.epsilon))
+            policy_io.export_npz(policy_io.Sb3Policy(model, obs_norm, str(out)), out / policy_io.NPZ_FILE)
+            self.saved = True
+            self.log(f"saved {out}/model.zip, vecnormalize.pkl, policy.npz after {model.num_timesteps} timesteps")
+        return out
+
+
 class PolicyNode(Node):
     def __init__(self, **kwargs):
         super().__init__("policy_node", **kwargs)
         self.declare_parameter("policy", "open-loop")
         self.declare_parameter("deterministic", True)
         self.declare_parameter("mode", "run")
+        for name, default in TRAIN_PARAMETERS.items():
+            self.declare_parameter(name, default)
         mode = str(self.get_parameter("mode").value)
         if mode not in MODES:
             raise ValueError(f"parameter mode must be one of {', '.join(MODES)}, got {mode!r}")
+        self.mode = mode
+        self.trainer = None
+        self.pub_diag = self.create_publisher(DiagnosticArray, nermo_topics.DIAGNOSTICS, 10)
+        self._warned = set()
         if mode == "train":
-            raise ValueError("mode:=train (online learning through the topics) is not implemented yet; "
-                             "train in-process with ./nermo train")
+            self._setup_training()
+            self.create_timer(1.0, self._diagnostics)
+            return
         if not bool(self.get_parameter("deterministic").value):
             raise ValueError("deterministic:=false is not supported: loaded policies act with the Gaussian's mean")
         path = str(self.get_parameter("policy").value)
         self.core = PolicyCore(load_policy(path))           # PolicyFileError (a ValueError) on a bad file
         self.pub = self.create_publisher(FootPolarAction, nermo_topics.ACTION, 10)
-        self.pub_diag = self.create_publisher(DiagnosticArray, nermo_topics.DIAGNOSTICS, 10)
         self.create_subscription(EnvFeatures, nermo_topics.ENV_FEATURES, self._on_features, 10)
         self.create_timer(1.0, self._diagnostics)
         self._latency = []
         self._max_latency = 0.0
-        self._warned = set()
         self.get_logger().info(f"policy_node: {self.core.policy.describe()}; features on {nermo_topics.ENV_FEATURES}, "
                                f"actions on {nermo_topics.ACTION}")
+
+    def _setup_training(self) -> None:
+        """mode:=train: resolve the config (train.resolve: family YAML < config < parameters), build the
+        TopicEnv and its ROS link, write config.yaml. Errors are ValueErrors (one line, exit 2)."""
+        from nermo_sim.terrain import TerrainSpecError
+        from nermo_policy import train as T
+        from nermo_policy.topic_env import RosTopicLink, TopicEnv
+        p = {k: self.get_parameter(k).value for k in TRAIN_PARAMETERS}
+        for k in ("steps", "seed", "max_strides"):
+            if not isinstance(p[k], int) or isinstance(p[k], bool):
+                raise ValueError(f"parameter {k} must be an integer, got {p[k]!r}")
+        if p["steps"] < 0 or p["max_strides"] < 0:
+            raise ValueError("parameters steps and max_strides must be >= 0 (0: the config's)")
+        try:
+            timeout = float(p["features_timeout"])
+        except (TypeError, ValueError):
+            raise ValueError(f"parameter features_timeout must be a number of seconds, got {p['features_timeout']!r}") from None
+        try:
+            cfg = T.resolve(str(p["terrain"]), p["config"] or None, seed=int(p["seed"]),
+                            total_timesteps=p["steps"] or None, max_strides=p["max_strides"] or None, n_envs=1)
+        except TerrainSpecError as exc:
+            raise ValueError(f"parameter terrain: {exc}") from None
+        policy = str(self.get_parameter("policy").value)
+        continue_from = None if policy in ("", "open-loop") else policy
+        slug = "".join(c if c.isalnum() or c in "._-" else "_" for c in cfg["terrain"])
+        out = Path(p["out"]) if p["out"] else Path("runs") / f"online_{slug}_s{cfg['seed']}_{time.strftime('%Y%m%d-%H%M%S')}"
+        env = TopicEnv(cfg["terrain"], seed=cfg["seed"], max_strides=cfg["max_strides"], features_timeout=timeout)
+        self.link = RosTopicLink(self, env)
+        command = "./nermo run nermo_policy policy_node --ros-args " + shlex.join(
+            a for a in sys.argv[1:] if a != "--ros-args")
+        self.trainer = OnlineTrainer(env, cfg, out, continue_from=continue_from, command=command,
+                                     log=lambda text: self.get_logger().info(text))
+        self.trainer.prepare()
+        self.get_logger().info(
+            f"policy_node mode:=train: PPO on {cfg['terrain']} through {nermo_topics.ACTION} / "
+            f"{nermo_topics.ENV_FEATURES} / {nermo_topics.ODOM_GROUND_TRUTH} / {nermo_topics.RESET_SIMULATION}, "
+            f"{cfg['total_timesteps']} steps, n_steps {cfg['ppo']['n_steps']}, seed {cfg['seed']}, "
+            f"max_strides {env.max_strides}, -> {out}" + (f" (continuing {continue_from})" if continue_from else ""))
 
     def _once(self, key, text):
         if key not in self._warned:
@@ -132,6 +322,10 @@ class PolicyNode(Node):
         self._max_latency = max(self._max_latency, dt)
 
     def diagnostics_values(self) -> dict:
+        if self.trainer is not None:
+            vals = dict(self.trainer.env.counts)
+            vals["out"] = str(self.trainer.out)
+            return vals
         lat = self._latency[-100:]
         vals = dict(self.core.counts)
         vals.update({"policy": self.core.policy.describe(),
@@ -143,18 +337,60 @@ class PolicyNode(Node):
         st = DiagnosticStatus()
         st.name = "nermo_policy: policy_node"
         st.hardware_id = "nermo"
-        c = self.core.counts
-        if c["features_invalid"] or c["policy_errors"]:
-            st.level, st.message = DiagnosticStatus.WARN, "invalid features or policy errors seen (previous action re-sent)"
-        elif not c["features_received"]:
-            st.level, st.message = DiagnosticStatus.OK, "waiting for the first features"
+        if self.trainer is not None:
+            c = self.trainer.env.counts
+            st.level = DiagnosticStatus.WARN if c["timeouts"] else DiagnosticStatus.OK
+            st.message = (f"training: {c['steps']} steps, {c['episodes']} episodes"
+                          + (f", {c['timeouts']} feature timeouts" if c["timeouts"] else ""))
         else:
-            st.level, st.message = DiagnosticStatus.OK, "acting"
+            c = self.core.counts
+            if c["features_invalid"] or c["policy_errors"]:
+                st.level, st.message = DiagnosticStatus.WARN, "invalid features or policy errors seen (previous action re-sent)"
+            elif not c["features_received"]:
+                st.level, st.message = DiagnosticStatus.OK, "waiting for the first features"
+            else:
+                st.level, st.message = DiagnosticStatus.OK, "acting"
         st.values = [KeyValue(key=k, value=str(v)) for k, v in self.diagnostics_values().items()]
         arr = DiagnosticArray()
         arr.header.stamp = self.get_clock().now().to_msg()
         arr.status = [st]
-        self.pub_diag.publish(arr)
+        try:
+            self.pub_diag.publish(arr)
+        except Exception:          # context shut down (Ctrl-C) while training saves
+            pass
+
+
+def _spin_training(node: PolicyNode) -> int:
+    """Spin the node in this thread while PPO runs in the trainer's; Ctrl-C stops and saves."""
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    trainer = node.trainer
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    trainer.start()
+    interrupted = False
+    try:
+        while trainer.thread.is_alive():
+            executor.spin_once(timeout_sec=0.1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        interrupted = True
+        print("policy_node: interrupted: stopping the training and saving what was learned", file=sys.stderr, flush=True)
+    finally:
+        if interrupted:
+            trainer.stop()
+        trainer.thread.join(timeout=120)
+        executor.shutdown(timeout_sec=1.0)
+    from nermo_policy.topic_env import TopicEnvError
+    if trainer.error is not None and not isinstance(trainer.error, KeyboardInterrupt):
+        err = trainer.error
+        what = str(err) if isinstance(err, (TopicEnvError, ValueError)) else f"{type(err).__name__}: {err}"
+        print(f"policy_node: training failed: {what}" + (" (what was learned is saved)" if trainer.saved else ""),
+              file=sys.stderr, flush=True)
+        if not isinstance(err, (TopicEnvError, ValueError)):
+            import traceback
+            traceback.print_exception(err, file=sys.stderr)
+        return 1
+    print(f"policy_node: training {'stopped' if interrupted else 'done'}; run directory {trainer.out}", flush=True)
+    return 0
 
 
 def main(args=None) -> int:
@@ -165,6 +401,12 @@ def main(args=None) -> int:
         print(f"policy_node: error: {exc}", file=sys.stderr)
         rclpy.try_shutdown()
         return 2
+    if node.trainer is not None:
+        try:
+            return _spin_training(node)
+        finally:
+            node.destroy_node()
+            rclpy.try_shutdown()
     try:
         rclpy.spin(node)
     except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
