@@ -30,6 +30,9 @@ from scipy.signal import lfilter
 
 G0 = 9.80665                          # standard gravity, defines the accel LSB [m/s^2]
 DEG = math.pi / 180.0
+# np.dot on these C-contiguous float64 operands makes the same cblas_dgemm / cblas_dgemv call
+# as np.matmul (bit-identical results) with less dispatch work per call
+_matmul, _rint = np.dot, np.rint
 
 
 @dataclass(frozen=True)
@@ -147,6 +150,10 @@ class Gy521:
         self._hi = 32767.0 if c.quantise else 32768.0
         self._bias = np.zeros(6)
         self._fresh = True
+        # process() is called once per control step: its switches and views are taken once here
+        self._dlpf, self._quantise, self._saturate = c.dlpf, c.quantise, c.saturate
+        self._z_state, self._z_first, self._z_last = self._z[:m], self._z[m], self._z[-1]
+        self._out_y, self._out_state = self._out[0], self._out[1:]
         self.reset(seed)
 
     @staticmethod
@@ -173,6 +180,7 @@ class Gy521:
             bias = self.rng.uniform(-bound, bound)
         self.bias = bias
         self._noise = np.zeros((0, 6))
+        self._n_noise = 0
         self._nzi = None                           # noise filter state, carried across blocks
         self._k = 0
         self._fresh = True
@@ -194,37 +202,40 @@ class Gy521:
                 _, self._nzi = lfilter(self._ba[0], self._ba[1], warm, axis=0, zi=np.zeros((2, 6)))
             w, self._nzi = lfilter(self._ba[0], self._ba[1], w, axis=0, zi=self._nzi)
         self._noise = (w[self.n - 1::self.n] + self.bias) * self.inv_lsb
+        self._n_noise = self._noise.shape[0]
         self._k = 0
 
     # ---------------------------------------------------------------- sampling
     def process(self, truth: np.ndarray | None = None) -> tuple[np.ndarray, bool]:
         """One control period of physics samples (decimation, 6) [gyro xyz, accel xyz] -> ((6,) output, saturated).
 
-        truth=None: the samples were written into self.truth_buffer.
+        truth=None: the samples were written into self.truth_buffer. The output is a new
+        array each call (callers keep it). Hot path: the same numpy operations, in the same
+        order, as the plain formulation (so the stream is bit-identical), with the switches
+        and views looked up once in __init__ instead of per call.
         """
-        c = self.config
-        m = self._m
         if truth is not None:
-            self._z[m:] = truth
-        if c.dlpf:
+            self.truth_buffer[...] = truth
+        if self._dlpf:
             if self._fresh:
-                self._z[:m] = np.outer(self._x_ss, self._z[m])
+                self._z_state[...] = np.outer(self._x_ss, self._z_first)
                 self._fresh = False
-            out = self._out
-            np.matmul(self._G, self._z, out=out)
-            self._z[:m] = out[1:]
-            y = out[0] @ self._MTs          # M and 1/LSB folded into one matrix
+            _matmul(self._G, self._z, out=self._out)
+            self._z_state[...] = self._out_state
+            y = _matmul(self._out_y, self._MTs)        # M and 1/LSB folded into one matrix
         else:
-            y = self._z[-1] @ self._MTs
-        if self._k >= self._noise.shape[0]:
+            y = _matmul(self._z_last, self._MTs)
+        k = self._k
+        if k >= self._n_noise:
             self._refill()
-        y += self._noise[self._k]           # in LSB units
-        self._k += 1
+            k = 0
+        y += self._noise[k]                 # in LSB units
+        self._k = k + 1
+        if self._quantise:
+            _rint(y, out=y)
         saturated = False
-        if c.quantise:
-            np.rint(y, out=y)
-        if c.saturate:
-            yl = y.tolist()
+        if self._saturate:
+            yl = y.tolist()                 # 6 Python floats: cheaper than two numpy reductions
             if max(yl) > self._hi or min(yl) < -32768.0:
                 saturated = True
                 self.saturation_count += 1

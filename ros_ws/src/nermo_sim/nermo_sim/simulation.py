@@ -32,6 +32,12 @@ SETTLE_TIME = 0.3          # [s] the robot settles on its feet at reset before t
 # drop in mjData.time detects divergence for free (sim.time subtracts the origin).
 TIME_ORIGIN = 1000.0
 
+# hot-path names bound once (module globals are one dict lookup, not two attribute lookups)
+_mj_step = mujoco.mj_step
+_sum = np.add.reduce            # what ndarray.sum() calls, minus its Python wrapper (same result)
+_isfinite = math.isfinite
+_tuple_new = tuple.__new__      # what a NamedTuple's generated __new__ calls, minus its Python frame
+
 
 class StepResult(NamedTuple):
     imu: ImuSample
@@ -78,6 +84,8 @@ class Simulation:
         self._target = self.standing_targets.copy()
         self.imu_config = imu or ImuConfig()
         self.imu = Gy521(self.imu_config, PHYSICS_DT, SUBSTEPS, seed=None)
+        self._rows_of = None                     # the Gy521 whose truth rows _truth_rows holds
+        self._truth_rows: tuple = ()
         self.divergence_count = 0
         self.last_divergence: str | None = None
         self.episode = 0
@@ -118,36 +126,43 @@ class Simulation:
     # ------------------------------------------------------------------ stepping
     def set_targets(self, targets) -> None:
         """Servo targets: (13,) in joint order or {name: rad} (others keep their target). Clamped to limits."""
+        tgt = self._target
         if isinstance(targets, dict):
             for name, value in targets.items():
                 i = self._index.get(name)
                 if i is None:
                     raise KeyError(f"unknown joint {name!r}; joints are {', '.join(self.joint_names)}")
-                self._target[i] = value
+                tgt[i] = value
         else:
-            self._target[:] = targets
-        if not np.isfinite(self._target).all():
-            bad = [n for n, v in zip(self.joint_names, self._target) if not math.isfinite(v)]
-            self._target[:] = self._ctrl
+            tgt[:] = targets
+        # fast path: a finite Python-float sum means every target is finite (Python floats never
+        # warn); only a non-finite sum (a bad target, or an overflow) pays for the exact test
+        if not _isfinite(sum(tgt.tolist())) and not np.isfinite(tgt).all():
+            bad = [n for n, v in zip(self.joint_names, tgt) if not math.isfinite(v)]
+            tgt[:] = self._ctrl
             raise ValueError(f"non-finite servo target for {', '.join(bad)}")
-        np.minimum(self._target, self.upper, out=self._target)
-        np.maximum(self._target, self.lower, out=self._target)
+        np.minimum(tgt, self.upper, out=tgt)
+        np.maximum(tgt, self.lower, out=tgt)
 
     def step(self, targets=None) -> StepResult:
         """Advance one control period (SUBSTEPS physics steps) holding the servo targets."""
         if targets is not None:
             self.set_targets(targets)
-        m, d, ctrl, sd, truth = self.model, self.data, self._ctrl, self._sd, self.imu.truth_buffer
+        imu = self.imu
+        if imu is not self._rows_of:             # row views into the IMU's sample buffer, made once
+            self._truth_rows = tuple(imu.truth_buffer)
+            self._rows_of = imu
+        m, d, sd = self.model, self.data, self._sd
         stamp = d.time + CONTROL_DT
-        ctrl[:] = self._target
-        for k in range(SUBSTEPS):
-            mujoco.mj_step(m, d)
-            truth[k] = sd
+        self._ctrl[:] = self._target
+        for row in self._truth_rows:
+            _mj_step(m, d)
+            row[...] = sd
         # MuJoCo resets mjData itself (time -> 0) on a bad qacc/qpos/qvel; NaN may also sit in the state
-        if d.time < stamp - 1e-9 or not math.isfinite(self._qpos[2] + self._qvel.sum()):
+        if d.time < stamp - 1e-9 or not _isfinite(self._qpos[2] + _sum(self._qvel)):
             return self._diverged(stamp)
-        y, sat = self.imu.process()
-        return StepResult(ImuSample(stamp - TIME_ORIGIN, y[:3], y[3:], sat), False)
+        y, sat = imu.process()
+        return _tuple_new(StepResult, (_tuple_new(ImuSample, (stamp - TIME_ORIGIN, y[:3], y[3:], sat)), False))
 
     def _diverged(self, stamp: float) -> StepResult:
         self.divergence_count += 1
