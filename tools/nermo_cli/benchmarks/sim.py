@@ -42,8 +42,10 @@ def bench_core(terrain: str = "flat", control_steps: int = 3000, repeats: int = 
     res = {}
     for mode in ("standing", "trot"):
         best_sim, best_bare = math.inf, math.inf
+        cpu_sim, cpu_bare = math.inf, math.inf     # thread CPU time too: less hit by a loaded machine
         for _ in range(repeats):
             sim.reset(seed=0)
+            c0 = time.thread_time()
             t0 = time.perf_counter()
             if mode == "standing":
                 for _ in range(control_steps):
@@ -52,7 +54,9 @@ def bench_core(terrain: str = "flat", control_steps: int = 3000, repeats: int = 
                 for k in range(control_steps):
                     sim.step(targets[k])
             best_sim = min(best_sim, time.perf_counter() - t0)
+            cpu_sim = min(cpu_sim, time.thread_time() - c0)
             sim.reset(seed=0)
+            c0 = time.thread_time()
             t0 = time.perf_counter()
             if mode == "standing":
                 for _ in range(control_steps * n_sub):
@@ -64,10 +68,13 @@ def bench_core(terrain: str = "flat", control_steps: int = 3000, repeats: int = 
                     for _ in range(n_sub):
                         mujoco.mj_step(m, d)
             best_bare = min(best_bare, time.perf_counter() - t0)
+            cpu_bare = min(cpu_bare, time.thread_time() - c0)
         steps = control_steps * n_sub
         res[mode] = {"sim_steps_per_s": steps / best_sim, "bare_steps_per_s": steps / best_bare,
                      "ratio": best_bare / best_sim,
-                     "overhead_us_per_control_step": (best_sim - best_bare) / control_steps * 1e6}
+                     "overhead_us_per_control_step": (best_sim - best_bare) / control_steps * 1e6,
+                     "cpu_ratio": cpu_bare / cpu_sim,
+                     "cpu_overhead_us_per_control_step": (cpu_sim - cpu_bare) / control_steps * 1e6}
     return res
 
 
@@ -125,7 +132,8 @@ def run(quick: bool = False) -> int:
         r = bench_core(terrain, control_steps=1000 if quick else 3000, repeats=3 if quick else 5)
         for mode, v in r.items():
             print(f"  {terrain:26s} {mode:9s} Simulation {v['sim_steps_per_s']:8.0f} steps/s   bare {v['bare_steps_per_s']:8.0f} steps/s"
-                  f"   ratio {v['ratio']:.3f} (target >= 0.8)   overhead {v['overhead_us_per_control_step']:.1f} us/control step")
+                  f"   ratio {v['ratio']:.3f} (target >= 0.8)   overhead {v['overhead_us_per_control_step']:.1f} us/control step"
+                  f"   [CPU time: ratio {v['cpu_ratio']:.3f}, overhead {v['cpu_overhead_us_per_control_step']:.1f} us]")
     print("== sim: sim_node over DDS (arrival of /imu/data_raw in another process) ==")
     for rtf, secs in ((1.0, 5.0 if quick else 10.0), (0.0, 10.0 if quick else 30.0)):
         v = bench_node(rtf, secs)
