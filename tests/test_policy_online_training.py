@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import csv
 import math
+import re
 import threading
 import time
 from pathlib import Path
@@ -185,6 +186,8 @@ def test_policy_node_trains_online_against_sim_node(ros_context, tmp_path):
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
     from rclpy.executors import SingleThreadedExecutor
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import JointState
 
     import nermo_topics
@@ -195,10 +198,18 @@ def test_policy_node_trains_online_against_sim_node(ros_context, tmp_path):
     cfg.write_text(PPO_TINY)
     out = tmp_path / "run"
     node = rclpy.create_node("online_training_test", context=ros_context)
-    resets = []
+    resets = []          # sim_node's own count (its /diagnostics run on sim time, which a reset moves back)
     node.create_subscription(DiagnosticArray, nermo_topics.DIAGNOSTICS, lambda m: [
         resets.append(int(dict((kv.key, kv.value) for kv in s.values)["resets"]))
         for s in m.status if s.name == "nermo_sim: sim_node"], 50)
+    clock = {"last": None, "jumps": 0}   # every served reset moves the sim's clock back to 0
+
+    def on_clock(m):
+        t = m.clock.sec + m.clock.nanosec * 1e-9
+        if clock["last"] is not None and t < clock["last"] - 1e-6:
+            clock["jumps"] += 1
+        clock["last"] = t
+    node.create_subscription(Clock, nermo_topics.CLOCK, on_clock, QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE))
     node.create_subscription(JointState, nermo_topics.JOINT_STATES, lambda m: None, 10)   # sim waits for it
     ex = SingleThreadedExecutor(context=ros_context)
     ex.add_node(node)
@@ -245,7 +256,10 @@ def test_policy_node_trains_online_against_sim_node(ros_context, tmp_path):
     assert all(math.isfinite(r) for r in rewards) and sum(int(r["l"]) for r in rows) <= 32
     progress = list(csv.DictReader(open(out / "logs" / "progress.csv")))
     assert progress and all(math.isfinite(float(p["train/value_loss"])) for p in progress if p.get("train/value_loss"))
-    # every episode was started by a reset through /sim/reset (sim_node counts them)
-    assert resets, "no /diagnostics from sim_node"
-    assert max(resets) >= len(rows) + 1 >= 2, (max(resets), len(rows))
-    assert f"timesteps 32/32" in log and "saved" in log, log[-3000:]
+    assert "timesteps 32/32" in log and "saved" in log, log[-3000:]
+    # every episode was started by a reset through /sim/reset: the env counted them, sim_node served them
+    # (its clock jumped back each time, seen here on /clock) and counted them itself
+    env_resets = int(re.findall(r"timesteps 32/32: episodes \d+, resets (\d+)", log)[-1])
+    assert env_resets == len(rows) + 1, (env_resets, len(rows))       # + the auto-reset after the last episode
+    assert clock["jumps"] >= env_resets, (clock["jumps"], env_resets)
+    assert resets and max(resets) >= 1, resets

@@ -187,11 +187,14 @@ class OnlineTrainer:
         trainer, total = self, cfg["total_timesteps"]
 
         class Progress(BaseCallback):
+            finished = 0
+
             def _on_step(self) -> bool:
                 for info in self.locals.get("infos", []):
                     ep = info.get("episode")
                     if ep:
-                        trainer.log(f"episode {env.counts['episodes']}: reward {ep['r']:.3f}, {ep['l']} strides, "
+                        self.finished += 1
+                        trainer.log(f"episode {self.finished}: reward {ep['r']:.3f}, {ep['l']} strides, "
                                     f"ended by {info.get('reason') or ('timeout' if info.get('timeout') else 'stop')}, "
                                     f"progress {info.get('progress', float('nan')):.3f} m")
                 return not trainer._stop.is_set()

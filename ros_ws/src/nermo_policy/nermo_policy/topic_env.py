@@ -52,6 +52,7 @@ from nermo_policy.reward import RewardTask
 FEATURE_SIZE = 28
 OBS_SIZE = FEATURE_SIZE + ACTION_SIZE
 STAMP_TOLERANCE = 0.006          # [s] odometry sample "at" a boundary: within this of its stamp (100 Hz)
+RESET_MIN_TIME = 0.2             # [s] of sim time before a reset (so that the clock's jump back is visible)
 
 
 class TopicEnvError(RuntimeError):
@@ -244,6 +245,8 @@ class TopicEnv(gym.Env):
             if self._wait(lambda: bool(self._odom), self.reset_timeout) is None:
                 raise TopicEnvError("no odometry on /odom/ground_truth within "
                                     f"{self.reset_timeout:g} s: is sim_node running (or a pose source on a robot)?")
+            # the reset is seen as the odometry clock jumping back to ~0: let it run a little first
+            self._wait(lambda: self._odom[-1].t >= RESET_MIN_TIME, self.reset_timeout)
             self._prev_action = self._stand_norm.copy()
             link.publish_action(self.bounds.to_physical(self._stand_norm), self._newest_index + 1)
             epoch = self._epoch
