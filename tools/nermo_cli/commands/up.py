@@ -122,7 +122,9 @@ def build_specs(args, nodes: list[str], policy: "str | None", link: str) -> tupl
                                   {"use_sim_time": True, "policy": policy or "open-loop", "deterministic": True}))
     if "decoder" in nodes:
         mode = "stand" if "policy" in nodes else "open_loop"
-        consumers.append(NodeSpec("decoder", "nermo_policy", "decoder_node", {"use_sim_time": True, "start_mode": mode}))
+        # terrain: the decoder takes the footfall pattern of the terrain's task, as in training
+        consumers.append(NodeSpec("decoder", "nermo_policy", "decoder_node",
+                                  {"use_sim_time": True, "start_mode": mode, "terrain": args.terrain}))
     sources = []
     start = start_pose(args)
     if "sim" in nodes:

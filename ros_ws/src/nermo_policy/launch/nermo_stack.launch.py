@@ -37,7 +37,7 @@ def generate_launch_description():
         Node(package="nermo_policy", executable="policy_node", name="policy_node", output="screen",
              parameters=[sim_time, {"policy": arg("policy"), "deterministic": True}]),
         Node(package="nermo_policy", executable="decoder_node", name="decoder_node", output="screen",
-             parameters=[sim_time, {"start_mode": "stand"}]),
+             parameters=[sim_time, {"start_mode": "stand", "terrain": arg("terrain")}]),
         Node(package="nermo_sim", executable="sim_node", name="sim_node", output="screen",
              condition=UnlessCondition(arg("via_bridge")),
              parameters=[{"terrain": arg("terrain"), "seed": arg("seed"), "real_time_factor": arg("real_time_factor"),

@@ -62,6 +62,7 @@ class NermoTerrainEnv(gym.Env):
         self._stand_norm = self.bounds.to_normalised(STAND.as_vector()).astype(np.float32)
         self._prev_action = self._stand_norm.copy()
         self._ready = False
+        self._seeded = False
 
     # ------------------------------------------------------------------ helpers
     def _boundary_state(self):
@@ -128,8 +129,9 @@ class NermoTerrainEnv(gym.Env):
 
     # ------------------------------------------------------------------ gym API
     def reset(self, *, seed: int | None = None, options: dict | None = None):
-        if seed is None and not self._ready and self._init_seed is not None:
-            seed = self._init_seed
+        if seed is None and not self._seeded and self._init_seed is not None:
+            seed = self._init_seed          # the constructor's seed, once: later episodes continue its stream
+        self._seeded = self._seeded or seed is not None
         super().reset(seed=seed)
         options = options or {}
         start = options.get("start")

@@ -84,3 +84,21 @@ def test_bad_terrain_and_task_give_clear_errors():
         NermoTerrainEnv(terrain="moon")
     with pytest.raises(TaskFileError):
         NermoTerrainEnv(terrain="flat", task="/nonexistent/task.yaml")
+
+
+def test_episodes_after_the_first_draw_new_starts_from_the_constructor_seed():
+    """Regression: resets without a seed must continue the seeded stream, not restart it
+    (each training worker would otherwise see one start and one noise seed forever)."""
+    def starts(seed):
+        env = NermoTerrainEnv(terrain="flat", seed=seed, max_strides=1)
+        out = []
+        for _ in range(3):
+            out.append(env.reset()[1]["start"])
+            done = False
+            while not done:
+                _, _, term, trunc, _ = env.step(env.action_space.sample() * 0)
+                done = term or trunc
+        return out
+    a = starts(5)
+    assert len({tuple(s) for s in a}) == 3, a          # three different starts
+    assert a == starts(5)                               # and the same three for the same seed
