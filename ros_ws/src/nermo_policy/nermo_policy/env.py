@@ -25,7 +25,7 @@ import numpy as np
 from nermo_perception import stride_features
 from nermo_sim import Simulation
 from nermo_policy.decoder import ACTION_SIZE, CONTROL_DT, STAND, ActionBounds, Decoder
-from nermo_policy.protocol import boundary_state, judge_stride, stride_signals
+from nermo_policy.protocol import boundary_state, judge_stride, policy_action, stride_signals
 from nermo_policy.reward import RewardTask
 
 ENV_ID = "NermoTerrain-v0"
@@ -162,10 +162,7 @@ class NermoTerrainEnv(gym.Env):
     def step(self, action):
         if not self._ready:
             raise RuntimeError("call reset() before step()")
-        a = np.asarray(action, dtype=np.float64).reshape(-1)
-        if a.shape != (ACTION_SIZE,):
-            raise ValueError(f"action must have {ACTION_SIZE} numbers, got shape {np.shape(action)}")
-        a = np.clip(np.nan_to_num(a, nan=0.0), -1.0, 1.0)
+        a = policy_action(action, ACTION_SIZE)
         self.decoder.submit_normalised(a)
         self._prev_action = a.astype(np.float32)
         feats, signals, diverged = self._run_stride()

@@ -19,7 +19,17 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 from nermo_policy.reward import RewardTask, StrideSignals
+
+
+def policy_action(action, size: int) -> np.ndarray:
+    """The policy's normalised action as the envs apply it: `size` numbers, NaN -> 0, clipped to [-1, 1]."""
+    a = np.asarray(action, dtype=np.float64).reshape(-1)
+    if a.shape != (size,):
+        raise ValueError(f"action must have {size} numbers, got shape {np.shape(action)}")
+    return np.clip(np.nan_to_num(a, nan=0.0), -1.0, 1.0)
 
 
 def wrap_angle(a: float) -> float:

@@ -46,7 +46,7 @@ import gymnasium as gym
 import numpy as np
 
 from nermo_policy.decoder import ACTION_SIZE, CONTROL_DT, STAND, ActionBounds
-from nermo_policy.protocol import boundary_state, judge_stride, rpy_of, stride_signals
+from nermo_policy.protocol import boundary_state, judge_stride, policy_action, rpy_of, stride_signals
 from nermo_policy.reward import RewardTask
 
 FEATURE_SIZE = 28
@@ -283,10 +283,7 @@ class TopicEnv(gym.Env):
     def step(self, action):
         if not self._ready:
             raise RuntimeError("call reset() before step()")
-        a = np.asarray(action, dtype=np.float64).reshape(-1)
-        if a.shape != (ACTION_SIZE,):
-            raise ValueError(f"action must have {ACTION_SIZE} numbers, got shape {np.shape(action)}")
-        a = np.clip(np.nan_to_num(a, nan=0.0), -1.0, 1.0)
+        a = policy_action(action, ACTION_SIZE)
         self._prev_action = a.astype(np.float32)
         self._strides += 1
         self.counts["steps"] += 1
