@@ -137,3 +137,31 @@ def build_mjcf(terrain: "Terrain | str" = "flat", description: RobotDescription 
   </sensor>
 </mujoco>
 """
+
+
+def main(argv=None) -> int:
+    """`python -m nermo_sim.model [--terrain SPEC] [--out FILE]`: write the generated scene MJCF,
+    e.g. to open it in MuJoCo's viewer (`python -m mujoco.viewer --mjcf FILE`)."""
+    import argparse
+    import sys
+
+    from nermo_sim.terrain import TerrainSpecError
+    p = argparse.ArgumentParser(prog="python -m nermo_sim.model", description=main.__doc__)
+    p.add_argument("--terrain", default="flat", help="terrain spec (default flat)")
+    p.add_argument("--out", default="-", help="output file ('-' = stdout)")
+    args = p.parse_args(argv)
+    try:
+        xml = build_mjcf(args.terrain)
+    except TerrainSpecError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    if args.out == "-":
+        sys.stdout.write(xml)
+    else:
+        with open(args.out, "w") as f:
+            f.write(xml)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
