@@ -13,6 +13,9 @@
   <exec_depend>nermo_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
 
+  <exec_depend>ament_index_python</exec_depend>
+  <!-- pip only: rosbags (bag I/O for ./nermo figures), see requirements/python.txt -->
+
   <test_depend>python3-pytest</test_depend>
 
   <export>

@@ -18,6 +18,11 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-serial</exec_depend>
 
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <!-- not in rosdep's apt keys: mujoco (pip 'mujoco'), see requirements/python.txt -->
+
   <test_depend>python3-pytest</test_depend>
 
   <export>

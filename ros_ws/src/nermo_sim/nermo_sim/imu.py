@@ -28,7 +28,10 @@ from typing import NamedTuple
 import numpy as np
 from scipy.signal import lfilter
 
-G0 = 9.80665                          # standard gravity, defines the accel LSB [m/s^2]
+from nermo_sim.gy521_datasheet import (ACCEL_FULL_SCALE_G, ACCEL_LSB_PER_G, GYRO_FULL_SCALE_DPS, GYRO_LSB_PER_DPS,
+                                       STANDARD_GRAVITY)
+
+G0 = STANDARD_GRAVITY                 # defines the accel LSB [m/s^2]
 DEG = math.pi / 180.0
 # np.dot on these C-contiguous float64 operands makes the same cblas_dgemm / cblas_dgemv call
 # as np.matmul (bit-identical results) with less dispatch work per call
@@ -65,11 +68,11 @@ class ImuConfig:
 
     @property
     def gyro_lsb(self) -> float:
-        return (self.gyro_range_dps / 250.0) / 131.0 * DEG
+        return (self.gyro_range_dps / GYRO_FULL_SCALE_DPS) / GYRO_LSB_PER_DPS * DEG
 
     @property
     def accel_lsb(self) -> float:
-        return (self.accel_range_g / 2.0) / 16384.0 * G0
+        return (self.accel_range_g / ACCEL_FULL_SCALE_G) / ACCEL_LSB_PER_G * G0
 
 
 class ImuSample(NamedTuple):

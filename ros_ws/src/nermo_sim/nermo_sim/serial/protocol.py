@@ -22,6 +22,8 @@ import struct
 from dataclasses import dataclass, field
 from typing import Iterator, Sequence
 
+from nermo_sim.gy521_datasheet import ACCEL_LSB_PER_G, GYRO_LSB_PER_DPS, STANDARD_GRAVITY  # noqa: F401 (re-exported)
+
 SYNC = b"\xAA\x55"
 VERSION_MAJOR = 1
 VERSION_MINOR = 0
@@ -44,9 +46,6 @@ ROLE_ROBOT = 1
 
 # GY-521 (MPU-6050) full-scale settings used by the robot (datasheet PS-MPU-6000A-00 rev 3.4):
 # FS_SEL=0 gyro +-250 deg/s at 131 LSB/(deg/s); AFS_SEL=0 accel +-2 g at 16384 LSB/g.
-GYRO_LSB_PER_DPS = 131.0
-ACCEL_LSB_PER_G = 16384.0
-STANDARD_GRAVITY = 9.80665               # [m/s^2] the "g" of the datasheet's LSB/g
 GYRO_RAD_PER_LSB = math.radians(1.0) / GYRO_LSB_PER_DPS
 ACCEL_MPS2_PER_LSB = STANDARD_GRAVITY / ACCEL_LSB_PER_G
 INT16_MIN, INT16_MAX = -32768, 32767
