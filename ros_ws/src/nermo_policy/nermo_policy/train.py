@@ -39,6 +39,7 @@ SCHEMA = {
     "total_timesteps": int,
     "checkpoint_every": int,
     "max_strides": (int, None),
+    "init_from": (str, None),  # a run dir: start from its weights and normalisation (curriculum), null = fresh
     "normalize": {"obs": bool, "reward": bool, "clip_obs": float, "clip_reward": float},
     "ppo": {"learning_rate": float, "n_steps": int, "batch_size": int, "n_epochs": int, "gamma": float,
             "gae_lambda": float, "clip_range": float, "ent_coef": float, "vf_coef": float,
@@ -226,6 +227,31 @@ def build_model(cfg: dict, venv, tensorboard: bool = True):
     return PPO("MlpPolicy", venv, seed=cfg["seed"], device="cpu", verbose=0, policy_kwargs=policy_kwargs, **cfg["ppo"])
 
 
+def init_from_run(model, venv, run_dir) -> None:
+    """Curriculum start: copy another run's policy/value weights and observation statistics.
+
+    The optimiser, the learning-rate schedule and the reward statistics start fresh; the
+    source run must have the same observation/action spaces and network (checked by torch).
+    """
+    import pickle
+
+    from stable_baselines3 import PPO
+    from nermo_policy import policy_io
+    src = Path(run_dir)
+    zip_path, stats_path = src / policy_io.MODEL_FILE, src / policy_io.VECNORM_FILE
+    for f in (zip_path, stats_path):
+        if not f.is_file():
+            raise ConfigError(f"init_from {src}: missing {f.name} (a finished ./nermo train run directory is needed)")
+    source = PPO.load(zip_path, device="cpu")
+    try:
+        model.policy.load_state_dict(source.policy.state_dict())
+    except RuntimeError as exc:
+        raise ConfigError(f"init_from {src}: its network does not match this config's ({exc.__class__.__name__})") from None
+    with open(stats_path, "rb") as f:          # our own run's file, named by the user (pickle)
+        stats = pickle.load(f)
+    venv.obs_rms = stats.obs_rms
+
+
 def write_config(cfg: dict, out: Path, command: str | None) -> Path:
     cfg = copy.deepcopy(cfg)
     cfg["meta"].update({"git_commit": git_commit(), "command": command,
@@ -256,6 +282,8 @@ def train(cfg: dict, out, *, command: str | None = None, progress_bar: bool = Tr
     venv = build_vec_env(cfg, out)
     try:
         model = build_model(cfg, venv)
+        if cfg.get("init_from"):
+            init_from_run(model, venv, cfg["init_from"])
         model.set_logger(configure(str(out / "logs"), ["csv", "tensorboard"]))
         ckpt = CheckpointCallback(save_freq=max(cfg["checkpoint_every"] // cfg["n_envs"], 1),
                                   save_path=str(out / "checkpoints"), name_prefix="model", save_vecnormalize=True)

@@ -98,3 +98,25 @@ def test_cli_bad_key_and_terrain_exit_nonzero(tmp_path):
         lines = r.stderr.strip().splitlines()
         assert len(lines) == 1 and lines[0].startswith("nermo train: error:"), r.stderr
     assert not (tmp_path / "x").exists()
+
+
+def test_init_from_copies_weights_and_obs_statistics(run_dir):
+    import pickle
+
+    from stable_baselines3 import PPO
+    cfg = T.resolve("stairs:step_height=0.005", None, n_envs=1, init_from=str(run_dir), **{})
+    venv = T.build_vec_env(cfg, None)
+    try:
+        model = T.build_model(cfg, venv, tensorboard=False)
+        fresh = {k: v.clone() for k, v in model.policy.state_dict().items()}
+        T.init_from_run(model, venv, cfg["init_from"])
+        source = PPO.load(run_dir / "model.zip", device="cpu").policy.state_dict()
+        for k, v in model.policy.state_dict().items():
+            assert (v == source[k]).all(), k
+        assert any((fresh[k] != source[k]).any() for k in fresh)        # it really changed something
+        stats = pickle.loads((run_dir / "vecnormalize.pkl").read_bytes())
+        assert np.array_equal(venv.obs_rms.mean, stats.obs_rms.mean)
+    finally:
+        venv.close()
+    with pytest.raises(T.ConfigError, match="missing model.zip"):
+        T.init_from_run(None, None, run_dir / "checkpoints")
