@@ -1,0 +1,19 @@
+#!/usr/bin/env bash
+# Evaluate the shipped policies (100 episodes each, the paper's protocol) and regenerate
+# results/README.md, results/fig8.png and the training curves. The baselines come from
+# results/run_baselines.sh. Usage: results/make_results.sh
+set -euo pipefail
+cd "$(dirname "$0")/.."
+ev() {  # ev POLICY_DIR TERRAIN
+  local name; name=$(echo "$2" | tr ':=' '__')
+  [ -f "$1/policy.npz" ] || { echo "skip $1 (not shipped)"; return 0; }
+  ./nermo eval --policy "$1" --terrain "$2" --episodes 100 --no-progress --json "results/learned_$(basename "$1")_on_${name}.json"
+}
+ev policies/ramp10 ramp:slope_deg=10
+ev policies/ramp10 ramp:slope_deg=5          # no ramp-5 policy shipped: the 10-degree policy on 5 degrees
+ev policies/stairs5 stairs:step_height=0.005
+ev policies/stairs10 stairs:step_height=0.01
+ev policies/stairs10 stairs:step_height=0.015  # no 15 mm policy shipped: the 10 mm policy on 15 mm steps
+./nermo eval --summary results/*.json --plot results/fig8.png --markdown results/README.md
+runs=(); for d in policies/*/; do [ -d "$d/monitor" ] && runs+=("$d"); done
+./nermo figures --runs "${runs[@]}" --out results/fig6_training.png
