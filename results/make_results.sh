@@ -15,5 +15,5 @@ ev policies/stairs5 stairs:step_height=0.005
 ev policies/stairs10 stairs:step_height=0.01
 ev policies/stairs10 stairs:step_height=0.015  # no 15 mm policy shipped: the 10 mm policy on 15 mm steps
 ./nermo eval --summary results/*.json --plot results/fig8.png --markdown results/README.md
-runs=(); for d in policies/*/; do [ -d "$d/monitor" ] && runs+=("$d"); done
+runs=(); for d in policies/*/ results/unshipped/*/; do [ -d "$d/monitor" ] && runs+=("$d"); done
 ./nermo figures --runs "${runs[@]}" --out results/fig6_training.png

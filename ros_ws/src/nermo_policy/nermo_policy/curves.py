@@ -62,7 +62,8 @@ def run_label(run_dir) -> str:
     if p.is_file():
         try:
             cfg = yaml.safe_load(p.read_text())
-            return f"{cfg.get('terrain')} (seed {cfg.get('seed')})"
+            start = f", from {Path(cfg['init_from']).name}" if cfg.get("init_from") else ""
+            return f"{Path(run_dir).name}: {cfg.get('terrain')} (seed {cfg.get('seed')}{start})"
         except Exception:
             pass
     return Path(run_dir).name
