@@ -14,6 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
+from nermo_policy.evaluate import save_figure
+
 
 class RunDirError(ValueError):
     pass
@@ -90,9 +92,4 @@ def plot_runs(runs, out, window: int = 50, title: str | None = None) -> Path:
     ax[1].set_xlabel("timesteps (strides)")
     for a in ax:
         a.grid(alpha=0.3)
-    fig.tight_layout()
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=100)
-    plt.close(fig)
-    return out
+    return save_figure(fig, out)

@@ -145,6 +145,17 @@ def _by_terrain(results):
     return terrains, table
 
 
+def save_figure(fig, out) -> Path:
+    """Lay out, write (creating the folder) and close a matplotlib figure; returns the path."""
+    import matplotlib.pyplot as plt
+    fig.tight_layout()
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=100)
+    plt.close(fig)
+    return out
+
+
 def plot_fig8(results, out) -> Path:
     """Paper Fig. 8: (a) success rate per terrain, (b) time cost of the successes as boxes (red medians)."""
     import matplotlib
@@ -177,12 +188,7 @@ def plot_fig8(results, out) -> Path:
         a.set_xticks(x)
         a.set_xticklabels(terrains, rotation=15, fontsize=8)
         a.set_xlim(-0.6, len(terrains) - 0.4)
-    fig.tight_layout()
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=100)
-    plt.close(fig)
-    return out
+    return save_figure(fig, out)
 
 
 def _cell(r):
