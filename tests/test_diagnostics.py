@@ -43,4 +43,6 @@ def test_every_node_publishes_diagnostics(ros_context, tmp_path):
         ex.shutdown(timeout_sec=1.0)
     missing = {n: s for n, s in EXPECTED.items() if s not in seen}
     assert not missing, f"no /diagnostics status from {sorted(missing)} in 3 s; heard {sorted(seen)}\n{out}"
-    assert up.returncode == 130, out                      # interrupted: 130, not a node failure
+    # interrupted: 130; 0 if the episode ended by itself first (slow DDS discovery on a loaded
+    # machine can delay our first /odom); a node failure would be 1
+    assert up.returncode in (0, 130), out
