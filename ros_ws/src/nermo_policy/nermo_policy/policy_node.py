@@ -161,7 +161,7 @@ class OnlineTrainer:
         from stable_baselines3.common.logger import configure
         from stable_baselines3.common.monitor import Monitor
         from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
-        from nermo_policy import policy_io, train as T
+        from nermo_policy import train as T
         torch.set_num_threads(1)
         cfg, out, env = self.cfg, self.out, self.env
         (out / "monitor").mkdir(parents=True, exist_ok=True)
@@ -212,14 +212,7 @@ class OnlineTrainer:
             model.learn(total_timesteps=total, callback=CallbackList([ckpt, Progress()]),
                         reset_num_timesteps=not self.continue_from)
         finally:                               # done, stopped (Ctrl-C) or failed: keep what was learned
-            model.save(out / policy_io.MODEL_FILE)
-            venv.save(str(out / policy_io.VECNORM_FILE))
-            obs_norm = None
-            if norm["obs"]:
-                rms = venv.obs_rms
-                obs_norm = policy_io.ObsNorm(np.asarray(rms.mean, float), np.asarray(rms.var, float),
-                                             float(venv.clip_obs), float(venv.epsilon))
-            policy_io.export_npz(policy_io.Sb3Policy(model, obs_norm, str(out)), out / policy_io.NPZ_FILE)
+            T.save_run(model, venv, out, norm["obs"])
             self.saved = True
             self.log(f"saved {out}/model.zip, vecnormalize.pkl, policy.npz after {model.num_timesteps} timesteps")
         return out

@@ -252,6 +252,19 @@ def init_from_run(model, venv, run_dir) -> None:
     venv.obs_rms = stats.obs_rms
 
 
+def save_run(model, venv, out: Path, obs_normalised: bool) -> None:
+    """Write a run's model.zip, vecnormalize.pkl and the weights-only policy.npz into `out`."""
+    from nermo_policy import policy_io
+    model.save(out / policy_io.MODEL_FILE)
+    venv.save(str(out / policy_io.VECNORM_FILE))
+    norm = None
+    if obs_normalised:
+        rms = venv.obs_rms
+        norm = policy_io.ObsNorm(np.asarray(rms.mean, float), np.asarray(rms.var, float),
+                                 float(venv.clip_obs), float(venv.epsilon))
+    policy_io.export_npz(policy_io.Sb3Policy(model, norm, str(out)), out / policy_io.NPZ_FILE)
+
+
 def write_config(cfg: dict, out: Path, command: str | None) -> Path:
     cfg = copy.deepcopy(cfg)
     cfg["meta"].update({"git_commit": git_commit(), "command": command,
@@ -288,14 +301,7 @@ def train(cfg: dict, out, *, command: str | None = None, progress_bar: bool = Tr
         ckpt = CheckpointCallback(save_freq=max(cfg["checkpoint_every"] // cfg["n_envs"], 1),
                                   save_path=str(out / "checkpoints"), name_prefix="model", save_vecnormalize=True)
         model.learn(total_timesteps=cfg["total_timesteps"], callback=ckpt, progress_bar=progress_bar)
-        model.save(out / policy_io.MODEL_FILE)
-        venv.save(str(out / policy_io.VECNORM_FILE))
-        norm = None
-        if cfg["normalize"]["obs"]:
-            rms = venv.obs_rms
-            norm = policy_io.ObsNorm(np.asarray(rms.mean, float), np.asarray(rms.var, float),
-                                     float(venv.clip_obs), float(venv.epsilon))
-        policy_io.export_npz(policy_io.Sb3Policy(model, norm, str(out)), out / policy_io.NPZ_FILE)
+        save_run(model, venv, out, cfg["normalize"]["obs"])
     finally:
         venv.close()
     return out
