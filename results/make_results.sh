@@ -10,10 +10,13 @@ ev() {  # ev POLICY_DIR TERRAIN
   ./nermo eval --policy "$1" --terrain "$2" --episodes 100 --no-progress --json "results/learned_$(basename "$1")_on_${name}.json"
 }
 ev policies/ramp10 ramp:slope_deg=10
-ev policies/ramp10 ramp:slope_deg=5          # no ramp-5 policy shipped: the 10-degree policy on 5 degrees
+ev policies/ramp5 ramp:slope_deg=5
+ev policies/ramp10 ramp:slope_deg=5          # cross-check: the 10-degree policy on 5 degrees
 ev policies/stairs5 stairs:step_height=0.005
 ev policies/stairs10 stairs:step_height=0.01
-ev policies/stairs10 stairs:step_height=0.015  # no 15 mm policy shipped: the 10 mm policy on 15 mm steps
+ev policies/stairs10 stairs:step_height=0.015  # cross-check: the 10 mm policy on 15 mm steps
+ev policies/stairs15 stairs:step_height=0.015
+ev policies/spiral15 spiral:step_height=0.015
 ./nermo eval --summary results/*.json --plot results/fig8.png --markdown results/README.md
 runs=(); for d in policies/*/ results/unshipped/*/; do [ -d "$d/monitor" ] && runs+=("$d"); done
 ./nermo figures --runs "${runs[@]}" --out results/fig6_training.png

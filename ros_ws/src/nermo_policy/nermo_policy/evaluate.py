@@ -56,6 +56,18 @@ def run_episode(env, policy, seed: int) -> dict:
             "return": float(ret)}
 
 
+def trained_on(policy) -> str | None:
+    """The terrain a learned policy was trained on, from the config.yaml beside its file (None if unknown)."""
+    from nermo_policy import policy_io
+    source = getattr(policy, "source", "")
+    if not source or policy.kind == "open-loop":
+        return None
+    p = Path(source)
+    cfg = policy_io._run_config(p if p.is_dir() else p.parent)
+    terrain = (cfg or {}).get("terrain")
+    return terrain if isinstance(terrain, str) else None
+
+
 def evaluate(policy, terrain: str, episodes: int = 100, seed: int = 0, progress: bool = True,
              max_strides: int | None = None, gait: str | None = None) -> dict:
     """Run the protocol; returns the JSON-able result dict. gait: None = the task's footfall pattern."""
@@ -72,6 +84,7 @@ def evaluate(policy, terrain: str, episodes: int = 100, seed: int = 0, progress:
     fails = {r: sum(e["reason"] == r for e in eps) for r in FAILURE_REASONS}
     return {
         "terrain": terrain, "policy": getattr(policy, "source", ""), "policy_kind": policy.kind,
+        "trained_on": trained_on(policy),
         "gait": env.gait, "task_gait": env.task.gait,
         "n": len(eps), "seed": int(seed), "max_strides": env.max_strides,
         "success_progress_m": env.task.success_progress, "goal": env.task.goal,
@@ -129,15 +142,18 @@ def load_results(paths) -> list[dict]:
 
 
 def _kind(r) -> str:
-    """learned | baseline (open-loop in the task's gait) | baseline_trot (open-loop plain trot where the task walks)."""
+    """learned | cross (a policy trained on another terrain) | baseline (open-loop in the task's gait) |
+    baseline_trot (open-loop plain trot where the task walks)."""
     if r["policy_kind"] != "open-loop":
-        return "learned"
+        return "learned" if r.get("trained_on") in (None, r["terrain"]) else "cross"
     return "baseline" if r.get("gait", "trot") == r.get("task_gait", "trot") else "baseline_trot"
 
 
 def _by_terrain(results):
     terrains, table = [], {}
     for r in results:
+        if _kind(r) == "cross":          # cross-checks get their own table (markdown_table), not a row
+            continue
         if r["terrain"] not in table:
             terrains.append(r["terrain"])
             table[r["terrain"]] = {}
@@ -216,6 +232,16 @@ def markdown_table(results, command: str | None = None) -> str:
         f = src["failures"]
         lines.append(f"| `{t}` | {src.get('task_gait', '-')} | {L['policy'] if L else '-'} | {ls} | {lt} | {bs} | {bt} | {ts} | "
                      f"{f.get('fell', 0)}/{f.get('deviated', 0)}/{f.get('timeout', 0)} |")
+    cross = [r for r in results if _kind(r) == "cross"]
+    if cross:
+        lines += ["", "Cross-checks: policies evaluated on a terrain they were not trained on (not counted above).", "",
+                  "| terrain | policy | trained on | success rate | median time [s] | failures (fell/deviated/timeout) |",
+                  "| --- | --- | --- | --- | --- | --- |"]
+        for r in cross:
+            s, t = _cell(r)
+            f = r["failures"]
+            lines.append(f"| `{r['terrain']}` | {r['policy']} | `{r['trained_on']}` | {s} | {t} | "
+                         f"{f.get('fell', 0)}/{f.get('deviated', 0)}/{f.get('timeout', 0)} |")
     lines += ["", "Baseline = the fixed action OPEN_LOOP_TROT every stride, decoded with the task's footfall pattern "
               "(the learned policy's decoder, no learning); where the task walks, the plain trot of that action is "
               "shown too. Failures are those of the learned policy (of the baseline where there is none).",

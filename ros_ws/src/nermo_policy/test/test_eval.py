@@ -72,3 +72,41 @@ def test_corrupt_policy_cli(tmp_path, capsys):
     rc = main(["eval", "--policy", str(bad), "--terrain", "flat", "--episodes", "1", "--no-progress"])
     err = capsys.readouterr().err.strip().splitlines()
     assert rc == 2 and len(err) == 1 and "not a zip file" in err[0]
+
+
+def _result(terrain, kind="npz", trained_on=None, successes=1, n=2):
+    return {"terrain": terrain, "policy": f"policies/x_{terrain}/policy.npz", "policy_kind": kind,
+            "trained_on": trained_on, "gait": "trot", "task_gait": "trot", "n": n, "successes": successes,
+            "success_rate": successes / n, "time_cost_s": ev._stats([20.0] * successes),
+            "failures": {"fell": 0, "deviated": 0, "timeout": n - successes}, "episodes": []}
+
+
+def test_cross_checks_get_their_own_table_not_the_terrains_row():
+    own = _result("ramp:slope_deg=5", trained_on="ramp:slope_deg=5", successes=2)
+    cross = _result("ramp:slope_deg=5", trained_on="ramp:slope_deg=10", successes=1)
+    only_cross = _result("stairs:step_height=0.015", trained_on="stairs:step_height=0.01", successes=0)
+    base = _result("stairs:step_height=0.015", kind="open-loop", successes=0)
+    text = ev.markdown_table([own, cross, only_cross, base])
+    main, _, cross_part = text.partition("Cross-checks")
+    assert "| `ramp:slope_deg=5` | trot | policies/x_ramp:slope_deg=5/policy.npz | 100 % (2/2)" in main
+    assert "50 % (1/2)" not in main and "50 % (1/2)" in cross_part
+    assert "`ramp:slope_deg=10`" in cross_part and "`stairs:step_height=0.01`" in cross_part
+    # a terrain whose only learned result is a cross-check shows no learned policy in its row
+    row = next(line for line in main.splitlines() if line.startswith("| `stairs:step_height=0.015`"))
+    assert row.split("|")[3].strip() == "-"
+    # results from before 'trained_on' existed count as trained on the terrain they were run on
+    legacy = dict(own); del legacy["trained_on"]
+    assert ev._kind(legacy) == "learned" and ev._kind(cross) == "cross" and ev._kind(base) == "baseline"
+
+
+def test_trained_on_reads_the_config_beside_the_policy_file(tmp_path):
+    (tmp_path / "config.yaml").write_text("terrain: stairs:step_height=0.01\nseed: 0\n")
+
+    class P:
+        kind, source = "npz", str(tmp_path / "policy.npz")
+    assert ev.trained_on(P()) == "stairs:step_height=0.01"
+    P.source = str(tmp_path)                      # a run directory
+    assert ev.trained_on(P()) == "stairs:step_height=0.01"
+    P.source = str(tmp_path / "elsewhere" / "policy.npz")
+    assert ev.trained_on(P()) is None
+    assert ev.trained_on(OpenLoopPolicy()) is None
