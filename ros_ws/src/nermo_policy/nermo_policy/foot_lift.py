@@ -1,0 +1,78 @@
+"""How high do the feet really rise? A measurement, not a test (docs/decoder.md, "Limits").
+
+The decoder commands a foot lift of rho (radius shortening at mid-swing), but what counts on
+stairs is how high the foot gets above the ground in the world: the body sags or tips
+towards a swinging leg, and servos lag at high stride frequencies. This walks the robot on
+flat ground with one uniform action per gait and frequency, optionally with a lateral spine
+sway (spine_flex = A sin(clock phase + offset), not part of the decoder), and prints per leg
+the highest foot clearance and the forward travel per stride.
+
+    python -m nermo_policy.foot_lift [--rho 0.025] [--theta 0.5] [--frequencies 0.5 0.8 1.2 1.6]
+                                     [--sway-amplitude 0.3] [--strides 6]
+"""
+from __future__ import annotations
+
+import argparse
+import math
+
+import numpy as np
+
+from nermo_policy.decoder import GAITS, ActionBounds, Decoder, PolarAction
+
+LEGS = ("lf", "rf", "lh", "rh")
+
+
+def measure(gait: str, rho: float, theta: float, frequency: float, strides: int = 6,
+            sway_amplitude: float = 0.0, sway_offset: float = 0.0, seed: int = 0) -> dict:
+    """Walk `strides` strides on flat ground (the first two are settling, not measured)."""
+    import mujoco
+    from nermo_sim.simulation import Simulation
+    sim = Simulation("flat", seed=seed)
+    dec = Decoder(sim.description, ActionBounds.load(), start_mode="stand", dt=sim.CONTROL_DT, gait=gait)
+    dec.submit(PolarAction.uniform(rho, theta, frequency))
+    spine = list(sim.description.joint_names).index("spine_flex")
+    m, d = sim.model, sim.data
+    sites = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, f"{leg}_foot") for leg in LEGS]
+    foot_radius = float(m.geom_size[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "lf_foot")][0])
+    settle = 2.0 / frequency
+    heights, t, x_start = [], 0.0, None
+    for _ in range(int(round((strides + 2) / frequency / sim.CONTROL_DT))):
+        tick = dec.tick(t)
+        q = tick.targets.copy()
+        if sway_amplitude:
+            q[spine] = sway_amplitude * math.sin(dec.clock.phase + sway_offset)
+        sim.step(q)
+        t += sim.CONTROL_DT
+        if t >= settle:
+            if x_start is None:
+                x_start = float(d.qpos[0])
+            heights.append(d.site_xpos[sites, 2].copy())
+    lift = np.max(np.asarray(heights), axis=0) - foot_radius
+    return {"gait": gait, "frequency": frequency, "sway_amplitude": sway_amplitude, "sway_offset": sway_offset,
+            "max_clearance_m": dict(zip(LEGS, map(float, lift))),
+            "travel_per_stride_m": (float(d.qpos[0]) - x_start) / strides}
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="python -m nermo_policy.foot_lift", description=__doc__.splitlines()[0])
+    p.add_argument("--rho", type=float, default=0.025, help="[m] commanded lift (default: the bound, 25 mm)")
+    p.add_argument("--theta", type=float, default=0.5, help="[rad] sweep half-amplitude")
+    p.add_argument("--frequencies", type=float, nargs="+", default=[0.5, 0.8, 1.2, 1.6], help="[Hz]")
+    p.add_argument("--sway-amplitude", type=float, default=0.3, help="[rad] spine sway rows at 0.8 Hz (0: none)")
+    p.add_argument("--strides", type=int, default=6)
+    a = p.parse_args(argv)
+    print(f"commanded lift rho = {a.rho * 1000:.0f} mm, theta = {a.theta} rad, flat ground; "
+          "max foot clearance [mm] LF RF LH RH | travel per stride [mm]")
+    rows = [(g, f, 0.0, 0.0) for g in GAITS for f in a.frequencies]
+    if a.sway_amplitude:
+        rows += [("walk", 0.8, a.sway_amplitude, k * math.pi / 2) for k in range(4)]
+    for gait, f, amp, off in rows:
+        r = measure(gait, a.rho, a.theta, f, a.strides, amp, off)
+        c = " ".join(f"{v * 1000:5.1f}" for v in r["max_clearance_m"].values())
+        sway = f" spine sway {amp:+.1f} rad at phase +{off:.2f}" if amp else ""
+        print(f"{gait:5s} {f:.1f} Hz{sway:32s} {c} | {r['travel_per_stride_m'] * 1000:6.1f}", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,24 @@
+"""The foot-clearance measurement of docs/decoder.md ("Limits"): it measures what it says."""
+import math
+
+from nermo_policy.foot_lift import LEGS, main, measure
+
+
+def test_standing_action_keeps_every_foot_on_the_ground():
+    r = measure("walk", rho=0.0, theta=0.0, frequency=1.0, strides=2)
+    assert set(r["max_clearance_m"]) == set(LEGS)
+    assert all(abs(h) < 0.003 for h in r["max_clearance_m"].values()), r   # contact penetration: ~-0.3 mm
+    assert abs(r["travel_per_stride_m"]) < 0.005
+
+
+def test_a_commanded_lift_lifts_the_feet_and_the_sway_changes_the_walk():
+    plain = measure("walk", rho=0.025, theta=0.5, frequency=0.8, strides=2)
+    sway = measure("walk", rho=0.025, theta=0.5, frequency=0.8, strides=2, sway_amplitude=0.3, sway_offset=math.pi)
+    assert max(plain["max_clearance_m"].values()) > 0.010
+    assert plain["max_clearance_m"] != sway["max_clearance_m"]
+
+
+def test_cli_prints_one_row_per_gait_and_frequency(capsys):
+    assert main(["--frequencies", "1.0", "--sway-amplitude", "0", "--strides", "1"]) == 0
+    rows = [line for line in capsys.readouterr().out.splitlines() if " Hz" in line]
+    assert [row.split()[0] for row in rows] == ["trot", "walk"]
