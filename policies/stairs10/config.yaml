@@ -1,11 +1,14 @@
+# SHIPPED: checkpoint checkpoints/model_25000_steps.zip of this run (25k of its 50k strides; 175k in the chain
+# stairs5 100k -> stairs_10mm 50k -> this 25k), picked among 5 candidates on validation seeds 2000-2049
+# (results/stairs10_selection.md), then evaluated on the report seeds 1000-1099.
 # nermo train: the resolved config of this run (family defaults < --config < CLI flags).
 # Reproduce: ./nermo train --config THIS_FILE --out NEW_DIR   ('meta' is recorded, not read)
-seed: 0
+seed: 1
 n_envs: 2
 total_timesteps: 50000
 checkpoint_every: 25000
 max_strides: null
-init_from: runs/stairs_5mm
+init_from: runs/stairs_10mm
 normalize:
   obs: true
   reward: true
@@ -35,11 +38,11 @@ meta:
   family: stairs
   family_file: /work/main/ros_ws/src/nermo_policy/config/ppo/stairs.yaml
   config_file: null
-  git_commit: d09ee4c52d14a69f07a504713a659ffde5acc5dc
-  command: ./nermo train --terrain stairs:step_height=0.01 --init-from runs/stairs_5mm
-    --steps 50000 --seed 0 --envs 2 --out runs/stairs_10mm --no-progress
-  created: '2026-12-14T21:00:14+00:00'
-  reproduce: ./nermo train --config runs/stairs_10mm/config.yaml --out NEW_DIR
+  git_commit: f7fff1819d2264b7a55810cbe6e429abac19efcd
+  command: ./nermo train --terrain stairs:step_height=0.01 --init-from runs/stairs_10mm
+    --steps 50000 --seed 1 --envs 2 --out runs/stairs_10mm_b --no-progress
+  created: '2026-12-14T21:51:05+00:00'
+  reproduce: ./nermo train --config runs/stairs_10mm_b/config.yaml --out NEW_DIR
   versions:
     stable_baselines3: 2.9.2
     torch: 2.13.0+cpu
