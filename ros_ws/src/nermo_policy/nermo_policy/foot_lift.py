@@ -9,10 +9,12 @@ the highest foot clearance and the forward travel per stride.
 
     python -m nermo_policy.foot_lift [--rho 0.025] [--theta 0.5] [--frequencies 0.5 0.8 1.2 1.6]
                                      [--sway-amplitude 0.3] [--strides 6]
+    python -m nermo_policy.foot_lift --sweep   # walk: f' x theta x sway amplitude x 8 phases
 """
 from __future__ import annotations
 
 import argparse
+import itertools
 import math
 
 import numpy as np
@@ -53,6 +55,26 @@ def measure(gait: str, rho: float, theta: float, frequency: float, strides: int 
             "travel_per_stride_m": (float(d.qpos[0]) - x_start) / strides}
 
 
+def sweep(rho: float = 0.025, strides: int = 4, min_travel: float = 0.03, top: int = 8,
+          frequencies=(0.8, 1.2), thetas=(0.5, 0.7), amplitudes=(0.15, 0.3, 0.45), phases: int = 8) -> list[tuple]:
+    """Walk without and with a spine sway over f' x theta x amplitude x `phases` phases; returns
+    (hind clearance, travel, f', theta, amplitude, phase index) of the settings with the highest
+    hind-foot clearance among those that still travel >= min_travel per stride, best first, and
+    prints the no-sway rows."""
+    rows = []
+    for f, theta in itertools.product(frequencies, thetas):
+        base = measure("walk", rho, theta, f, strides)
+        hind = min(base["max_clearance_m"]["lh"], base["max_clearance_m"]["rh"])
+        print(f"walk {f:.1f} Hz theta {theta}: no sway: hind clearance {hind * 1000:5.1f} mm, "
+              f"travel {base['travel_per_stride_m'] * 1000:5.1f} mm/stride", flush=True)
+        for amp, k in itertools.product(amplitudes, range(phases)):
+            r = measure("walk", rho, theta, f, strides, amp, k * 2 * math.pi / phases)
+            hind = min(r["max_clearance_m"]["lh"], r["max_clearance_m"]["rh"])
+            rows.append((hind, r["travel_per_stride_m"], f, theta, amp, k))
+    rows.sort(reverse=True)
+    return [row for row in rows if row[1] >= min_travel][:top]
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m nermo_policy.foot_lift", description=__doc__.splitlines()[0])
     p.add_argument("--rho", type=float, default=0.025, help="[m] commanded lift (default: the bound, 25 mm)")
@@ -60,7 +82,15 @@ def main(argv=None) -> int:
     p.add_argument("--frequencies", type=float, nargs="+", default=[0.5, 0.8, 1.2, 1.6], help="[Hz]")
     p.add_argument("--sway-amplitude", type=float, default=0.3, help="[rad] spine sway rows at 0.8 Hz (0: none)")
     p.add_argument("--strides", type=int, default=6)
+    p.add_argument("--sweep", action="store_true", help="search spine-sway settings of the walk instead (~15 s)")
     a = p.parse_args(argv)
+    if a.sweep:
+        best = sweep(a.rho)
+        print("highest hind-foot clearance with a spine sway, among settings travelling >= 30 mm/stride:")
+        for hind, travel, f, theta, amp, k in best:
+            print(f"  walk {f:.1f} Hz theta {theta} sway {amp:.2f} rad at phase +{k}/4 pi: "
+                  f"hind clearance {hind * 1000:5.1f} mm, travel {travel * 1000:5.1f} mm/stride")
+        return 0
     print(f"commanded lift rho = {a.rho * 1000:.0f} mm, theta = {a.theta} rad, flat ground; "
           "max foot clearance [mm] LF RF LH RH | travel per stride [mm]")
     rows = [(g, f, 0.0, 0.0) for g in GAITS for f in a.frequencies]

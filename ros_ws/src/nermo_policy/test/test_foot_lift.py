@@ -22,3 +22,12 @@ def test_cli_prints_one_row_per_gait_and_frequency(capsys):
     assert main(["--frequencies", "1.0", "--sway-amplitude", "0", "--strides", "1"]) == 0
     rows = [line for line in capsys.readouterr().out.splitlines() if " Hz" in line]
     assert [row.split()[0] for row in rows] == ["trot", "walk"]
+
+
+
+def test_sweep_keeps_only_settings_that_travel_far_enough_best_first(capsys):
+    from nermo_policy.foot_lift import sweep
+    rows = sweep(strides=2, min_travel=-1.0, frequencies=(1.0,), thetas=(0.5,), amplitudes=(0.3,), phases=2)
+    assert len(rows) == 2 and [r[0] for r in rows] == sorted((r[0] for r in rows), reverse=True)
+    assert {r[5] for r in rows} == {0, 1} and "no sway" in capsys.readouterr().out
+    assert sweep(strides=2, min_travel=1.0, frequencies=(1.0,), thetas=(0.5,), amplitudes=(0.3,), phases=2) == []
