@@ -19,8 +19,10 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--terrain", default=None, help="terrain spec, e.g. ramp:slope_deg=10")
     p.add_argument("--episodes", type=int, default=100, help="episodes (default 100)")
     p.add_argument("--seed", type=int, default=1000, help="episode k uses seed S+k (default 1000, apart from training seeds)")
-    p.add_argument("--gait", default=None, choices=("trot", "walk"),
-                   help="footfall pattern (default: the task's, as in training); e.g. --policy open-loop --gait trot")
+    from nermo_policy.decoder import GAITS
+    p.add_argument("--gait", default=None, choices=sorted(GAITS),
+                   help="footfall pattern (default: the policy's training gait, else the task's); "
+                        "e.g. --policy open-loop --gait trot")
     p.add_argument("--json", default=None, help="write the result JSON here")
     p.add_argument("--plot", default=None, help="write a Fig. 8-style PNG (success rate bars, time-cost boxes)")
     p.add_argument("--summary", nargs="+", default=None, metavar="JSON", help="gather result JSON files instead")

@@ -22,6 +22,7 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--config", default=None, help="YAML merged over the family defaults (e.g. a run's config.yaml)")
     p.add_argument("--init-from", default=None, metavar="RUN_DIR",
                    help="start from another run's weights and observation statistics (curriculum)")
+    p.add_argument("--gait", default=None, help="footfall pattern, a name of decoder.GAITS (default: the task file's)")
     p.add_argument("--checkpoint-every", type=int, default=None, help="[timesteps] checkpoint period")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
@@ -35,7 +36,7 @@ def run(args: argparse.Namespace) -> int:
     from nermo_policy.train import ConfigError, resolve, train
     try:
         cfg = resolve(args.terrain, args.config, total_timesteps=args.steps, seed=args.seed, n_envs=args.envs,
-                      checkpoint_every=args.checkpoint_every, init_from=args.init_from)
+                      checkpoint_every=args.checkpoint_every, init_from=args.init_from, gait=args.gait)
     except (ConfigError, TerrainSpecError) as exc:
         raise CliError(str(exc)) from None
     out = Path(args.out) if args.out else Path("runs") / f"{_slug(cfg['terrain'])}_s{cfg['seed']}_{time.strftime('%Y%m%d-%H%M%S')}"

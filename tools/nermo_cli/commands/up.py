@@ -122,9 +122,13 @@ def build_specs(args, nodes: list[str], policy: "str | None", link: str) -> tupl
                                   {"use_sim_time": True, "policy": policy or "open-loop", "deterministic": True}))
     if "decoder" in nodes:
         mode = "stand" if "policy" in nodes else "open_loop"
-        # terrain: the decoder takes the footfall pattern of the terrain's task, as in training
+        # the footfall pattern the policy was trained with (its config.yaml 'gait'); without one
+        # the decoder takes the terrain's task gait, as in training
+        from nermo_policy.evaluate import training_config
+        gait = training_config(policy).get("gait") if policy else None
         consumers.append(NodeSpec("decoder", "nermo_policy", "decoder_node",
-                                  {"use_sim_time": True, "start_mode": mode, "terrain": args.terrain}))
+                                  {"use_sim_time": True, "start_mode": mode, "terrain": args.terrain,
+                                   "gait": gait if isinstance(gait, str) else ""}))
     sources = []
     start = start_pose(args)
     if "sim" in nodes:

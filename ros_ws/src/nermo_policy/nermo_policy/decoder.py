@@ -36,6 +36,8 @@ class Gait:
     name: str
     swing_start: tuple          # clock fraction at which each leg lifts off
     duty_factor: float
+    spine_sway: float = 0.0     # [rad] lateral spine flexion spine_flex = A sin(clock phase + spine_phase)
+    spine_phase: float = 0.0    # [rad]
 
     @property
     def phase_offsets(self) -> np.ndarray:
@@ -48,9 +50,15 @@ class Gait:
 #: steps: LH, LF, RH, RF lift off a quarter stride apart and, with duty 0.75, three
 #: feet are always on the ground (the body rests on a support triangle, so a swing foot
 #: really leaves the ground instead of the body tipping onto it).
+#: walk_sway: the walk with NeRmo's lateral spine flexion phase-locked to the gait clock,
+#: which shifts the mass away from a swinging hind leg: 0.15 rad at phase +7/4 pi raised the
+#: hind-foot clearance from 15 to 24 mm at 1.2 Hz, theta 0.5 (python -m nermo_policy.foot_lift
+#: --sweep; docs/decoder.md "Limit: 15 mm steps"). Experimental: no task file uses it yet;
+#: a run chooses it with the training config key 'gait'.
 GAITS = {
     "trot": Gait("trot", (0.5, 0.0, 0.0, 0.5), 0.5),
     "walk": Gait("walk", (0.25, 0.75, 0.0, 0.5), 0.75),
+    "walk_sway": Gait("walk_sway", (0.25, 0.75, 0.0, 0.5), 0.75, spine_sway=0.15, spine_phase=1.75 * math.pi),
 }
 #: The gait of the no-learning baseline OPEN_LOOP_TROT (Decoder(gait=BASELINE_GAIT)).
 BASELINE_GAIT = "trot"
@@ -286,6 +294,7 @@ class Decoder:
         self.joint_names = self.description.joint_names
         self.hip_idx = np.array([self.joint_names.index(self.description.leg_joints(l)[0]) for l in LEG_ORDER])
         self.knee_idx = np.array([self.joint_names.index(self.description.leg_joints(l)[1]) for l in LEG_ORDER])
+        self.spine_idx = self.joint_names.index("spine_flex")
         self.lower = np.array([j.lower for j in self.description.joints])
         self.upper = np.array([j.upper for j in self.description.joints])
         pose = standing_pose(self.description)
@@ -343,6 +352,8 @@ class Decoder:
         q = self.standing_targets.copy()
         q[self.hip_idx] = q1
         q[self.knee_idx] = q2
+        if self.gait.spine_sway:
+            q[self.spine_idx] = self.gait.spine_sway * math.sin(phase + self.gait.spine_phase)
         c = np.clip(q, self.lower, self.upper)
         return c, int(np.count_nonzero(c != q))
 
@@ -355,6 +366,8 @@ class Decoder:
         q = np.tile(self.standing_targets, (ticks, 1))
         q[:, self.hip_idx] = q1
         q[:, self.knee_idx] = q2
+        if self.gait.spine_sway:
+            q[:, self.spine_idx] = self.gait.spine_sway * np.sin(phases + self.gait.spine_phase)
         c = np.clip(q, self.lower, self.upper)
         return c, np.count_nonzero(c != q, axis=1)
 

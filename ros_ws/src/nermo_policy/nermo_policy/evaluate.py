@@ -56,24 +56,41 @@ def run_episode(env, policy, seed: int) -> dict:
             "return": float(ret)}
 
 
+def training_config(source) -> dict:
+    """The config.yaml of the run a policy file or run directory comes from ({} if there is none)."""
+    from nermo_policy import policy_io
+    if not source or str(source) == "open-loop":
+        return {}
+    p = Path(source)
+    return policy_io._run_config(p if p.is_dir() else p.parent) or {}
+
+
+def _training_config(policy) -> dict:
+    return {} if policy.kind == "open-loop" else training_config(getattr(policy, "source", ""))
+
+
 def trained_on(policy) -> str | None:
     """The terrain a learned policy was trained on, from the config.yaml beside its file (None if unknown)."""
-    from nermo_policy import policy_io
-    source = getattr(policy, "source", "")
-    if not source or policy.kind == "open-loop":
-        return None
-    p = Path(source)
-    cfg = policy_io._run_config(p if p.is_dir() else p.parent)
-    terrain = (cfg or {}).get("terrain")
+    terrain = _training_config(policy).get("terrain")
     return terrain if isinstance(terrain, str) else None
+
+
+def trained_gait(policy) -> str | None:
+    """The footfall pattern a learned policy was trained with (config 'gait'; None: not recorded,
+    i.e. a run from before the key existed, which used its task file's gait)."""
+    gait = _training_config(policy).get("gait")
+    return gait if isinstance(gait, str) else None
 
 
 def evaluate(policy, terrain: str, episodes: int = 100, seed: int = 0, progress: bool = True,
              max_strides: int | None = None, gait: str | None = None) -> dict:
-    """Run the protocol; returns the JSON-able result dict. gait: None = the task's footfall pattern."""
+    """Run the protocol; returns the JSON-able result dict. gait: None = the one the policy was
+    trained with (its config.yaml), else the task's footfall pattern."""
     from nermo_policy.env import NermoTerrainEnv
     if episodes < 1:
         raise ValueError(f"episodes must be >= 1, got {episodes}")
+    if gait is None:
+        gait = trained_gait(policy)
     env = NermoTerrainEnv(terrain, seed=seed, max_strides=max_strides, gait=gait)
     it = range(episodes)
     if progress:

@@ -93,14 +93,14 @@ def main(argv=None) -> int:
         return 0
     print(f"commanded lift rho = {a.rho * 1000:.0f} mm, theta = {a.theta} rad, flat ground; "
           "max foot clearance [mm] LF RF LH RH | travel per stride [mm]")
-    rows = [(g, f, 0.0, 0.0) for g in GAITS for f in a.frequencies]
+    rows = [(g, f, 0.0, 0.0) for g in GAITS for f in a.frequencies]      # walk_sway: its own sway
     if a.sway_amplitude:
         rows += [("walk", 0.8, a.sway_amplitude, k * math.pi / 2) for k in range(4)]
     for gait, f, amp, off in rows:
         r = measure(gait, a.rho, a.theta, f, a.strides, amp, off)
         c = " ".join(f"{v * 1000:5.1f}" for v in r["max_clearance_m"].values())
         sway = f" spine sway {amp:+.1f} rad at phase +{off:.2f}" if amp else ""
-        print(f"{gait:5s} {f:.1f} Hz{sway:32s} {c} | {r['travel_per_stride_m'] * 1000:6.1f}", flush=True)
+        print(f"{gait:9s} {f:.1f} Hz{sway:32s} {c} | {r['travel_per_stride_m'] * 1000:6.1f}", flush=True)
     return 0
 
 

@@ -24,6 +24,7 @@ from pathlib import Path
 
 import yaml
 
+from nermo_policy.decoder import GAITS
 from nermo_policy.paths import tasks_dir
 
 SIGNALS = ("forward_velocity", "upward_velocity", "yaw_rate")
@@ -38,7 +39,7 @@ SCHEMA: dict[str, dict[str, tuple]] = {
                 "max_strides": (int, True), "goal": (str, True)},
 }
 TOP_KEYS = ("name", "description", "gait", "sub_rewards", *SCHEMA)
-GAIT_NAMES = ("trot", "walk")          # the keys of nermo_policy.decoder.GAITS (checked by a test)
+GAIT_NAMES = tuple(GAITS)              # the footfall patterns a task file may name
 GOALS = ("progress", "platform")
 TASK_FOR_TERRAIN = {"flat": "flat", "ramp": "ramp", "stairs": "stairs", "spiral": "spiral"}
 

@@ -39,6 +39,7 @@ SCHEMA = {
     "total_timesteps": int,
     "checkpoint_every": int,
     "max_strides": (int, None),
+    "gait": (str, None),       # footfall pattern (decoder.GAITS); null = the task file's, written resolved
     "init_from": (str, None),  # a run dir: start from its weights and normalisation (curriculum), null = fresh
     "normalize": {"obs": bool, "reward": bool, "clip_obs": float, "clip_reward": float},
     "ppo": {"learning_rate": float, "n_steps": int, "batch_size": int, "n_epochs": int, "gamma": float,
@@ -94,6 +95,10 @@ def validate(cfg: dict, source: str = "config", schema: dict = SCHEMA, prefix: s
             raise ConfigError(f"{source}: '{name}' must be > 0, got {value!r}")
         if name in UNIT and not 0 < value <= 1:
             raise ConfigError(f"{source}: '{name}' must be in (0, 1], got {value!r}")
+        if name == "gait" and value is not None:
+            from nermo_policy.decoder import GAITS
+            if value not in GAITS:
+                raise ConfigError(f"{source}: 'gait' must be one of {', '.join(sorted(GAITS))} or null, got {value!r}")
         if name == "policy.activation" and value not in ACTIVATIONS:
             raise ConfigError(f"{source}: 'policy.activation' must be one of {', '.join(ACTIVATIONS)}, got {value!r}")
         if name == "policy.net_arch" and not all(isinstance(v, int) and v > 0 for v in value):
@@ -151,6 +156,9 @@ def resolve(terrain: str | None = None, config: str | None = None, **overrides) 
                 for s in sub if s not in cfg[k]]
     if missing:
         raise ConfigError(f"config lacks key(s) {', '.join(missing)} (see {family_file(family)})")
+    if cfg["gait"] is None:          # record the gait actually used, so the run carries it
+        from nermo_policy.reward import RewardTask
+        cfg["gait"] = RewardTask.for_terrain(family).gait
     cfg["meta"] = {"family": family, "family_file": str(family_file(family)), "config_file": config}
     return cfg
 
@@ -167,7 +175,7 @@ def git_commit() -> str:
 
 
 # ---------------------------------------------------------------------------- envs
-def make_env(terrain: str, seed: int, max_strides, monitor_file: str | None):
+def make_env(terrain: str, seed: int, max_strides, monitor_file: str | None, gait: str | None = None):
     """A picklable thunk for SubprocVecEnv: one env, one torch thread, Monitor CSV."""
     def thunk():
         import gymnasium as gym
@@ -175,7 +183,7 @@ def make_env(terrain: str, seed: int, max_strides, monitor_file: str | None):
         from stable_baselines3.common.monitor import Monitor
         import nermo_policy  # noqa: F401  (registers the env)
         torch.set_num_threads(1)
-        env = gym.make("NermoTerrain-v0", terrain=terrain, seed=seed, max_strides=max_strides)
+        env = gym.make("NermoTerrain-v0", terrain=terrain, seed=seed, max_strides=max_strides, gait=gait)
         env = _EpisodeKeys(env)
         env = Monitor(env, filename=monitor_file, info_keywords=EPISODE_KEYS)
         env.reset(seed=seed)
@@ -208,8 +216,8 @@ def build_vec_env(cfg: dict, out: Path | None):
     mon = None if out is None else out / "monitor"
     if mon is not None:
         mon.mkdir(parents=True, exist_ok=True)
-    fns = [make_env(cfg["terrain"], cfg["seed"] + i, cfg["max_strides"], None if mon is None else str(mon / f"env{i}"))
-           for i in range(n)]
+    fns = [make_env(cfg["terrain"], cfg["seed"] + i, cfg["max_strides"], None if mon is None else str(mon / f"env{i}"),
+                    cfg.get("gait")) for i in range(n)]
     venv = SubprocVecEnv(fns) if n > 1 else DummyVecEnv(fns)
     venv.seed(cfg["seed"])
     norm = cfg["normalize"]

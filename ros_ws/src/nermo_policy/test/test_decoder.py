@@ -51,6 +51,8 @@ def test_ik_round_trip_through_the_decoder(gait):
                                     duty=GAITS[gait].duty_factor)
         assert np.allclose(r, r_cmd, atol=1e-9) and np.allclose(psi, psi_cmd, atol=1e-9)
         others = np.setdiff1d(np.arange(13), np.r_[dec.hip_idx, dec.knee_idx])
+        if GAITS[gait].spine_sway:                           # walk_sway: the spine is the gait's (test below)
+            others = np.setdiff1d(others, [dec.spine_idx])
         assert np.all(q[others] == 0.0)                      # spine, head, tail held at 0
 
 
@@ -264,3 +266,22 @@ def test_task_files_name_known_gaits_and_env_uses_them():
     assert RewardTask.for_terrain("ramp").gait == "trot"
     assert RewardTask.for_terrain("stairs").gait == "walk"
     assert Decoder().gait.name == "trot"              # no task: the baseline's plain trot
+
+
+def test_walk_sway_moves_the_spine_in_phase_with_the_clock_and_leaves_the_legs_as_in_the_walk():
+    action = PolarAction.uniform(0.02, 0.5, 1.0)
+    walk, sway = Decoder(gait="walk"), Decoder(gait="walk_sway")
+    tw, _ = walk.stride_table(100, action)
+    ts, _ = sway.stride_table(100, action)
+    legs = np.r_[walk.hip_idx, walk.knee_idx]
+    assert np.array_equal(tw[:, legs], ts[:, legs])
+    others = [i for i in range(len(walk.joint_names)) if i not in set(legs) | {walk.spine_idx}]
+    assert np.array_equal(tw[:, others], ts[:, others])
+    g = GAITS["walk_sway"]
+    phases = 2 * math.pi * np.arange(100) / 100
+    np.testing.assert_allclose(ts[:, sway.spine_idx], g.spine_sway * np.sin(phases + g.spine_phase), atol=1e-12)
+    assert np.all(tw[:, walk.spine_idx] == 0.0)          # the plain gaits keep the spine straight
+    # the per-tick path gives the same rows as the table
+    for k in (0, 37, 99):
+        q, _ = sway.targets_at(phases[k], action)
+        np.testing.assert_allclose(q, ts[k], atol=1e-12)

@@ -110,3 +110,17 @@ def test_trained_on_reads_the_config_beside_the_policy_file(tmp_path):
     P.source = str(tmp_path / "elsewhere" / "policy.npz")
     assert ev.trained_on(P()) is None
     assert ev.trained_on(OpenLoopPolicy()) is None
+
+
+def test_evaluation_uses_the_gait_the_policy_was_trained_with(tmp_path):
+    class Fixed:
+        kind, source = "npz", str(tmp_path / "policy.npz")
+
+        def act(self, obs):
+            return OpenLoopPolicy().act(obs)
+    (tmp_path / "config.yaml").write_text("terrain: ramp:slope_deg=5\ngait: walk\n")
+    r = ev.evaluate(Fixed(), "ramp:slope_deg=5", episodes=1, progress=False, max_strides=2)
+    assert r["gait"] == "walk" and r["task_gait"] == "trot"
+    assert ev.evaluate(Fixed(), "ramp:slope_deg=5", episodes=1, progress=False, max_strides=2, gait="trot")["gait"] == "trot"
+    (tmp_path / "config.yaml").write_text("terrain: ramp:slope_deg=5\n")      # a run from before the key
+    assert ev.evaluate(Fixed(), "ramp:slope_deg=5", episodes=1, progress=False, max_strides=2)["gait"] == "trot"

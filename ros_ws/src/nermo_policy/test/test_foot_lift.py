@@ -1,6 +1,7 @@
 """The foot-clearance measurement of docs/decoder.md ("Limits"): it measures what it says."""
 import math
 
+from nermo_policy.decoder import GAITS
 from nermo_policy.foot_lift import LEGS, main, measure
 
 
@@ -21,7 +22,7 @@ def test_a_commanded_lift_lifts_the_feet_and_the_sway_changes_the_walk():
 def test_cli_prints_one_row_per_gait_and_frequency(capsys):
     assert main(["--frequencies", "1.0", "--sway-amplitude", "0", "--strides", "1"]) == 0
     rows = [line for line in capsys.readouterr().out.splitlines() if " Hz" in line]
-    assert [row.split()[0] for row in rows] == ["trot", "walk"]
+    assert [row.split()[0] for row in rows] == sorted(GAITS, key=list(GAITS).index)
 
 
 

@@ -120,3 +120,12 @@ def test_init_from_copies_weights_and_obs_statistics(run_dir):
         venv.close()
     with pytest.raises(T.ConfigError, match="missing model.zip"):
         T.init_from_run(None, None, run_dir / "checkpoints")
+
+
+def test_gait_is_validated_and_written_resolved():
+    cfg = T.resolve("stairs:step_height=0.01", None)
+    assert cfg["gait"] == "walk"                                   # the task file's, written down
+    assert T.resolve("ramp:slope_deg=5", None)["gait"] == "trot"
+    assert T.resolve("stairs:step_height=0.01", None, gait="walk_sway")["gait"] == "walk_sway"
+    with pytest.raises(T.ConfigError, match="'gait' must be one of .*walk_sway"):
+        T.resolve("flat", None, gait="gallop")
