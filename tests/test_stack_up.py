@@ -37,3 +37,25 @@ def test_a_dying_node_is_named_with_its_last_lines_and_the_exit_code_is_1(tmp_pa
 def test_bad_options_are_one_line_errors(args, text):
     r = subprocess.run([str(ROOT / "nermo"), "up", *args], capture_output=True, text=True, timeout=60)
     assert r.returncode == 2 and text in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
+
+
+@pytest.mark.system
+def test_the_decoder_walks_the_gait_the_policy_was_trained_with(tmp_path):
+    import shutil
+    import yaml
+    policy = tmp_path / "policy"
+    policy.mkdir()
+    shutil.copy(ROOT / "policies" / "stairs5" / "policy.npz", policy / "policy.npz")
+    cfg = yaml.safe_load((ROOT / "policies" / "stairs5" / "config.yaml").read_text())
+    for gait, logs in (("walk_sway", "sway"), (None, "plain")):
+        if gait:
+            cfg["gait"] = gait
+        else:
+            cfg.pop("gait", None)                       # a run from before the key: the task's gait
+        (policy / "config.yaml").write_text(yaml.safe_dump(cfg))
+        r = subprocess.run([str(ROOT / "nermo"), "up", "--terrain", "stairs:step_height=0.005", "--policy", str(policy),
+                            "--duration", "1", "--log-dir", str(tmp_path / logs)], capture_output=True, text=True,
+                           timeout=180)
+        assert r.returncode == 0, r.stdout + r.stderr
+        log = (tmp_path / logs / "decoder.log").read_text()
+        assert f"gait={gait or 'walk'}," in log, log

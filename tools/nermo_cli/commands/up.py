@@ -126,9 +126,10 @@ def build_specs(args, nodes: list[str], policy: "str | None", link: str) -> tupl
         # the decoder takes the terrain's task gait, as in training
         from nermo_policy.evaluate import training_config
         gait = training_config(policy).get("gait") if policy else None
-        consumers.append(NodeSpec("decoder", "nermo_policy", "decoder_node",
-                                  {"use_sim_time": True, "start_mode": mode, "terrain": args.terrain,
-                                   "gait": gait if isinstance(gait, str) else ""}))
+        params = {"use_sim_time": True, "start_mode": mode, "terrain": args.terrain}
+        if isinstance(gait, str) and gait:      # (an empty '-p gait:=' is not a valid ROS argument)
+            params["gait"] = gait
+        consumers.append(NodeSpec("decoder", "nermo_policy", "decoder_node", params))
     sources = []
     start = start_pose(args)
     if "sim" in nodes:
