@@ -12,4 +12,4 @@ rho:       {low: 0.0, high: 0.025}   # [m]   radius shortening at mid-swing (foo
 theta:     {low: 0.0, high: 0.7}     # [rad] sweep half-amplitude around the neutral angle
 frequency: {low: 0.5, high: 2.0}     # [Hz]  stride frequency f'
 neutral_angle: 0.0                   # [rad] psi0, the sweep centre (0 = foot under the hip)
-# The footfall pattern (trot or walk) is chosen per task family: config/tasks/*.yaml 'gait'.
+# The footfall pattern (decoder.GAITS) is chosen per task family (config/tasks/*.yaml 'gait') or per run (training config 'gait').
