@@ -1,0 +1,49 @@
+# nermo train: the resolved config of this run (family defaults < --config < CLI flags).
+# Reproduce: ./nermo train --config THIS_FILE --out NEW_DIR   ('meta' is recorded, not read)
+seed: 8
+n_envs: 2
+total_timesteps: 60000
+checkpoint_every: 25000
+max_strides: null
+gait: walk_sway
+init_from: runs/stairs_12mm_sway
+normalize:
+  obs: true
+  reward: true
+  clip_obs: 10.0
+  clip_reward: 10.0
+ppo:
+  learning_rate: 0.0003
+  n_steps: 256
+  batch_size: 64
+  n_epochs: 10
+  gamma: 0.99
+  gae_lambda: 0.95
+  clip_range: 0.2
+  ent_coef: 0.0
+  vf_coef: 0.5
+  max_grad_norm: 0.5
+  target_kl: null
+policy:
+  net_arch:
+  - 64
+  - 64
+  activation: tanh
+  log_std_init: -0.5
+  ortho_init: true
+terrain: stairs:step_height=0.015
+meta:
+  family: stairs
+  family_file: /work/main/ros_ws/src/nermo_policy/config/ppo/stairs.yaml
+  config_file: null
+  git_commit: 856de7fd0ca9cdb8e66e5892b12d8169701202c7
+  command: ./nermo train --terrain stairs:step_height=0.015 --gait walk_sway --init-from
+    runs/stairs_12mm_sway --steps 60000 --seed 8 --envs 2 --out runs/stairs_15mm_sway2
+    --no-progress
+  created: '2026-12-14T23:45:05+00:00'
+  reproduce: ./nermo train --config runs/stairs_15mm_sway2/config.yaml --out NEW_DIR
+  versions:
+    stable_baselines3: 2.9.2
+    torch: 2.13.0+cpu
+    gymnasium: 1.4.0
+    numpy: 2.4.6
