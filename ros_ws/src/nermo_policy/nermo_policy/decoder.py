@@ -346,24 +346,19 @@ class Decoder:
     # -- output --------------------------------------------------------------------------
     def targets_at(self, phase: float, action: PolarAction) -> tuple[np.ndarray, int]:
         """13 servo targets for the clock phase `phase` under `action`; (targets, n clipped)."""
-        r, psi = foot_polar(phase + self.phase_offsets, action.rho, action.theta, self.r0, self.bounds.neutral_angle,
-                            self.gait.duty_factor)
-        q1, q2 = self.kin.inverse(r, psi)
-        q = self.standing_targets.copy()
-        q[self.hip_idx] = q1
-        q[self.knee_idx] = q2
-        if self.gait.spine_sway:
-            q[self.spine_idx] = self.gait.spine_sway * math.sin(phase + self.gait.spine_phase)
-        c = np.clip(q, self.lower, self.upper)
-        return c, int(np.count_nonzero(c != q))
+        q, clips = self._targets_for(np.array([float(phase)]), action)
+        return q[0], int(clips[0])
 
     def stride_table(self, ticks: int, action: PolarAction) -> tuple[np.ndarray, np.ndarray]:
         """targets_at() for every tick of a `ticks`-tick stride at once: ((ticks, 13), clips per tick)."""
-        phases = 2.0 * math.pi * np.arange(ticks) / ticks       # as GaitClock.phase
+        return self._targets_for(2.0 * math.pi * np.arange(ticks) / ticks, action)   # phases as GaitClock.phase
+
+    def _targets_for(self, phases: np.ndarray, action: PolarAction) -> tuple[np.ndarray, np.ndarray]:
+        """Foot paths -> IK -> clipped targets at clock phases (n,): ((n, 13), clips per row)."""
         r, psi = foot_polar(phases[:, None] + self.phase_offsets[None, :], action.rho, action.theta, self.r0,
                             self.bounds.neutral_angle, self.gait.duty_factor)
         q1, q2 = self.kin.inverse(r, psi)
-        q = np.tile(self.standing_targets, (ticks, 1))
+        q = np.tile(self.standing_targets, (phases.size, 1))
         q[:, self.hip_idx] = q1
         q[:, self.knee_idx] = q2
         if self.gait.spine_sway:

@@ -62,24 +62,21 @@ def training_config(source) -> dict:
     if not source or str(source) == "open-loop":
         return {}
     p = Path(source)
-    return policy_io._run_config(p if p.is_dir() else p.parent) or {}
+    return policy_io.run_config(p if p.is_dir() else p.parent) or {}
 
 
-def _training_config(policy) -> dict:
+def _policy_config(policy) -> dict:
     return {} if policy.kind == "open-loop" else training_config(getattr(policy, "source", ""))
+
+
+def _text(cfg: dict, key: str) -> str | None:
+    value = cfg.get(key)
+    return value if isinstance(value, str) else None
 
 
 def trained_on(policy) -> str | None:
     """The terrain a learned policy was trained on, from the config.yaml beside its file (None if unknown)."""
-    terrain = _training_config(policy).get("terrain")
-    return terrain if isinstance(terrain, str) else None
-
-
-def trained_gait(policy) -> str | None:
-    """The footfall pattern a learned policy was trained with (config 'gait'; None: not recorded,
-    i.e. a run from before the key existed, which used its task file's gait)."""
-    gait = _training_config(policy).get("gait")
-    return gait if isinstance(gait, str) else None
+    return _text(_policy_config(policy), "terrain")
 
 
 def evaluate(policy, terrain: str, episodes: int = 100, seed: int = 0, progress: bool = True,
@@ -89,8 +86,9 @@ def evaluate(policy, terrain: str, episodes: int = 100, seed: int = 0, progress:
     from nermo_policy.env import NermoTerrainEnv
     if episodes < 1:
         raise ValueError(f"episodes must be >= 1, got {episodes}")
+    cfg = _policy_config(policy)                # read once: the gait and the terrain it was trained on
     if gait is None:
-        gait = trained_gait(policy)
+        gait = _text(cfg, "gait")
     env = NermoTerrainEnv(terrain, seed=seed, max_strides=max_strides, gait=gait)
     it = range(episodes)
     if progress:
@@ -101,7 +99,7 @@ def evaluate(policy, terrain: str, episodes: int = 100, seed: int = 0, progress:
     fails = {r: sum(e["reason"] == r for e in eps) for r in FAILURE_REASONS}
     return {
         "terrain": terrain, "policy": getattr(policy, "source", ""), "policy_kind": policy.kind,
-        "trained_on": trained_on(policy),
+        "trained_on": _text(cfg, "terrain"),
         "gait": env.gait, "task_gait": env.task.gait,
         "n": len(eps), "seed": int(seed), "max_strides": env.max_strides,
         "success_progress_m": env.task.success_progress, "goal": env.task.goal,

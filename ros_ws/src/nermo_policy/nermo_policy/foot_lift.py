@@ -32,7 +32,6 @@ def measure(gait: str, rho: float, theta: float, frequency: float, strides: int 
     sim = Simulation("flat", seed=seed)
     dec = Decoder(sim.description, ActionBounds.load(), start_mode="stand", dt=sim.CONTROL_DT, gait=gait)
     dec.submit(PolarAction.uniform(rho, theta, frequency))
-    spine = list(sim.description.joint_names).index("spine_flex")
     m, d = sim.model, sim.data
     sites = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, f"{leg}_foot") for leg in LEGS]
     foot_radius = float(m.geom_size[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "lf_foot")][0])
@@ -42,7 +41,7 @@ def measure(gait: str, rho: float, theta: float, frequency: float, strides: int 
         tick = dec.tick(t)
         q = tick.targets.copy()
         if sway_amplitude:
-            q[spine] = sway_amplitude * math.sin(dec.clock.phase + sway_offset)
+            q[dec.spine_idx] = sway_amplitude * math.sin(dec.clock.phase + sway_offset)
         sim.step(q)
         t += sim.CONTROL_DT
         if t >= settle:

@@ -168,7 +168,8 @@ def _stats_for_zip(zip_path: Path) -> Path | None:
     return next((c for c in candidates if c.is_file()), None)
 
 
-def _run_config(run_dir: Path) -> dict | None:
+def run_config(run_dir: Path) -> dict | None:
+    """The config.yaml of a ./nermo train run directory (None if there is none or it is unreadable)."""
     p = run_dir / CONFIG_FILE
     if not p.is_file():
         return None
@@ -180,7 +181,7 @@ def _run_config(run_dir: Path) -> dict | None:
 
 
 def _normalises_obs(run_dir: Path) -> bool:
-    cfg = _run_config(run_dir)
+    cfg = run_config(run_dir)
     if cfg is None:
         return True        # unknown: assume it was trained with VecNormalize (ours always are)
     return bool((cfg.get("normalize") or {}).get("obs", True))
