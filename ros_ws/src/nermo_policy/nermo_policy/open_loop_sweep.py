@@ -1,0 +1,105 @@
+"""Can ANY fixed action cross a terrain? An open-loop sweep (a measurement, not a test).
+
+Where a learned policy fails, the first question is whether the mechanics allow the task
+at all. This runs the paper's evaluation episodes (the env, its start zone and its
+success rule) with one uniform action held for the whole episode, for every combination
+of gait x lift rho x sweep theta x frequency f', and prints the settings by median
+progress. The front and hind lift can be swept separately (`--rho-hind`), because on
+steps the hind feet are the limit (docs/decoder.md, "Limit: 15 mm steps").
+
+    python -m nermo_policy.open_loop_sweep --terrain stairs:step_height=0.015
+    python -m nermo_policy.open_loop_sweep --terrain stairs:step_height=0.01 --episodes 4 --top 5
+"""
+from __future__ import annotations
+
+import argparse
+import itertools
+from dataclasses import dataclass
+
+import numpy as np
+
+from nermo_policy.decoder import GAITS, ActionBounds, PolarAction
+
+
+@dataclass(frozen=True)
+class SweepRow:
+    gait: str
+    rho_front: float          # [m]
+    rho_hind: float           # [m]
+    theta: float              # [rad]
+    frequency: float          # [Hz]
+    median_progress: float    # [m] along the track, over the episodes
+    max_progress: float       # [m]
+    successes: int
+    falls: int
+    episodes: int
+
+
+def run_setting(terrain: str, gait: str, rho_front: float, rho_hind: float, theta: float, frequency: float,
+                episodes: int = 4, seed: int = 100) -> SweepRow:
+    """`episodes` evaluation episodes (reset seeds seed, seed + 1, ...) with one fixed action."""
+    from nermo_policy.env import NermoTerrainEnv
+    env = NermoTerrainEnv(terrain, seed=seed, gait=gait)
+    action = PolarAction(np.array([rho_front, rho_front, rho_hind, rho_hind]), np.full(4, float(theta)),
+                         np.full(4, float(frequency)))
+    normalised = env.bounds.to_normalised(env.bounds.clip(action.as_vector())[0])
+    progress, successes, falls = [], 0, 0
+    for k in range(episodes):
+        env.reset(seed=seed + k)
+        while True:
+            _, _, terminated, truncated, info = env.step(normalised)
+            if terminated or truncated:
+                break
+        progress.append(float(info.get("progress", 0.0)))
+        successes += bool(info.get("success", False))
+        falls += bool(info.get("fell", False))
+    return SweepRow(gait, rho_front, rho_hind, float(theta), float(frequency), float(np.median(progress)),
+                    float(max(progress)), successes, falls, episodes)
+
+
+def sweep(terrain: str, gaits, rhos, rhos_hind, thetas, frequencies, episodes: int = 4, seed: int = 100) -> list[SweepRow]:
+    """Every combination; rhos_hind None = the same lift front and hind. Best median progress first."""
+    rows = []
+    for gait, rho, rho_h, theta, f in itertools.product(gaits, rhos, rhos_hind or [None], thetas, frequencies):
+        rows.append(run_setting(terrain, gait, rho, rho if rho_h is None else rho_h, theta, f, episodes, seed))
+    rows.sort(key=lambda r: (r.successes, r.median_progress), reverse=True)
+    return rows
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="python -m nermo_policy.open_loop_sweep", description=__doc__.splitlines()[0])
+    p.add_argument("--terrain", required=True, help="terrain spec, e.g. stairs:step_height=0.015")
+    p.add_argument("--gaits", nargs="+", default=["walk", "walk_sway"], choices=sorted(GAITS))
+    p.add_argument("--rho", type=float, nargs="+", default=[0.015, 0.025], help="[m] lift (front, or all legs)")
+    p.add_argument("--rho-hind", type=float, nargs="+", default=None, help="[m] hind lift (default: = --rho)")
+    p.add_argument("--theta", type=float, nargs="+", default=[0.45, 0.7], help="[rad] sweep half-amplitude")
+    p.add_argument("--frequency", type=float, nargs="+", default=[0.8, 1.2, 1.8], help="[Hz] stride frequency")
+    p.add_argument("--episodes", type=int, default=4, help="episodes per setting (default 4)")
+    p.add_argument("--seed", type=int, default=100, help="reset seed of the first episode")
+    p.add_argument("--top", type=int, default=12, help="rows to print (default 12)")
+    a = p.parse_args(argv)
+    if a.episodes < 1 or a.top < 1:
+        p.error("--episodes and --top must be >= 1")
+    bounds = ActionBounds.load()
+    for name, values, k in (("--rho", a.rho + (a.rho_hind or []), 0), ("--theta", a.theta, 4), ("--frequency", a.frequency, 8)):
+        bad = [v for v in values if not bounds.low[k] <= v <= bounds.high[k]]
+        if bad:
+            p.error(f"{name} {bad} outside the action bounds [{bounds.low[k]}, {bounds.high[k]}] (config/action_bounds.yaml)")
+    from nermo_sim.terrain import TerrainSpecError
+    try:
+        rows = sweep(a.terrain, a.gaits, a.rho, a.rho_hind, a.theta, a.frequency, a.episodes, a.seed)
+    except TerrainSpecError as exc:
+        p.error(str(exc))
+    n = len(rows)
+    print(f"{a.terrain}: {n} fixed actions x {a.episodes} episodes (evaluation protocol); best {min(n, a.top)} by median progress")
+    for r in rows[:a.top]:
+        print(f"  {r.gait:9s} rho {r.rho_front * 1000:4.1f}/{r.rho_hind * 1000:4.1f} mm theta {r.theta:.2f} f' {r.frequency:.1f} Hz: "
+              f"progress median {r.median_progress:.2f} m, max {r.max_progress:.2f} m; "
+              f"{r.successes}/{r.episodes} successes, {r.falls} falls")
+    best = max(r.max_progress for r in rows)
+    print(f"farthest any fixed action got: {best:.2f} m; successes in total: {sum(r.successes for r in rows)}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
