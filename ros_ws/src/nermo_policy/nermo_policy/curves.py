@@ -5,7 +5,9 @@ episode reward of the *raw* env, l = strides, t = wall seconds since the start, 
 success/progress), orders the episodes of all workers by their end time, and puts each
 at the cumulative number of timesteps (strides) trained when it ended. Plot: reward per
 episode (moving average) vs timesteps, one line per run, and the success rate (moving
-average of the success flag) beneath it.
+average of the success flag) beneath it. A curriculum stage (`--init-from`) whose parent
+run is plotted too starts where its parent ended, so the x axis counts every stride of
+the chain (stage_offsets).
 """
 from __future__ import annotations
 
@@ -58,17 +60,56 @@ def smooth(y, window: int) -> np.ndarray:
     return (c[idx] - c[lo]) / (idx - lo)
 
 
-def run_label(run_dir) -> str:
+def _config(run_dir) -> dict:
     import yaml
     p = Path(run_dir) / "config.yaml"
-    if p.is_file():
-        try:
-            cfg = yaml.safe_load(p.read_text())
-            start = f", from {Path(cfg['init_from']).name}" if cfg.get("init_from") else ""
-            return f"{Path(run_dir).name}: {cfg.get('terrain')} (seed {cfg.get('seed')}{start})"
-        except Exception:
-            pass
-    return Path(run_dir).name
+    try:
+        cfg = yaml.safe_load(p.read_text()) if p.is_file() else None
+    except Exception:
+        return {}
+    return cfg if isinstance(cfg, dict) else {}
+
+
+def _trained_as(cfg: dict) -> str | None:
+    """The --out directory the run was trained into (from meta.command), normalised."""
+    words = str((cfg.get("meta") or {}).get("command") or "").split()
+    if "--out" in words and words.index("--out") + 1 < len(words):
+        return Path(words[words.index("--out") + 1]).as_posix().rstrip("/")
+    return None
+
+
+def stage_offsets(runs) -> dict[str, int]:
+    """{run: strides trained before it}: a run started --init-from another plotted run (by
+    the parent's recorded --out directory) starts where the parent's episodes end; chains
+    add up; a parent that is not plotted counts 0 (the label still names it)."""
+    cfgs = {str(r): _config(r) for r in runs}
+    by_out = {_trained_as(c): r for r, c in cfgs.items() if _trained_as(c)}
+    offsets: dict[str, int] = {}
+
+    def offset(run: str, seen: tuple = ()) -> int:
+        if run in offsets:
+            return offsets[run]
+        parent = cfgs[run].get("init_from")
+        parent = by_out.get(Path(parent).as_posix().rstrip("/")) if parent else None
+        if parent is None or parent in seen or parent == run:
+            value = 0
+        else:
+            steps = read_episodes(parent)["timesteps"]
+            value = offset(parent, seen + (run,)) + (int(steps[-1]) if steps.size else 0)
+        offsets[run] = value
+        return value
+
+    for r in cfgs:
+        offset(r)
+    return offsets
+
+
+def run_label(run_dir) -> str:
+    cfg = _config(run_dir)
+    if not cfg:
+        return Path(run_dir).name
+    start = f", from {Path(str(cfg['init_from'])).name}" if cfg.get("init_from") else ""
+    return f"{Path(run_dir).name}: {cfg.get('terrain')} (seed {cfg.get('seed')}{start})"
 
 
 def plot_runs(runs, out, window: int = 50, title: str | None = None) -> Path:
@@ -76,20 +117,22 @@ def plot_runs(runs, out, window: int = 50, title: str | None = None) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     data = [(run_label(r), read_episodes(r)) for r in runs]
+    offsets = stage_offsets(runs)
     fig, ax = plt.subplots(2, 1, figsize=(9, 7), sharex=True, gridspec_kw={"height_ratios": [2, 1]})
-    for i, (label, d) in enumerate(data):
+    for i, (run, (label, d)) in enumerate(zip(runs, data)):
         if d["reward"].size == 0:
             continue
         c = f"C{i % 10}"
-        ax[0].plot(d["timesteps"], d["reward"], color=c, alpha=0.15, lw=0.6)
-        ax[0].plot(d["timesteps"], smooth(d["reward"], window), color=c, lw=1.8, label=label)
-        ax[1].plot(d["timesteps"], 100 * smooth(d["success"], window), color=c, lw=1.5)
+        x = d["timesteps"] + offsets[str(run)]
+        ax[0].plot(x, d["reward"], color=c, alpha=0.15, lw=0.6)
+        ax[0].plot(x, smooth(d["reward"], window), color=c, lw=1.8, label=label)
+        ax[1].plot(x, 100 * smooth(d["success"], window), color=c, lw=1.5)
     ax[0].set_ylabel("reward per episode")
     ax[0].set_title(title or f"training reward (moving average over {window} episodes; faint: raw)")
     ax[0].legend(fontsize=8)
     ax[1].set_ylabel("success [%]")
     ax[1].set_ylim(-5, 105)
-    ax[1].set_xlabel("timesteps (strides)")
+    ax[1].set_xlabel("timesteps (strides; a curriculum stage starts where its plotted parent ended)")
     for a in ax:
         a.grid(alpha=0.3)
     return save_figure(fig, out)

@@ -1,0 +1,47 @@
+"""Fig. 6 training curves: monitor files read in episode-end order, curriculum stages chained."""
+import pytest
+import yaml
+
+from nermo_policy.curves import RunDirError, plot_runs, read_episodes, run_label, stage_offsets
+
+
+def make_run(root, name, lengths, init_from=None, out=None):
+    run = root / name
+    (run / "monitor").mkdir(parents=True)
+    rows = "".join(f"{-1.0 + i},{n},{0.5 * (i + 1)},{i % 2 == 1},{1.5}\n" for i, n in enumerate(lengths))
+    (run / "monitor" / "env0.monitor.csv").write_text('#{"t_start": 0}\nr,l,t,success,progress\n' + rows)
+    cfg = {"terrain": "flat", "seed": 0, "init_from": init_from,
+           "meta": {"command": f"./nermo train --terrain flat --out {out or 'runs/' + name}"}}
+    (run / "config.yaml").write_text(yaml.safe_dump(cfg))
+    return run
+
+
+def test_episodes_are_placed_at_the_cumulative_strides(tmp_path):
+    d = read_episodes(make_run(tmp_path, "a", [10, 20, 30]))
+    assert d["timesteps"].tolist() == [10, 30, 60]
+    assert d["reward"].tolist() == [-1.0, 0.0, 1.0] and d["success"].tolist() == [0, 1, 0]
+
+
+def test_a_curriculum_stage_starts_where_its_plotted_parent_ended(tmp_path):
+    a = make_run(tmp_path, "stage_a", [100, 50])                          # 150 strides
+    b = make_run(tmp_path, "stage_b", [40], init_from="runs/stage_a")     # after a
+    c = make_run(tmp_path, "stage_c", [10], init_from="runs/stage_b/")    # after a + b
+    lone = make_run(tmp_path, "lone", [5], init_from="runs/not_plotted")
+    loop = make_run(tmp_path, "loop", [5], init_from="runs/loop")         # its own parent
+    offsets = stage_offsets([c, lone, b, a, loop])
+    assert offsets == {str(a): 0, str(b): 150, str(c): 190, str(lone): 0, str(loop): 0}
+    assert stage_offsets([b]) == {str(b): 0}                               # parent not plotted
+    assert "from stage_a" in run_label(b)
+
+
+def test_plot_and_the_errors(tmp_path):
+    a = make_run(tmp_path, "a", [10, 20])
+    b = make_run(tmp_path, "b", [10], init_from="runs/a")
+    out = plot_runs([a, b], tmp_path / "fig6.png", window=2)
+    assert out.stat().st_size > 1000
+    with pytest.raises(RunDirError, match="no monitor"):
+        read_episodes(tmp_path)
+    bad = make_run(tmp_path, "bad", [10])
+    (bad / "monitor" / "env0.monitor.csv").write_text("#{}\nr,l,t\nx,1,1\n")
+    with pytest.raises(RunDirError, match="malformed"):
+        read_episodes(bad)
