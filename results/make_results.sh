@@ -15,6 +15,7 @@ ev policies/ramp10 ramp:slope_deg=5          # cross-check: the 10-degree policy
 ev policies/stairs5 stairs:step_height=0.005
 ev policies/stairs10 stairs:step_height=0.01
 ev policies/stairs10 stairs:step_height=0.015  # cross-check: the 10 mm policy on 15 mm steps
+ev policies/stairs10 spiral:step_height=0.015   # cross-check: the 10 mm policy on the spiral
 ev results/unshipped/stairs15 stairs:step_height=0.015   # trained, not shipped (0 %): results/unshipped/README.md
 ev results/unshipped/spiral15 spiral:step_height=0.015
 ./nermo eval --summary results/*.json --plot results/fig8.png --markdown results/README.md
