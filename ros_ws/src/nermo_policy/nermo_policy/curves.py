@@ -61,12 +61,8 @@ def smooth(y, window: int) -> np.ndarray:
 
 
 def _config(run_dir) -> dict:
-    import yaml
-    p = Path(run_dir) / "config.yaml"
-    try:
-        cfg = yaml.safe_load(p.read_text()) if p.is_file() else None
-    except Exception:
-        return {}
+    from nermo_policy.policy_io import run_config
+    cfg = run_config(Path(run_dir))
     return cfg if isinstance(cfg, dict) else {}
 
 
@@ -78,10 +74,11 @@ def _trained_as(cfg: dict) -> str | None:
     return None
 
 
-def stage_offsets(runs) -> dict[str, int]:
+def stage_offsets(runs, totals: dict | None = None) -> dict[str, int]:
     """{run: strides trained before it}: a run started --init-from another plotted run (by
     the parent's recorded --out directory) starts where the parent's episodes end; chains
-    add up; a parent that is not plotted counts 0 (the label still names it)."""
+    add up; a parent that is not plotted counts 0 (the label still names it). totals:
+    {run: strides in its monitor} where the caller has read them already."""
     cfgs = {str(r): _config(r) for r in runs}
     by_out = {_trained_as(c): r for r, c in cfgs.items() if _trained_as(c)}
     offsets: dict[str, int] = {}
@@ -94,8 +91,12 @@ def stage_offsets(runs) -> dict[str, int]:
         if parent is None or parent in seen or parent == run:
             value = 0
         else:
-            steps = read_episodes(parent)["timesteps"]
-            value = offset(parent, seen + (run,)) + (int(steps[-1]) if steps.size else 0)
+            if totals is not None and parent in totals:
+                total = totals[parent]
+            else:
+                steps = read_episodes(parent)["timesteps"]
+                total = int(steps[-1]) if steps.size else 0
+            value = offset(parent, seen + (run,)) + total
         offsets[run] = value
         return value
 
@@ -117,7 +118,8 @@ def plot_runs(runs, out, window: int = 50, title: str | None = None) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     data = [(run_label(r), read_episodes(r)) for r in runs]
-    offsets = stage_offsets(runs)
+    offsets = stage_offsets(runs, {str(r): int(d["timesteps"][-1]) if d["timesteps"].size else 0
+                                   for r, (_, d) in zip(runs, data)})
     fig, ax = plt.subplots(2, 1, figsize=(9, 7), sharex=True, gridspec_kw={"height_ratios": [2, 1]})
     for i, (run, (label, d)) in enumerate(zip(runs, data)):
         if d["reward"].size == 0:

@@ -56,16 +56,8 @@ def run_episode(env, policy, seed: int) -> dict:
             "return": float(ret)}
 
 
-def training_config(source) -> dict:
-    """The config.yaml of the run a policy file or run directory comes from ({} if there is none)."""
-    from nermo_policy import policy_io
-    if not source or str(source) == "open-loop":
-        return {}
-    p = Path(source)
-    return policy_io.run_config(p if p.is_dir() else p.parent) or {}
-
-
 def _policy_config(policy) -> dict:
+    from nermo_policy.policy_io import training_config
     return {} if policy.kind == "open-loop" else training_config(getattr(policy, "source", ""))
 
 

@@ -35,26 +35,31 @@ class SweepRow:
     episodes: int
 
 
+class _FixedAction:
+    """The same normalised action every stride, kept in float64 (policy_io.OpenLoopPolicy casts
+    to float32 like a network would, and the contact dynamics turn that rounding into other
+    episodes)."""
+    def __init__(self, normalised):
+        self.normalised = normalised
+
+    def act(self, obs):
+        return self.normalised
+
+
 def run_setting(terrain: str, gait: str, rho_front: float, rho_hind: float, theta: float, frequency: float,
                 episodes: int = 4, seed: int = 100) -> SweepRow:
     """`episodes` evaluation episodes (reset seeds seed, seed + 1, ...) with one fixed action."""
     from nermo_policy.env import NermoTerrainEnv
+    from nermo_policy.evaluate import run_episode
     env = NermoTerrainEnv(terrain, seed=seed, gait=gait)
     action = PolarAction(np.array([rho_front, rho_front, rho_hind, rho_hind]), np.full(4, float(theta)),
                          np.full(4, float(frequency)))
-    normalised = env.bounds.to_normalised(env.bounds.clip(action.as_vector())[0])
-    progress, successes, falls = [], 0, 0
-    for k in range(episodes):
-        env.reset(seed=seed + k)
-        while True:
-            _, _, terminated, truncated, info = env.step(normalised)
-            if terminated or truncated:
-                break
-        progress.append(float(info.get("progress", 0.0)))
-        successes += bool(info.get("success", False))
-        falls += bool(info.get("fell", False))
+    policy = _FixedAction(env.bounds.to_normalised(env.bounds.clip(action.as_vector())[0]))
+    eps = [run_episode(env, policy, seed + k) for k in range(episodes)]
+    progress = [e["progress_m"] for e in eps]
     return SweepRow(gait, rho_front, rho_hind, float(theta), float(frequency), float(np.median(progress)),
-                    float(max(progress)), successes, falls, episodes)
+                    float(max(progress)), sum(e["success"] for e in eps), sum(e["reason"] == "fell" for e in eps),
+                    episodes)
 
 
 def sweep(terrain: str, gaits, rhos, rhos_hind, thetas, frequencies, episodes: int = 4, seed: int = 100) -> list[SweepRow]:

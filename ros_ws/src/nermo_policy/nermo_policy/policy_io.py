@@ -180,6 +180,14 @@ def run_config(run_dir: Path) -> dict | None:
         return None
 
 
+def training_config(source) -> dict:
+    """The config.yaml of the run a policy file or run directory comes from ({} if there is none)."""
+    if not source or str(source) == "open-loop":
+        return {}
+    p = Path(source)
+    return run_config(p if p.is_dir() else p.parent) or {}
+
+
 def _normalises_obs(run_dir: Path) -> bool:
     cfg = run_config(run_dir)
     if cfg is None:
