@@ -20,8 +20,9 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--envs", type=int, default=None, help="parallel envs, SubprocVecEnv (default from the config: 2)")
     p.add_argument("--out", default=None, help="run directory (default runs/<terrain>_s<seed>_<time>)")
     p.add_argument("--config", default=None, help="YAML merged over the family defaults (e.g. a run's config.yaml)")
-    p.add_argument("--init-from", default=None, metavar="RUN_DIR",
-                   help="start from another run's weights and observation statistics (curriculum)")
+    p.add_argument("--init-from", default=None, metavar="DIR",
+                   help="start from another run's weights and observation statistics (curriculum): a run "
+                        "directory, or a shipped policies/<name> directory (its train_state.npz)")
     p.add_argument("--gait", default=None, help="footfall pattern, a name of decoder.GAITS (default: the task file's)")
     p.add_argument("--checkpoint-every", type=int, default=None, help="[timesteps] checkpoint period")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -50,6 +51,6 @@ def run(args: argparse.Namespace) -> int:
         raise CliError(str(exc)) from None
     dt = time.monotonic() - t0
     print(f"done in {dt:.0f} s ({cfg['total_timesteps'] / dt:.0f} timesteps/s); wrote {out}/model.zip, "
-          f"vecnormalize.pkl, policy.npz, config.yaml, monitor/, logs/, checkpoints/")
+          f"vecnormalize.pkl, policy.npz, train_state.npz, config.yaml, monitor/, logs/, checkpoints/")
     print(f"evaluate: ./nermo eval --policy {out} --terrain {cfg['terrain']} --episodes 100 --json {out}/eval.json")
     return 0

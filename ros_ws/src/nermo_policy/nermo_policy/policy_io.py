@@ -11,6 +11,11 @@ action) to a normalised action in [-1, 1]^12, deterministically. Sources (`load_
     FILE.npz             the weights-only export (`./nermo export`): MLP arrays + obs
                          normalisation mean/var/clip; loads with numpy only, no pickle
 
+A run also writes train_state.npz (TrainState): the whole network (actor, critic, log std)
+and the observation statistics with their count, as plain arrays. It is what `--init-from`
+copies, so a curriculum stage can start from a shipped policy directory (no pickles there)
+exactly as from the run directory it was copied from.
+
 SECURITY: SB3 zip files and vecnormalize.pkl are Python pickles (cloudpickle inside the
 zip, pickle for the statistics): loading one can run arbitrary code. Load them only from
 paths you named yourself; nothing here searches for or downloads policies. The .npz
@@ -38,6 +43,9 @@ VECNORM_FILE = "vecnormalize.pkl"
 NPZ_FILE = "policy.npz"
 CONFIG_FILE = "config.yaml"
 NPZ_FORMAT = "nermo-policy-mlp-v1"
+TRAIN_STATE_FILE = "train_state.npz"
+TRAIN_STATE_FORMAT = "nermo-train-state-v1"
+_PARAM = "param/"                             # prefix of the network's arrays in a train_state.npz
 ACTIVATIONS = {"tanh": np.tanh, "relu": lambda x: np.maximum(x, 0.0)}
 
 
@@ -323,3 +331,103 @@ def export_npz(policy: Sb3Policy, out) -> Path:
     out.parent.mkdir(parents=True, exist_ok=True)
     np.savez(out, **arrays)
     return out
+
+
+# ---------------------------------------------------------------------------- train state
+@dataclass
+class TrainState:
+    """What a curriculum stage takes over from its parent (train.init_from_run): the SB3
+    policy's state_dict (actor, critic, log std) and VecNormalize's observation statistics."""
+    params: dict
+    obs_mean: np.ndarray
+    obs_var: np.ndarray
+    obs_count: float
+    source: str = ""
+
+
+def train_state_of(model, obs_rms, source: str = "") -> TrainState:
+    """The TrainState of a live SB3 model and its VecNormalize obs_rms (a RunningMeanStd)."""
+    params = {k: v.detach().cpu().numpy().copy() for k, v in model.policy.state_dict().items()}
+    return TrainState(params, np.array(obs_rms.mean, dtype=np.float64), np.array(obs_rms.var, dtype=np.float64),
+                      float(obs_rms.count), source)
+
+
+def save_train_state(state: TrainState, out) -> Path:
+    arrays = {"format": np.array(TRAIN_STATE_FORMAT), "obs_mean": state.obs_mean, "obs_var": state.obs_var,
+              "obs_count": np.array(state.obs_count, dtype=np.float64)}
+    arrays.update({_PARAM + k: v for k, v in state.params.items()})
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    np.savez(out, **arrays)
+    return out
+
+
+def load_train_state(path) -> TrainState:
+    """A train_state.npz (numpy only, no pickle); PolicyFileError with one line otherwise."""
+    path = Path(path)
+    if not path.is_file():
+        raise PolicyFileError(f"no train state file {path}")
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            arrays = {k: z[k] for k in z.files}
+    except Exception as exc:
+        raise PolicyFileError(f"{path}: not a readable .npz train state ({type(exc).__name__})") from None
+    fmt = str(arrays.get("format", ""))
+    if fmt != TRAIN_STATE_FORMAT:
+        raise PolicyFileError(f"{path}: not a {TRAIN_STATE_FORMAT} file (format {fmt or 'missing'})")
+    try:
+        mean, var, count = arrays["obs_mean"], arrays["obs_var"], float(arrays["obs_count"])
+    except KeyError as exc:
+        raise PolicyFileError(f"{path}: {TRAIN_STATE_FORMAT} file lacks array {exc}") from None
+    if mean.shape != (OBS_SIZE,) or var.shape != (OBS_SIZE,):
+        raise PolicyFileError(f"{path}: observation statistics for {mean.size} observations; "
+                              f"NermoTerrain-v0 has {OBS_SIZE}")
+    params = {k[len(_PARAM):]: v for k, v in arrays.items() if k.startswith(_PARAM)}
+    if not params:
+        raise PolicyFileError(f"{path}: {TRAIN_STATE_FORMAT} file holds no network arrays")
+    return TrainState(params, mean.astype(np.float64), var.astype(np.float64), count, str(path))
+
+
+def train_state_from_run(run_dir) -> TrainState:
+    """The TrainState of a ./nermo train run directory: its model.zip and vecnormalize.pkl
+    (pickles: trusted paths only), or its train_state.npz when those are not there (a
+    shipped policy directory); PolicyFileError naming what is missing otherwise."""
+    import pickle
+    src = Path(run_dir)
+    if src.is_file() and src.suffix == ".npz":
+        return load_train_state(src)
+    if not src.is_dir():
+        raise PolicyFileError(f"{src}: no such run directory")
+    zip_path, stats_path = src / MODEL_FILE, src / VECNORM_FILE
+    if zip_path.is_file() and stats_path.is_file():
+        import random
+
+        import torch
+        torch.set_num_threads(1)
+        from stable_baselines3 import PPO
+        # PPO.load reseeds Python's, numpy's and torch's global generators with the *source*
+        # run's seed and draws from them; put them back, so reading a parent leaves the new
+        # run's random streams to its own seed
+        saved = random.getstate(), np.random.get_state(), torch.get_rng_state()
+        try:
+            model = PPO.load(zip_path, device="cpu")
+        except Exception as exc:
+            raise PolicyFileError(f"{zip_path}: cannot load the SB3 PPO model ({type(exc).__name__}: {exc})") from None
+        finally:
+            random.setstate(saved[0])
+            np.random.set_state(saved[1])
+            torch.set_rng_state(saved[2])
+        try:
+            with open(stats_path, "rb") as f:      # our own run's file, named by the user (pickle)
+                stats = pickle.load(f)
+            obs_rms = stats.obs_rms
+        except Exception as exc:
+            raise PolicyFileError(f"{stats_path}: not a readable VecNormalize statistics file "
+                                  f"({type(exc).__name__}: {exc})") from None
+        return train_state_of(model, obs_rms, str(src))
+    if (src / TRAIN_STATE_FILE).is_file():
+        return load_train_state(src / TRAIN_STATE_FILE)
+    have = [f for f in (MODEL_FILE, VECNORM_FILE) if (src / f).is_file()]
+    raise PolicyFileError(f"{src}: needs {MODEL_FILE} + {VECNORM_FILE} (a ./nermo train run directory) or "
+                          f"{TRAIN_STATE_FILE} (a shipped policy directory); it has "
+                          f"{', '.join(have) if have else 'none of them'}")

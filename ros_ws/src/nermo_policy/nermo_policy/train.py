@@ -235,33 +235,45 @@ def build_model(cfg: dict, venv, tensorboard: bool = True):
     return PPO("MlpPolicy", venv, seed=cfg["seed"], device="cpu", verbose=0, policy_kwargs=policy_kwargs, **cfg["ppo"])
 
 
-def init_from_run(model, venv, run_dir) -> None:
+def init_state(source):
+    """The TrainState a curriculum stage starts from: a run directory (model.zip +
+    vecnormalize.pkl), a shipped policy directory or file (train_state.npz). ConfigError
+    (one line) if it cannot be read; called before the new run's directory is made."""
+    from nermo_policy import policy_io
+    try:
+        return policy_io.train_state_from_run(source)
+    except policy_io.PolicyFileError as exc:
+        raise ConfigError(f"init_from: {exc}") from None
+
+
+def init_from_run(model, venv, source) -> None:
     """Curriculum start: copy another run's policy/value weights and observation statistics.
 
-    The optimiser, the learning-rate schedule and the reward statistics start fresh; the
-    source run must have the same observation/action spaces and network (checked by torch).
+    source: a TrainState or what init_state() reads. The optimiser, the learning-rate
+    schedule and the reward statistics start fresh; the source must have the same
+    observation/action spaces and network (checked by torch). No random generator is
+    touched: a stage run with seed S draws the random numbers of a fresh run with seed S.
+    (Until 2026-12-15 the parent's model.zip was loaded here with SB3's PPO.load, which
+    reseeded the global generators with the parent's seed: the shipped stairs10 was trained
+    that way; policies/README.md.)
     """
-    import pickle
-
-    from stable_baselines3 import PPO
+    import torch
+    from stable_baselines3.common.running_mean_std import RunningMeanStd
     from nermo_policy import policy_io
-    src = Path(run_dir)
-    zip_path, stats_path = src / policy_io.MODEL_FILE, src / policy_io.VECNORM_FILE
-    for f in (zip_path, stats_path):
-        if not f.is_file():
-            raise ConfigError(f"init_from {src}: missing {f.name} (a finished ./nermo train run directory is needed)")
-    source = PPO.load(zip_path, device="cpu")
+    state = source if isinstance(source, policy_io.TrainState) else init_state(source)
     try:
-        model.policy.load_state_dict(source.policy.state_dict())
+        model.policy.load_state_dict({k: torch.as_tensor(v) for k, v in state.params.items()})
     except RuntimeError as exc:
-        raise ConfigError(f"init_from {src}: its network does not match this config's ({exc.__class__.__name__})") from None
-    with open(stats_path, "rb") as f:          # our own run's file, named by the user (pickle)
-        stats = pickle.load(f)
-    venv.obs_rms = stats.obs_rms
+        raise ConfigError(f"init_from {state.source}: its network does not match this config's "
+                          f"({exc.__class__.__name__})") from None
+    rms = RunningMeanStd(shape=state.obs_mean.shape)
+    rms.mean, rms.var, rms.count = state.obs_mean.copy(), state.obs_var.copy(), state.obs_count
+    venv.obs_rms = rms
 
 
 def save_run(model, venv, out: Path, obs_normalised: bool) -> None:
-    """Write a run's model.zip, vecnormalize.pkl and the weights-only policy.npz into `out`."""
+    """Write a run's model.zip, vecnormalize.pkl, the weights-only policy.npz and the
+    train_state.npz a later stage can --init-from into `out`."""
     from nermo_policy import policy_io
     model.save(out / policy_io.MODEL_FILE)
     venv.save(str(out / policy_io.VECNORM_FILE))
@@ -271,6 +283,7 @@ def save_run(model, venv, out: Path, obs_normalised: bool) -> None:
         norm = policy_io.ObsNorm(np.asarray(rms.mean, float), np.asarray(rms.var, float),
                                  float(venv.clip_obs), float(venv.epsilon))
     policy_io.export_npz(policy_io.Sb3Policy(model, norm, str(out)), out / policy_io.NPZ_FILE)
+    policy_io.save_train_state(policy_io.train_state_of(model, venv.obs_rms, str(out)), out / policy_io.TRAIN_STATE_FILE)
 
 
 def write_config(cfg: dict, out: Path, command: str | None) -> Path:
@@ -298,13 +311,14 @@ def train(cfg: dict, out, *, command: str | None = None, progress_bar: bool = Tr
     out = Path(out)
     if (out / policy_io.MODEL_FILE).exists() or (out / "config.yaml").exists():
         raise ConfigError(f"{out} already holds a run; choose another --out")
+    start = init_state(cfg["init_from"]) if cfg.get("init_from") else None     # a bad source costs no directory
     out.mkdir(parents=True, exist_ok=True)
     write_config(cfg, out, command)
     venv = build_vec_env(cfg, out)
     try:
         model = build_model(cfg, venv)
-        if cfg.get("init_from"):
-            init_from_run(model, venv, cfg["init_from"])
+        if start is not None:
+            init_from_run(model, venv, start)
         model.set_logger(configure(str(out / "logs"), ["csv", "tensorboard"]))
         ckpt = CheckpointCallback(save_freq=max(cfg["checkpoint_every"] // cfg["n_envs"], 1),
                                   save_path=str(out / "checkpoints"), name_prefix="model", save_vecnormalize=True)

@@ -101,3 +101,40 @@ def test_wrong_observation_size(tmp_path):
     np.savez(tmp_path / "small.npz", **w)
     with pytest.raises(io.PolicyFileError, match="observation size 3"):
         io.load_policy(tmp_path / "small.npz")
+
+
+def test_export_cli_writes_the_train_state_of_a_run(run_dir, tmp_path):
+    import subprocess
+    import sys
+    r = subprocess.run([sys.executable, "-m", "nermo_cli", "export", "--policy", str(run_dir), "--out",
+                        str(tmp_path / "p.npz"), "--train-state", str(tmp_path / "ts.npz")],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    state = io.load_train_state(tmp_path / "ts.npz")
+    model = PPO.load(run_dir / io.MODEL_FILE, device="cpu")
+    want = model.policy.state_dict()
+    assert state.params.keys() == want.keys() and "log_std" in want
+    for k, v in want.items():
+        assert np.array_equal(state.params[k], v.numpy()), k
+    stats = VecNormalize.load(str(run_dir / io.VECNORM_FILE), DummyVecEnv([lambda: gym.make("NermoTerrain-v0")]))
+    assert np.array_equal(state.obs_mean, stats.obs_rms.mean) and state.obs_count == stats.obs_rms.count
+    r = subprocess.run([sys.executable, "-m", "nermo_cli", "export", "--policy", str(run_dir / io.MODEL_FILE),
+                        "--out", str(tmp_path / "q.npz"), "--train-state", str(tmp_path / "q_ts.npz")],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2 and "needs a run directory" in r.stderr
+    assert not (tmp_path / "q.npz").exists()
+
+
+def test_shipped_train_states_are_the_shipped_policies():
+    """Each policies/<name>/train_state.npz holds the actor and statistics of its policy.npz."""
+    from pathlib import Path
+    shipped = sorted((Path(__file__).resolve().parents[4] / "policies").glob("*/train_state.npz"))
+    assert len(shipped) >= 4
+    for ts in shipped:
+        state, pol = io.load_train_state(ts), io.load_npz(ts.with_name(io.NPZ_FILE))
+        actor = [state.params[f"mlp_extractor.policy_net.{2 * i}.weight"] for i in range(len(pol.weights) - 1)]
+        actor.append(state.params["action_net.weight"])
+        for w_state, w_pol in zip(actor, pol.weights):
+            assert np.array_equal(w_state.astype(np.float64), w_pol), ts
+        assert np.array_equal(state.params["action_net.bias"].astype(np.float64), pol.biases[-1]), ts
+        assert np.array_equal(state.obs_mean, pol.obs_norm.mean) and np.array_equal(state.obs_var, pol.obs_norm.var), ts

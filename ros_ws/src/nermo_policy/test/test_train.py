@@ -30,7 +30,7 @@ def run_dir(tmp_path_factory):
 
 
 def test_tiny_run_writes_every_artefact(run_dir):
-    for f in ("config.yaml", "model.zip", "vecnormalize.pkl", "policy.npz", "logs/progress.csv",
+    for f in ("config.yaml", "model.zip", "vecnormalize.pkl", "policy.npz", "train_state.npz", "logs/progress.csv",
               "checkpoints/model_256_steps.zip", "checkpoints/model_vecnormalize_256_steps.pkl",
               "monitor/env0.monitor.csv", "monitor/env1.monitor.csv"):
         assert (run_dir / f).is_file(), f
@@ -118,8 +118,81 @@ def test_init_from_copies_weights_and_obs_statistics(run_dir):
         assert np.array_equal(venv.obs_rms.mean, stats.obs_rms.mean)
     finally:
         venv.close()
-    with pytest.raises(T.ConfigError, match="missing model.zip"):
+    with pytest.raises(T.ConfigError, match=r"needs model.zip \+ vecnormalize.pkl .* or train_state.npz"):
         T.init_from_run(None, None, run_dir / "checkpoints")
+
+
+def _started_from(cfg, source):
+    """(state_dict, obs_rms, torch/numpy RNG states) of a model built from cfg and started from source."""
+    import torch
+    venv = T.build_vec_env(cfg, None)
+    try:
+        model = T.build_model(cfg, venv, tensorboard=False)
+        if source is not None:
+            T.init_from_run(model, venv, source)
+        rng = (torch.get_rng_state().clone(), np.random.get_state()[1].copy())
+        return {k: v.clone() for k, v in model.policy.state_dict().items()}, venv.obs_rms, rng
+    finally:
+        venv.close()
+
+
+def test_init_from_a_shipped_directory_is_the_run_directory(run_dir, tmp_path):
+    """policies/<name>/ holds no pickles: its train_state.npz must start a stage exactly as the
+    run directory it was copied from, and reading either leaves the RNGs to the new run's seed."""
+    import shutil
+
+    import torch
+    shipped = tmp_path / "shipped"
+    shipped.mkdir()
+    for f in ("config.yaml", "policy.npz", "train_state.npz"):
+        shutil.copy(run_dir / f, shipped / f)
+    cfg = T.resolve("flat", None, n_envs=1, seed=21)
+    a, a_rms, a_rng = _started_from(cfg, run_dir)
+    b, b_rms, b_rng = _started_from(cfg, shipped)
+    c, c_rms, c_rng = _started_from(cfg, shipped / "train_state.npz")
+    fresh, _, fresh_rng = _started_from(cfg, None)
+    assert a.keys() == b.keys() == c.keys() and any(k.startswith("value_net") for k in a) and "log_std" in a
+    for k in a:
+        assert torch.equal(a[k], b[k]) and torch.equal(a[k], c[k]), k
+    assert any(not torch.equal(a[k], fresh[k]) for k in a)
+    for r in (b_rms, c_rms):
+        assert np.array_equal(r.mean, a_rms.mean) and np.array_equal(r.var, a_rms.var) and r.count == a_rms.count
+    assert a_rms.count > 500                              # the parent's statistics, not a fresh 1e-4
+    for rng in (a_rng, b_rng, c_rng):                     # same streams as a fresh run with seed 21
+        assert torch.equal(rng[0], fresh_rng[0]) and np.array_equal(rng[1], fresh_rng[1])
+
+
+def test_bad_train_state_is_one_clear_error(run_dir, tmp_path):
+    from nermo_policy import policy_io
+    good = policy_io.load_train_state(run_dir / "train_state.npz")
+    bad = tmp_path / "train_state.npz"
+    np.savez(bad, format=np.array("something-else"))
+    with pytest.raises(T.ConfigError, match="not a nermo-train-state-v1 file"):
+        T.init_state(bad)
+    bad.write_bytes(b"not a zip")
+    with pytest.raises(T.ConfigError, match="not a readable .npz train state"):
+        T.init_state(bad)
+    wide = dict(good.params)
+    wide["mlp_extractor.policy_net.0.weight"] = np.zeros((32, 40), np.float32)   # a 32-unit layer
+    policy_io.save_train_state(policy_io.TrainState(wide, good.obs_mean, good.obs_var, good.obs_count), bad)
+    cfg = T.resolve("flat", None, n_envs=1)
+    venv = T.build_vec_env(cfg, None)
+    try:
+        with pytest.raises(T.ConfigError, match="its network does not match"):
+            T.init_from_run(T.build_model(cfg, venv, tensorboard=False), venv, bad)
+    finally:
+        venv.close()
+
+
+def test_cli_bad_init_from_exits_2_and_makes_no_run_directory(tmp_path):
+    out = tmp_path / "run"
+    r = subprocess.run([sys.executable, "-m", "nermo_cli", "train", "--terrain", "flat", "--init-from",
+                        str(tmp_path / "no_such_run"), "--out", str(out), "--no-progress"],
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and "init_from" in lines[0] and "no_such_run" in lines[0], r.stderr
+    assert not out.exists()
 
 
 def test_gait_is_validated_and_written_resolved():
