@@ -75,19 +75,24 @@ def _trained_as(cfg: dict) -> str | None:
 
 
 def stage_offsets(runs, totals: dict | None = None) -> dict[str, int]:
-    """{run: strides trained before it}: a run started --init-from another plotted run (by
-    the parent's recorded --out directory) starts where the parent's episodes end; chains
-    add up; a parent that is not plotted counts 0 (the label still names it). totals:
-    {run: strides in its monitor} where the caller has read them already."""
+    """{run: strides trained before it}: a run started --init-from another plotted run (the
+    parent's recorded --out directory, or the plotted directory itself, e.g. a shipped
+    policies/<name>) starts where the parent's episodes end; chains add up; a parent that
+    is not plotted counts 0 (the label still names it). totals: {run: strides in its
+    monitor} where the caller has read them already."""
     cfgs = {str(r): _config(r) for r in runs}
     by_out = {_trained_as(c): r for r, c in cfgs.items() if _trained_as(c)}
+    by_out.update({Path(r).resolve().as_posix(): r for r in cfgs})
     offsets: dict[str, int] = {}
 
     def offset(run: str, seen: tuple = ()) -> int:
         if run in offsets:
             return offsets[run]
         parent = cfgs[run].get("init_from")
-        parent = by_out.get(Path(parent).as_posix().rstrip("/")) if parent else None
+        if parent:
+            parent = by_out.get(Path(parent).as_posix().rstrip("/")) or by_out.get(Path(parent).resolve().as_posix())
+        else:
+            parent = None
         if parent is None or parent in seen or parent == run:
             value = 0
         else:

@@ -31,6 +31,10 @@ def test_a_curriculum_stage_starts_where_its_plotted_parent_ended(tmp_path):
     offsets = stage_offsets([c, lone, b, a, loop])
     assert offsets == {str(a): 0, str(b): 150, str(c): 190, str(lone): 0, str(loop): 0}
     assert stage_offsets([b]) == {str(b): 0}                               # parent not plotted
+    # a stage started from a shipped directory (its own path, not the parent's recorded --out)
+    shipped = make_run(tmp_path, "shipped_a", [70], out="runs/somewhere_else")
+    d = make_run(tmp_path, "stage_d", [5], init_from=str(shipped))
+    assert stage_offsets([d, shipped])[str(d)] == 70
     assert "from stage_a" in run_label(b)
 
 
