@@ -255,7 +255,7 @@ def init_from_run(model, venv, source) -> None:
     touched: a stage run with seed S draws the random numbers of a fresh run with seed S.
     (Until 2026-12-15 the parent's model.zip was loaded here with SB3's PPO.load, which
     reseeded the global generators with the parent's seed: the shipped stairs10 was trained
-    that way; policies/README.md.)
+    that way: docs/training.md, "Seeds of a stage".)
     """
     import torch
     from stable_baselines3.common.running_mean_std import RunningMeanStd
