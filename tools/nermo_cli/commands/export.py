@@ -22,8 +22,8 @@ def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     import numpy as np
-    from nermo_policy.policy_io import (PolicyFileError, Sb3Policy, export_npz, load_npz, load_policy, load_train_state,
-                                        save_train_state, train_state_from_run)
+    from nermo_policy.policy_io import (VECNORM_FILE, PolicyFileError, Sb3Policy, export_npz, load_npz, load_policy,
+                                        load_train_state, read_vecnormalize, save_train_state, train_state_of)
     if not args.out.endswith(".npz"):
         raise CliError(f"--out must end in .npz, got {args.out}")
     if args.train_state is not None and not args.train_state.endswith(".npz"):
@@ -34,7 +34,9 @@ def run(args: argparse.Namespace) -> int:
         pol = load_policy(args.policy)
         if not isinstance(pol, Sb3Policy):
             raise CliError(f"{args.policy} is a {pol.kind} policy, not an SB3 model: nothing to export")
-        state = train_state_from_run(args.policy) if args.train_state is not None else None
+        # the model loaded above, with the statistics' count (not kept by load_policy)
+        state = None if args.train_state is None else train_state_of(
+            pol.model, read_vecnormalize(Path(args.policy) / VECNORM_FILE).obs_rms, args.policy)
         out = export_npz(pol, args.out)
         check = load_npz(out)
         written = None if state is None else save_train_state(state, args.train_state)

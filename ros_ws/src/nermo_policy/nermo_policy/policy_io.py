@@ -146,20 +146,31 @@ def _check_sizes(path, obs_size, action_size, want_obs=OBS_SIZE, want_act=ACTION
                               f"NermoTerrain-v0 needs {want_obs} and {want_act}")
 
 
-def load_obs_norm(path) -> ObsNorm:
-    """The observation statistics from an SB3 vecnormalize.pkl (a pickle: trusted paths only)."""
+def read_vecnormalize(path):
+    """An SB3 vecnormalize.pkl, unpickled (trusted paths only); PolicyFileError otherwise."""
     import pickle
     path = Path(path)
     try:
         with open(path, "rb") as f:
             vn = pickle.load(f)
+        vn.obs_rms
+    except FileNotFoundError:
+        raise PolicyFileError(f"missing normalisation statistics {path}") from None
+    except Exception as exc:
+        raise PolicyFileError(f"{path}: not a readable VecNormalize statistics file ({type(exc).__name__}: {exc})") from None
+    return vn
+
+
+def load_obs_norm(path) -> ObsNorm:
+    """The observation statistics from an SB3 vecnormalize.pkl (a pickle: trusted paths only)."""
+    path = Path(path)
+    vn = read_vecnormalize(path)
+    try:
         rms = vn.obs_rms
         norm = ObsNorm(mean=np.asarray(rms.mean, dtype=np.float64), var=np.asarray(rms.var, dtype=np.float64),
                        clip=float(vn.clip_obs), epsilon=float(vn.epsilon))
         if not getattr(vn, "norm_obs", True):
             return None
-    except FileNotFoundError:
-        raise PolicyFileError(f"missing normalisation statistics {path}") from None
     except Exception as exc:
         raise PolicyFileError(f"{path}: not a readable VecNormalize statistics file ({type(exc).__name__}: {exc})") from None
     if norm.mean.shape != (OBS_SIZE,):
@@ -392,7 +403,6 @@ def train_state_from_run(run_dir) -> TrainState:
     """The TrainState of a ./nermo train run directory: its model.zip and vecnormalize.pkl
     (pickles: trusted paths only), or its train_state.npz when those are not there (a
     shipped policy directory); PolicyFileError naming what is missing otherwise."""
-    import pickle
     src = Path(run_dir)
     if src.is_file() and src.suffix == ".npz":
         return load_train_state(src)
@@ -417,14 +427,7 @@ def train_state_from_run(run_dir) -> TrainState:
             random.setstate(saved[0])
             np.random.set_state(saved[1])
             torch.set_rng_state(saved[2])
-        try:
-            with open(stats_path, "rb") as f:      # our own run's file, named by the user (pickle)
-                stats = pickle.load(f)
-            obs_rms = stats.obs_rms
-        except Exception as exc:
-            raise PolicyFileError(f"{stats_path}: not a readable VecNormalize statistics file "
-                                  f"({type(exc).__name__}: {exc})") from None
-        return train_state_of(model, obs_rms, str(src))
+        return train_state_of(model, read_vecnormalize(stats_path).obs_rms, str(src))
     if (src / TRAIN_STATE_FILE).is_file():
         return load_train_state(src / TRAIN_STATE_FILE)
     have = [f for f in (MODEL_FILE, VECNORM_FILE) if (src / f).is_file()]
