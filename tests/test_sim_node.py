@@ -122,3 +122,54 @@ def test_up_records_every_topic_to_an_mcap_bag(tmp_path):
     assert topics["/imu/data_raw"] == 200 and imu_t[0] == pytest.approx(0.01) and imu_t[-1] == pytest.approx(2.0)
     r = subprocess.run([str(ROOT / "nermo"), "up", "--nodes", "sim,teleport", "--duration", "1"], capture_output=True, text=True)
     assert r.returncode == 2 and "unknown --nodes entry 'teleport'; choose from sim, perception, policy, decoder" in r.stderr
+
+
+@pytest.mark.system
+def test_clock_waits_for_a_named_late_listener_and_it_gets_the_first_sample(ros_context):
+    """wait_for_nodes: a listener that joins 3 s after the sim (another node already subscribed
+    to every output, so 'each topic has a subscriber' alone would start the clock) still gets
+    the very first IMU sample; a name that never comes delays the start by wait_timeout only."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from rosgraph_msgs.msg import Clock
+    from nav_msgs.msg import Odometry
+    from sensor_msgs.msg import Imu, JointState
+
+    import nermo_topics
+    qos = QoSProfile(depth=500, reliability=ReliabilityPolicy.RELIABLE)
+    early = rclpy.create_node("early_listener", context=ros_context)
+    for typ, topic in ((Clock, nermo_topics.CLOCK), (Imu, nermo_topics.IMU), (JointState, nermo_topics.JOINT_STATES),
+                       (Odometry, nermo_topics.ODOM_GROUND_TRUTH)):
+        early.create_subscription(typ, topic, lambda m: None, qos)
+    executor = SingleThreadedExecutor(context=ros_context)
+    executor.add_node(early)
+    proc = _start_sim("real_time_factor:=4.0", "wait_for_nodes:=[late_listener]", "duration:=3.0")
+    late, imu = None, []
+    try:
+        t0 = time.monotonic()
+        while time.monotonic() - t0 < 3.0 and proc.poll() is None:
+            executor.spin_once(timeout_sec=0.05)
+        assert proc.poll() is None, _stop(proc)
+        late = rclpy.create_node("late_listener", context=ros_context)
+        late.create_subscription(Imu, nermo_topics.IMU, imu.append, qos)
+        executor.add_node(late)
+        end = time.monotonic() + 60
+        while proc.poll() is None and time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.05)
+        for _ in range(20):
+            executor.spin_once(timeout_sec=0.05)
+    finally:
+        out = _stop(proc)
+        executor.shutdown(timeout_sec=1.0)
+    assert imu, f"late_listener got no IMU sample\n{out}"
+    assert abs(_t(imu[0].header.stamp) - 0.01) < 1e-6, f"first IMU sample at {_t(imu[0].header.stamp)} s\n{out}"
+    assert len(imu) >= 295, f"{len(imu)} IMU samples of 300\n{out}"
+
+    # a node that never subscribes: the sim says so and starts after wait_timeout
+    proc = _start_sim("real_time_factor:=4.0", "wait_for_nodes:=[nobody]", "wait_timeout:=1.0", "duration:=0.5")
+    try:
+        proc.wait(60)
+    finally:
+        out = _stop(proc)
+    assert proc.returncode == 0 and "still waiting for" in out and "node nobody" in out, out

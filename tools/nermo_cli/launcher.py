@@ -30,6 +30,8 @@ def ros_param(value) -> str:
         return "true" if value else "false"
     if isinstance(value, float):
         return repr(value)
+    if isinstance(value, (list, tuple)):
+        return "[" + ",".join(ros_param(v) for v in value) + "]"
     return str(value)
 
 

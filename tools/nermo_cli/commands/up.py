@@ -144,11 +144,15 @@ def build_specs(args, nodes: list[str], policy: "str | None", link: str) -> tupl
             sources.append(NodeSpec("bridge", "nermo_sim", "serial_bridge", {"port": link, "publish_clock": True}))
         else:
             only_sim = nodes == ["sim"]
+            listeners = [GRAPH_NAMES[c.name] for c in consumers] + (["episode_monitor"] if not only_sim else []) \
+                + (["bag_recorder"] if args.record else [])
             sources.append(NodeSpec("sim", "nermo_sim", "sim_node", {
                 "terrain": args.terrain, "seed": args.seed, "real_time_factor": float(args.real_time_factor),
                 "start_mode": "fixed" if start is not None else "center", "duration": float(args.duration),
                 **({"start_x": float(start[0]), "start_y": float(start[1]), "start_yaw": float(start[2])} if start else {}),
-                "wait_for_subscribers": bool(args.record) or not only_sim}))
+                "wait_for_subscribers": bool(args.record) or not only_sim,
+                # every process that listens must be matched before the first step, or it misses the start
+                **({"wait_for_nodes": listeners} if listeners else {})}))
     return consumers, sources
 
 

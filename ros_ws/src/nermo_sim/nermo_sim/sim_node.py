@@ -8,8 +8,11 @@ time); subscribes /servo_commands (JointState position targets by name); serves
 Parameters: terrain (spec string), seed (int), start_mode (center | random | fixed),
 start_x, start_y, start_yaw (fixed start), real_time_factor (1.0 real time, >1 faster,
 0 = as fast as possible), duration (simulated seconds, 0 = run until stopped),
-wait_for_subscribers (start the clock only once every output topic has a subscriber,
-up to 10 s; for recorders), imu_ideal (switch every GY-521 error off).
+wait_for_subscribers (start the clock only once every output topic has a subscriber and
+every subscription the ROS graph shows on them is matched by this node's publishers; for
+recorders), wait_for_nodes (names of nodes that must be among those subscribers, e.g.
+[perception_node]; implies wait_for_subscribers), wait_timeout (seconds to wait, then start
+anyway with a warning; default 30), imu_ideal (switch every GY-521 error off).
 """
 from __future__ import annotations
 
@@ -59,6 +62,8 @@ class SimNode(Node):
         self.declare_parameter("real_time_factor", 1.0, _NUM)
         self.declare_parameter("duration", 0.0, _NUM)
         self.declare_parameter("wait_for_subscribers", False)
+        self.declare_parameter("wait_for_nodes", [""])
+        self.declare_parameter("wait_timeout", 30.0, _NUM)
         self.declare_parameter("imu_ideal", False)
         p = self.get_parameter
         terrain = p("terrain").value
@@ -73,6 +78,11 @@ class SimNode(Node):
         if not (self.rtf >= 0 and math.isfinite(self.rtf)):
             raise SystemExit(f"sim_node: parameter real_time_factor must be >= 0 (0 = as fast as possible), got {self.rtf}")
         self.duration = float(p("duration").value)
+        self.wait_for_nodes = [n.strip().lstrip("/") for n in p("wait_for_nodes").value if n.strip()]
+        self.wait_timeout = float(p("wait_timeout").value)
+        if not (self.wait_timeout >= 0 and math.isfinite(self.wait_timeout)):
+            raise SystemExit(f"sim_node: parameter wait_timeout must be >= 0 seconds, got {self.wait_timeout}")
+        self.wait_enabled = bool(p("wait_for_subscribers").value) or bool(self.wait_for_nodes)
         seed = int(p("seed").value)
         self.imu_config = ImuConfig.ideal() if p("imu_ideal").value else ImuConfig()
         self.lock = threading.Lock()
@@ -223,16 +233,39 @@ class SimNode(Node):
         self.pub_diag.publish(arr)
 
     # ------------------------------------------------------------------ main loop
-    def wait_for_subscribers(self, timeout: float = 10.0) -> bool:
-        pubs = (self.pub_clock, self.pub_imu, self.pub_js, self.pub_odom)
-        end = time.monotonic() + timeout
-        while time.monotonic() < end:
-            if all(p.get_subscription_count() > 0 for p in pubs):
-                time.sleep(0.3)
-                return True
+    def _start_gate(self) -> list[str]:
+        """What the clock still waits for (empty: ready). A subscription is counted when this
+        node's publisher has matched it (DDS discovery), not when the graph lists it: the two
+        arrive separately, and a graph-listed but unmatched subscriber would miss the first
+        samples (seen on the loaded CI machine: perception lost ~1.5 s of IMU)."""
+        missing = []
+        seen_nodes: set[str] = set()
+        for pub in (self.pub_clock, self.pub_imu, self.pub_js, self.pub_odom):
+            listed = self.get_subscriptions_info_by_topic(pub.topic_name)
+            seen_nodes.update(i.node_name for i in listed)
+            matched = pub.get_subscription_count()
+            if matched == 0 or matched < len(listed):
+                missing.append(f"{pub.topic_name} ({matched} of {max(1, len(listed))} subscriptions matched)")
+        missing += [f"node {n}" for n in self.wait_for_nodes if n not in seen_nodes]
+        return missing
+
+    def wait_for_subscribers(self) -> bool:
+        end = time.monotonic() + self.wait_timeout
+        ready_since = None
+        while True:
+            missing = self._start_gate()
+            now = time.monotonic()
+            if not missing:
+                ready_since = ready_since or now
+                if now - ready_since >= 0.3:         # stable: no subscriber still on its way in
+                    return True
+            else:
+                ready_since = None
+            if now > end:
+                self.get_logger().warning(f"wait_for_subscribers: after {self.wait_timeout:g} s still waiting for "
+                                          f"{', '.join(missing)}; starting anyway")
+                return False
             time.sleep(0.05)
-        self.get_logger().warning("wait_for_subscribers: not every topic has a subscriber after 10 s; starting anyway")
-        return False
 
     def run(self, stop: threading.Event) -> None:
         dt = Simulation.CONTROL_DT
@@ -287,7 +320,7 @@ def main(argv=None) -> int:
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.set())
     try:
-        if node.get_parameter("wait_for_subscribers").value:
+        if node.wait_enabled:
             node.wait_for_subscribers()
         node.run(stop)
         node.publish_diagnostics()
