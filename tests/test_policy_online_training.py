@@ -229,7 +229,8 @@ def test_policy_node_trains_online_against_sim_node(ros_context, tmp_path):
                 break
         assert not stack.poll(), stack.describe_death(*stack.poll()[0])
         stack.start(NodeSpec("sim", "nermo_sim", "sim_node", {"terrain": "flat", "seed": 0, "real_time_factor": 1.0,
-                                                             "wait_for_subscribers": True}))
+                                                             "wait_for_subscribers": True, "wait_for_nodes":
+                                                             ["perception_node", "decoder_node", "policy_node"]}))
         end = t_start + 85
         while time.monotonic() < end and policy.proc.poll() is None:
             ex.spin_once(timeout_sec=0.1)

@@ -98,7 +98,7 @@ def bench_node(rtf: float, sim_seconds: float) -> dict:
     ex.add_node(node)
     proc = subprocess.Popen([str(ROOT / "nermo"), "run", "nermo_sim", "sim_node", "--ros-args",
                              "-p", f"real_time_factor:={float(rtf)}", "-p", f"duration:={float(sim_seconds)}",
-                             "-p", "wait_for_subscribers:=true"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                             "-p", "wait_for_nodes:=[sim_bench]"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         deadline = time.monotonic() + 60 + sim_seconds * 2
         while proc.poll() is None and time.monotonic() < deadline:

@@ -8,10 +8,10 @@ time); subscribes /servo_commands (JointState position targets by name); serves
 Parameters: terrain (spec string), seed (int), start_mode (center | random | fixed),
 start_x, start_y, start_yaw (fixed start), real_time_factor (1.0 real time, >1 faster,
 0 = as fast as possible), duration (simulated seconds, 0 = run until stopped),
-wait_for_subscribers (start the clock only once every output topic has a subscriber and
-every subscription the ROS graph shows on them is matched by this node's publishers; for
-recorders), wait_for_nodes (names of nodes that must be among those subscribers, e.g.
-[perception_node]; implies wait_for_subscribers), wait_timeout (seconds to wait, then start
+wait_for_subscribers (start the clock only once every output topic has a subscriber),
+wait_for_nodes (names of nodes that must be among the subscribers of the outputs, e.g.
+[perception_node]); with either, every subscription the ROS graph shows on the outputs must
+also be matched by this node's publishers (for recorders and consumers), wait_timeout (seconds to wait, then start
 anyway with a warning; default 30), imu_ideal (switch every GY-521 error off).
 """
 from __future__ import annotations
@@ -82,7 +82,8 @@ class SimNode(Node):
         self.wait_timeout = float(p("wait_timeout").value)
         if not (self.wait_timeout >= 0 and math.isfinite(self.wait_timeout)):
             raise SystemExit(f"sim_node: parameter wait_timeout must be >= 0 seconds, got {self.wait_timeout}")
-        self.wait_enabled = bool(p("wait_for_subscribers").value) or bool(self.wait_for_nodes)
+        self.wait_all_topics = bool(p("wait_for_subscribers").value)
+        self.wait_enabled = self.wait_all_topics or bool(self.wait_for_nodes)
         seed = int(p("seed").value)
         self.imu_config = ImuConfig.ideal() if p("imu_ideal").value else ImuConfig()
         self.lock = threading.Lock()
@@ -244,7 +245,7 @@ class SimNode(Node):
             listed = self.get_subscriptions_info_by_topic(pub.topic_name)
             seen_nodes.update(i.node_name for i in listed)
             matched = pub.get_subscription_count()
-            if matched == 0 or matched < len(listed):
+            if (matched == 0 and self.wait_all_topics) or matched < len(listed):
                 missing.append(f"{pub.topic_name} ({matched} of {max(1, len(listed))} subscriptions matched)")
         missing += [f"node {n}" for n in self.wait_for_nodes if n not in seen_nodes]
         return missing
