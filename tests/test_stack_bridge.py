@@ -42,6 +42,7 @@ def test_demo_episode_through_the_bridge_has_the_same_outcome_as_through_sim_nod
     assert abs(b["strides"] - s["strides"]) <= 2
     assert abs(b["progress"] - s["progress"]) <= 0.05 * max(s["progress"], 0.5), (b, s)
     # the lockstep path keeps every decoder tick (the clock only advances when a command is in)
+    assert bridge["timing"]["monitor_lost_odom"] == 0, "the episode monitor fell behind: the tick ratio undercounts"
     assert bridge["timing"]["decoder_tick_ratio"] == pytest.approx(1.0, abs=0.002)
 
 

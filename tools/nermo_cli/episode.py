@@ -162,13 +162,18 @@ class EpisodeMonitor:
         import nermo_topics
         self.judge = judge
         self.node = Node("episode_monitor", context=context)
-        qos = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE)
+        # deep reader queues: a reliable KEEP_LAST reader that falls behind loses the oldest samples,
+        # and on the loaded 2-core machine this Python process fell ~2 s behind the lockstep stack
+        # (depth 200 lost 13 % of /servo_commands while the recorder, depth 1000, kept all)
+        qos = QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE)
         self.features = []             # (stride_index, stamp, EnvFeatures)
         self.strides = []              # (index, stamp, period, previous_start)
         self.trajectory = []           # (t, x, y, z)
         self.servo_commands = 0
         self.command_ticks = set()     # decoder ticks seen, in units of 10 ms of ROS time
         self.odom_count = 0
+        self.odom_lost = 0             # gaps in the 100 Hz odom stamps: samples this monitor never saw
+        self._last_odom_tick = None
         self.last_odom_wall = None
         self.keep_features = keep_features
         self._lock = threading.Lock()
@@ -194,6 +199,10 @@ class EpisodeMonitor:
         t = self._t(m.header.stamp)
         p, q = m.pose.pose.position, m.pose.pose.orientation
         self.odom_count += 1
+        tick = round(t * 100)
+        if self._last_odom_tick is not None and tick > self._last_odom_tick + 1:
+            self.odom_lost += tick - self._last_odom_tick - 1
+        self._last_odom_tick = tick
         self.last_odom_wall = time.monotonic()
         if self.odom_count % 5 == 1:
             self.trajectory.append((t, p.x, p.y, p.z))
@@ -232,11 +241,12 @@ class EpisodeMonitor:
         self.node.destroy_node()
 
 
-def timing_check(strides, features, command_ticks: set) -> dict:
+def timing_check(strides, features, command_ticks: set, odom_lost: int = 0) -> dict:
     """Is the stack keeping up? Decoder ticks seen per 10 ms of sim time between the first and
     the last stride boundary, stride periods against the planned ones, perception samples
-    per window against period x 100 Hz."""
-    out = {"decoder_tick_ratio": float("nan")}
+    per window against period x 100 Hz, and odom samples the monitor itself missed (if it
+    missed any, the tick ratio undercounts too)."""
+    out = {"decoder_tick_ratio": float("nan"), "monitor_lost_odom": int(odom_lost)}
     if len(strides) > 1:
         k0, k1 = round(strides[0][1] * 100), round(strides[-1][1] * 100)
         seen = sum(1 for k in command_ticks if k0 <= k < k1)

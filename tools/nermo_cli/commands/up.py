@@ -320,7 +320,7 @@ def run_stack(args, quiet: bool = False) -> StackResult:
         result.features = list(monitor.features)
         result.trajectory = list(monitor.trajectory)
         result.strides = list(monitor.strides)
-        result.timing = timing_check(monitor.strides, monitor.features, monitor.command_ticks)
+        result.timing = timing_check(monitor.strides, monitor.features, monitor.command_ticks, monitor.odom_lost)
     if judge is not None:
         if not judge.done:
             judge.outcome.reason = result.stopped_by or "stopped"
@@ -345,6 +345,9 @@ def summary_lines(result: StackResult, terrain: str) -> list[str]:
         lines.append(f"timing       decoder ticks per 10 ms of sim time {t['decoder_tick_ratio']:.3f}; stride period error "
                      f"max {t['stride_period_error_max_s'] * 1e3:.1f} ms; IMU samples per window off by at most "
                      f"{t['window_sample_error_max']}; invalid windows {t['invalid_windows']}/{t['windows']}")
+        if t.get("monitor_lost_odom"):
+            lines.append(f"warning      the episode monitor missed {t['monitor_lost_odom']} /odom/ground_truth samples "
+                         "(this process fell behind: machine overloaded?); the judge and the tick ratio saw less")
     if result.bag is not None:
         total = sum(result.bag_counts.values())
         lines.append(f"bag          {result.bag} ({total} messages on {len(result.bag_counts)} topics)")
