@@ -35,10 +35,10 @@ class Procs:
             time.sleep(0.05)
         return p
 
-    def bridge(self):
+    def bridge(self, *params):
         out = open(self.tmp / "bridge.out", "w")
         p = subprocess.Popen([NERMO, "run", "nermo_sim", "serial_bridge", "--ros-args",
-                              "-p", f"port:={self.tmp / 'robot'}"],
+                              "-p", f"port:={self.tmp / 'robot'}", *(a for q in params for a in ("-p", q))],
                              stdout=out, stderr=subprocess.STDOUT, start_new_session=True)
         self.procs.append(p)
         return p
@@ -285,3 +285,31 @@ def test_port_vanishing_reconnects_and_stands(procs, ros_context, tmp_path):
     assert first_fresh > 0 and all(c["targets_cdeg"] == stand for c in cmds[:first_fresh]), \
         "after reconnecting the bridge must send the standing pose until fresh commands arrive"
     assert vals["connected"] == "True" and level == 0 and int(vals["open_failures"]) >= 1
+
+
+@pytest.mark.system
+def test_lockstep_robot_waits_for_a_named_late_listener(procs, ros_context, tmp_path):
+    """wait_for_nodes on the bridge: it sends no standing pose, so a lockstep robot does not
+    step, until the named node subscribes and is matched; that node then gets the robot's
+    very first IMU sample (sensor time 0.01 s)."""
+    emu = procs.emulator("emu", "--seed", "2", "--lockstep")
+    procs.bridge("wait_for_nodes:=[bridge_test_probe]", "publish_clock:=true")
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    early = rclpy.create_node("early_listener", context=ros_context)
+    ex = SingleThreadedExecutor(context=ros_context)
+    ex.add_node(early)
+    end = time.monotonic() + 4.0                 # the bridge is up and connected meanwhile
+    while time.monotonic() < end:
+        ex.spin_once(timeout_sec=0.05)
+    probe = Probe(ros_context)
+    try:
+        assert probe.spin(40, lambda: len(probe.imu) >= 20), "no IMU through the bridge: " + (tmp_path / "bridge.out").read_text()
+        procs.stop(emu)
+    finally:
+        probe.close()
+        ex.shutdown(timeout_sec=1.0)
+    first = probe.imu[0][1].header.stamp
+    assert abs(first.sec + first.nanosec * 1e-9 - 0.01) < 1e-6, \
+        f"first IMU at {first.sec + first.nanosec * 1e-9} s: samples were sent before the listener matched"
+    assert "every listener is matched" in (tmp_path / "bridge.out").read_text()

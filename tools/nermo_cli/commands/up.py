@@ -141,7 +141,9 @@ def build_specs(args, nodes: list[str], policy: "str | None", link: str) -> tupl
             if args.corrupt_rate:
                 emu += ["--corrupt-rate", args.corrupt_rate, "--fault-seed", args.seed]
             sources.append(NodeSpec("emulator", "nermo_sim", "robot_emulator", args=emu, ros=False))
-            sources.append(NodeSpec("bridge", "nermo_sim", "serial_bridge", {"port": link, "publish_clock": True}))
+            listeners = [GRAPH_NAMES[c.name] for c in consumers] + ["episode_monitor"] + (["bag_recorder"] if args.record else [])
+            sources.append(NodeSpec("bridge", "nermo_sim", "serial_bridge", {"port": link, "publish_clock": True,
+                                                                            "wait_for_nodes": listeners}))
         else:
             only_sim = nodes == ["sim"]
             listeners = [GRAPH_NAMES[c.name] for c in consumers] + (["episode_monitor"] if not only_sim else []) \

@@ -48,6 +48,7 @@ def generate_launch_description():
                           "wait_for_nodes": ["perception_node", "policy_node", "decoder_node"]}]),
         Node(package="nermo_sim", executable="serial_bridge", name="serial_bridge", output="screen",
              condition=IfCondition(arg("via_bridge")),
-             parameters=[{"port": arg("port"), "baud": arg("baud"), "publish_clock": True}]),
+             parameters=[{"port": arg("port"), "baud": arg("baud"), "publish_clock": True,
+                          "wait_for_nodes": ["perception_node", "policy_node", "decoder_node"]}]),
     ]
     return LaunchDescription(args + nodes)

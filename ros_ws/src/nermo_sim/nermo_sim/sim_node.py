@@ -39,6 +39,7 @@ import nermo_topics as topics
 from nermo_msgs.srv import ResetSimulation
 from nermo_sim.imu import ImuConfig
 from nermo_sim.simulation import Simulation
+from nermo_sim.start_gate import StartGate, parse_node_names
 from nermo_sim.terrain import TerrainSpecError, parse_terrain
 
 _NUM = ParameterDescriptor(dynamic_typing=True)   # accept 0 as well as 0.0 on the command line
@@ -78,7 +79,7 @@ class SimNode(Node):
         if not (self.rtf >= 0 and math.isfinite(self.rtf)):
             raise SystemExit(f"sim_node: parameter real_time_factor must be >= 0 (0 = as fast as possible), got {self.rtf}")
         self.duration = float(p("duration").value)
-        self.wait_for_nodes = [n.strip().lstrip("/") for n in p("wait_for_nodes").value if n.strip()]
+        self.wait_for_nodes = parse_node_names(p("wait_for_nodes").value)
         self.wait_timeout = float(p("wait_timeout").value)
         if not (self.wait_timeout >= 0 and math.isfinite(self.wait_timeout)):
             raise SystemExit(f"sim_node: parameter wait_timeout must be >= 0 seconds, got {self.wait_timeout}")
@@ -234,39 +235,15 @@ class SimNode(Node):
         self.pub_diag.publish(arr)
 
     # ------------------------------------------------------------------ main loop
-    def _start_gate(self) -> list[str]:
-        """What the clock still waits for (empty: ready). A subscription is counted when this
-        node's publisher has matched it (DDS discovery), not when the graph lists it: the two
-        arrive separately, and a graph-listed but unmatched subscriber would miss the first
-        samples (seen on the loaded CI machine: perception lost ~1.5 s of IMU)."""
-        missing = []
-        seen_nodes: set[str] = set()
-        for pub in (self.pub_clock, self.pub_imu, self.pub_js, self.pub_odom):
-            listed = self.get_subscriptions_info_by_topic(pub.topic_name)
-            seen_nodes.update(i.node_name for i in listed)
-            matched = pub.get_subscription_count()
-            if (matched == 0 and self.wait_all_topics) or matched < len(listed):
-                missing.append(f"{pub.topic_name} ({matched} of {max(1, len(listed))} subscriptions matched)")
-        missing += [f"node {n}" for n in self.wait_for_nodes if n not in seen_nodes]
-        return missing
-
     def wait_for_subscribers(self) -> bool:
-        end = time.monotonic() + self.wait_timeout
-        ready_since = None
-        while True:
-            missing = self._start_gate()
-            now = time.monotonic()
-            if not missing:
-                ready_since = ready_since or now
-                if now - ready_since >= 0.3:         # stable: no subscriber still on its way in
-                    return True
-            else:
-                ready_since = None
-            if now > end:
-                self.get_logger().warning(f"wait_for_subscribers: after {self.wait_timeout:g} s still waiting for "
-                                          f"{', '.join(missing)}; starting anyway")
-                return False
+        gate = StartGate(self, (self.pub_clock, self.pub_imu, self.pub_js, self.pub_odom), self.wait_for_nodes,
+                         every_topic=self.wait_all_topics, timeout=self.wait_timeout)
+        while not gate.poll():
             time.sleep(0.05)
+        if gate.timed_out:
+            self.get_logger().warning(f"wait_for_subscribers: after {self.wait_timeout:g} s still waiting for "
+                                      f"{', '.join(gate.missing)}; starting anyway")
+        return not gate.timed_out
 
     def run(self, stop: threading.Event) -> None:
         dt = Simulation.CONTROL_DT

@@ -21,6 +21,7 @@ import time
 import rclpy
 import serial
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from sensor_msgs.msg import Imu, JointState
@@ -29,6 +30,7 @@ import nermo_topics
 from nermo_sim.robot import load_description
 from nermo_sim.serial import protocol as P
 from nermo_sim.serial.bridge_core import CommandFilter, SensorClock, imu_covariances, imu_to_si
+from nermo_sim.start_gate import StartGate, parse_node_names
 
 
 class SerialBridge(Node):
@@ -44,6 +46,13 @@ class SerialBridge(Node):
         # timestamps, stamps = sensor time); how `./nermo up --via-bridge` drives time
         self.publish_clock = bool(self.declare_parameter("publish_clock", False).value)
         self._clock_t = -1.0
+        # wait_for_nodes: send no standing pose until these nodes subscribe to our outputs and every
+        # listed subscription is matched. A lockstep robot (robot_emulator --lockstep) steps only on
+        # command frames, so this holds the stack's clock until everyone listens (as sim_node does);
+        # a real robot just stands a moment longer.
+        self.wait_for_nodes = parse_node_names(self.declare_parameter("wait_for_nodes", [""]).value)
+        self.wait_timeout = float(self.declare_parameter("wait_timeout", 30.0,
+                                                                   ParameterDescriptor(dynamic_typing=True)).value)
 
         d = load_description()
         self.names = list(d.joint_names)
@@ -65,6 +74,9 @@ class SerialBridge(Node):
             self._Clock = Clock
             self.clock_pub = self.create_publisher(Clock, nermo_topics.CLOCK, qos)
 
+        outputs = (self.imu_pub, self.joint_pub) + ((self.clock_pub,) if self.publish_clock else ())
+        self.gate = StartGate(self, outputs, self.wait_for_nodes, timeout=self.wait_timeout) \
+            if self.wait_for_nodes else None
         self._lock = threading.Lock()          # guards the port and the link state below
         self._ser: serial.Serial | None = None
         self.connected = False
@@ -272,6 +284,17 @@ class SerialBridge(Node):
         if self._write(self.writer.frame(P.SERVO_COMMAND, self.commands.frame_payload())):
             self.commands_sent += 1
 
+    def _listeners_ready(self) -> bool:
+        if self.gate is None or self.gate.is_open:
+            return True
+        if self.gate.poll():
+            if self.gate.timed_out:
+                self.get_logger().warning(f"wait_for_nodes: after {self.wait_timeout:g} s still waiting for "
+                                          f"{', '.join(self.gate.missing)}; starting anyway")
+            else:
+                self.get_logger().info("every listener is matched; sending the standing pose")
+        return self.gate.is_open
+
     def _link_timer(self) -> None:
         now = time.monotonic()
         if self.connected:
@@ -279,7 +302,8 @@ class SerialBridge(Node):
                 self._send_hello()
             elif self.handshake_ok and now - self._last_hello_tx >= 0.2:
                 self._send_hello()                  # 5 Hz heartbeat: the robot stands after 0.5 s without one
-            if self.handshake_ok and self.awaiting_fresh and now - self._last_standing_tx >= 1.0 / self.standing_hz:
+            if self.handshake_ok and self.awaiting_fresh and now - self._last_standing_tx >= 1.0 / self.standing_hz \
+                    and self._listeners_ready():
                 # after (re)connecting the robot stands until fresh commands arrive
                 self._last_standing_tx = now
                 self.commands.reset_to_standing()
