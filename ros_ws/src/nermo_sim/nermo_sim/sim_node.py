@@ -11,8 +11,8 @@ start_x, start_y, start_yaw (fixed start), real_time_factor (1.0 real time, >1 f
 wait_for_subscribers (start the clock only once every output topic has a subscriber),
 wait_for_nodes (names of nodes that must be among the subscribers of the outputs, e.g.
 [perception_node]); with either, every subscription the ROS graph shows on the outputs must
-also be matched by this node's publishers (for recorders and consumers), wait_timeout (seconds to wait, then start
-anyway with a warning; default 30), imu_ideal (switch every GY-521 error off).
+also be matched by this node's publishers (nermo_sim.start_gate); wait_timeout (seconds to
+wait, then start anyway with a warning; default 30), imu_ideal (switch every GY-521 error off).
 """
 from __future__ import annotations
 
@@ -235,10 +235,12 @@ class SimNode(Node):
         self.pub_diag.publish(arr)
 
     # ------------------------------------------------------------------ main loop
-    def wait_for_subscribers(self) -> bool:
+    def wait_for_subscribers(self, stop: threading.Event | None = None) -> bool:
         gate = StartGate(self, (self.pub_clock, self.pub_imu, self.pub_js, self.pub_odom), self.wait_for_nodes,
                          every_topic=self.wait_all_topics, timeout=self.wait_timeout)
         while not gate.poll():
+            if stop is not None and stop.is_set():      # Ctrl-C while waiting
+                return False
             time.sleep(0.05)
         if gate.timed_out:
             self.get_logger().warning(f"wait_for_subscribers: after {self.wait_timeout:g} s still waiting for "
@@ -299,7 +301,7 @@ def main(argv=None) -> int:
         signal.signal(sig, lambda *_: stop.set())
     try:
         if node.wait_enabled:
-            node.wait_for_subscribers()
+            node.wait_for_subscribers(stop)
         node.run(stop)
         node.publish_diagnostics()
         time.sleep(0.2)                     # let the last messages leave

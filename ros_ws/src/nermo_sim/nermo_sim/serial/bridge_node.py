@@ -53,6 +53,8 @@ class SerialBridge(Node):
         self.wait_for_nodes = parse_node_names(self.declare_parameter("wait_for_nodes", [""]).value)
         self.wait_timeout = float(self.declare_parameter("wait_timeout", 30.0,
                                                                    ParameterDescriptor(dynamic_typing=True)).value)
+        if not self.wait_timeout >= 0:
+            raise SystemExit(f"serial_bridge: parameter wait_timeout must be >= 0 seconds, got {self.wait_timeout}")
 
         d = load_description()
         self.names = list(d.joint_names)
@@ -379,7 +381,12 @@ def _to_time(t: float):
 
 def main(argv=None) -> int:
     rclpy.init(args=argv if argv is not None else sys.argv)
-    node = SerialBridge()
+    try:
+        node = SerialBridge()
+    except SystemExit as exc:                   # a bad parameter: one line, exit code 2
+        print(exc, file=sys.stderr)
+        rclpy.try_shutdown()
+        return 2
     try:
         rclpy.spin(node)
     except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
