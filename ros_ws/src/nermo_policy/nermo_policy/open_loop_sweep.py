@@ -9,6 +9,13 @@ steps the hind feet are the limit (docs/decoder.md, "Limit: 15 mm steps").
 
     python -m nermo_policy.open_loop_sweep --terrain stairs:step_height=0.015
     python -m nermo_policy.open_loop_sweep --terrain stairs:step_height=0.01 --episodes 4 --top 5
+
+`--trace` runs one setting (one value of each option) for one episode and prints, per stride,
+the base pose and which robot parts pressed against a vertical face (a riser or a wall):
+where a fixed action gets stuck, and on what.
+
+    python -m nermo_policy.open_loop_sweep --terrain stairs:step_height=0.015 --trace \
+        --gaits walk --rho 0.025 --theta 0.45 --frequency 1.2
 """
 from __future__ import annotations
 
@@ -62,6 +69,64 @@ def run_setting(terrain: str, gait: str, rho_front: float, rho_hind: float, thet
                     episodes)
 
 
+@dataclass(frozen=True)
+class TraceRow:
+    stride: int
+    position: tuple           # base x, y, z [m], world
+    yaw_deg: float
+    side_contacts: dict       # "robot geom>terrain geom" -> control ticks in contact, normal within 60 deg of horizontal
+
+
+def _side_contacts(model, data, names) -> list[str]:
+    out = []
+    for i in range(data.ncon):
+        c = data.contact[i]
+        b1, b2 = model.geom_bodyid[c.geom1], model.geom_bodyid[c.geom2]
+        if (b1 == 0) == (b2 == 0) or abs(c.frame[2]) >= 0.5:
+            continue                       # robot-robot, terrain-terrain, or a tread (normal near vertical)
+        robot, other = (c.geom2, c.geom1) if b1 == 0 else (c.geom1, c.geom2)
+        out.append(f"{names[robot]}>{names[other]}")
+    return out
+
+
+def trace_setting(terrain: str, gait: str, rho_front: float, rho_hind: float, theta: float, frequency: float,
+                  seed: int = 100, max_strides: int = 60) -> list[TraceRow]:
+    """One episode with one fixed action (the start of reset seed `seed`), stride by stride."""
+    import collections
+    import math
+
+    import mujoco
+
+    from nermo_policy.env import NermoTerrainEnv
+    env = NermoTerrainEnv(terrain, seed=seed, gait=gait)
+    action = PolarAction(np.array([rho_front, rho_front, rho_hind, rho_hind]), np.full(4, float(theta)),
+                         np.full(4, float(frequency)))
+    a = env.bounds.to_normalised(env.bounds.clip(action.as_vector())[0])
+    env.reset(seed=seed)
+    sim = env.sim
+    m, d = sim.model, sim.data
+    names = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, g) or f"geom{g}" for g in range(m.ngeom)]
+    counts = collections.Counter()
+    step = sim.step
+
+    def step_and_look(targets=None):        # contacts sampled once per control tick (100 Hz)
+        res = step(targets)
+        counts.update(_side_contacts(m, d, names))
+        return res
+
+    sim.step = step_and_look                # this env's instance only
+    rows = []
+    for k in range(max_strides):
+        counts.clear()
+        _, _, terminated, truncated, _ = env.step(a)
+        x, q = sim.base_position(), sim.base_quaternion()
+        yaw = math.degrees(math.atan2(2 * (q[0] * q[3] + q[1] * q[2]), 1 - 2 * (q[2] ** 2 + q[3] ** 2)))
+        rows.append(TraceRow(k, tuple(float(v) for v in x), yaw, dict(counts.most_common())))
+        if terminated or truncated:
+            break
+    return rows
+
+
 def sweep(terrain: str, gaits, rhos, rhos_hind, thetas, frequencies, episodes: int = 4, seed: int = 100) -> list[SweepRow]:
     """Every combination; rhos_hind None = the same lift front and hind. Best median progress first."""
     rows = []
@@ -82,6 +147,8 @@ def main(argv=None) -> int:
     p.add_argument("--episodes", type=int, default=4, help="episodes per setting (default 4)")
     p.add_argument("--seed", type=int, default=100, help="reset seed of the first episode")
     p.add_argument("--top", type=int, default=12, help="rows to print (default 12)")
+    p.add_argument("--trace", action="store_true",
+                   help="one setting (one value per option), one episode: per-stride pose and side contacts")
     a = p.parse_args(argv)
     if a.episodes < 1 or a.top < 1:
         p.error("--episodes and --top must be >= 1")
@@ -91,6 +158,24 @@ def main(argv=None) -> int:
         if bad:
             p.error(f"{name} {bad} outside the action bounds [{bounds.low[k]}, {bounds.high[k]}] (config/action_bounds.yaml)")
     from nermo_sim.terrain import TerrainSpecError
+    if a.trace:
+        many = [n for n, v in (("--gaits", a.gaits), ("--rho", a.rho), ("--rho-hind", a.rho_hind or [0]),
+                               ("--theta", a.theta), ("--frequency", a.frequency)) if len(v) != 1]
+        if many:
+            p.error(f"--trace runs one setting: give one value for {', '.join(many)}")
+        try:
+            trace = trace_setting(a.terrain, a.gaits[0], a.rho[0], (a.rho_hind or a.rho)[0], a.theta[0], a.frequency[0],
+                                  a.seed)
+        except TerrainSpecError as exc:
+            p.error(str(exc))
+        print(f"{a.terrain}, {a.gaits[0]}, rho {a.rho[0] * 1000:g}/{(a.rho_hind or a.rho)[0] * 1000:g} mm, theta "
+              f"{a.theta[0]:g}, f' {a.frequency[0]:g} Hz, reset seed {a.seed}: per stride, base x y z [m], yaw [deg], "
+              "control ticks pressing on a vertical face (top 3)")
+        for r in trace:
+            top = ", ".join(f"{k} {v}" for k, v in list(r.side_contacts.items())[:3])
+            print(f"  {r.stride:2d}  x {r.position[0]:.3f} y {r.position[1]:+.3f} z {r.position[2]:.3f}  "
+                  f"yaw {r.yaw_deg:+6.1f}  {top}")
+        return 0
     try:
         rows = sweep(a.terrain, a.gaits, a.rho, a.rho_hind, a.theta, a.frequency, a.episodes, a.seed)
     except TerrainSpecError as exc:

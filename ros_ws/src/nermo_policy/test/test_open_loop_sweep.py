@@ -34,3 +34,22 @@ def test_cli_prints_the_ranking(capsys):
                  "--frequency", "1.2", "--episodes", "1"]) == 0
     out = capsys.readouterr().out
     assert "1 fixed actions x 1 episodes" in out and "farthest any fixed action got" in out
+
+
+def test_trace_shows_where_the_feet_press_on_a_riser():
+    from nermo_policy.open_loop_sweep import trace_setting
+    rows = trace_setting("stairs:step_height=0.015", "walk", 0.025, 0.025, 0.45, 1.2, max_strides=14)
+    assert [r.stride for r in rows] == list(range(14))
+    xs = [r.position[0] for r in rows]
+    assert xs[9] - xs[0] > 0.3                       # it walks up to the stairs ...
+    pressed = {k for r in rows for k in r.side_contacts}
+    assert any(k.endswith(">step_up_0") for k in pressed), pressed   # ... and meets the first riser
+    assert all(">" in k and not k.startswith("step") for k in pressed)
+    flat = trace_setting("flat", "walk", 0.025, 0.025, 0.45, 1.2, max_strides=5)
+    assert not any(r.side_contacts for r in flat)    # nothing vertical to press on in open field
+
+
+def test_trace_cli_takes_one_setting(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["--terrain", "flat", "--trace"])
+    assert exc.value.code == 2 and "one value for --gaits, --rho, --theta, --frequency" in capsys.readouterr().err
