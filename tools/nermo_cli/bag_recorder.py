@@ -75,6 +75,9 @@ def _nested_names(fdesc):
     return out
 
 
+NODE_NAME = "bag_recorder"
+
+
 class BagRecorder:
     """Record all topics (or the listed ones) into a rosbag2 mcap bag."""
 
@@ -106,7 +109,7 @@ class BagRecorder:
         write, close) happens in that thread: sqlite3 connections may not change threads."""
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.node import Node
-        self.node = Node("bag_recorder", context=context)
+        self.node = Node(NODE_NAME, context=context)
         self._subs = {}
         self._executor = SingleThreadedExecutor(context=context)
         self._executor.add_node(self.node)

@@ -146,6 +146,9 @@ class EpisodeJudge:
         return self._odom[-1].t if self._odom else 0.0
 
 
+NODE_NAME = "episode_monitor"
+
+
 class EpisodeMonitor:
     """An rclpy node (own executor thread) that feeds an EpisodeJudge and keeps what the summary needs."""
 
@@ -161,7 +164,7 @@ class EpisodeMonitor:
 
         import nermo_topics
         self.judge = judge
-        self.node = Node("episode_monitor", context=context)
+        self.node = Node(NODE_NAME, context=context)
         # deep reader queues: a reliable KEEP_LAST reader that falls behind loses the oldest samples,
         # and on the loaded 2-core machine this Python process fell ~2 s behind the lockstep stack
         # (depth 200 lost 13 % of /servo_commands while the recorder, depth 1000, kept all)

@@ -132,6 +132,12 @@ def build_specs(args, nodes: list[str], policy: "str | None", link: str) -> tupl
         consumers.append(NodeSpec("decoder", "nermo_policy", "decoder_node", params))
     sources = []
     start = start_pose(args)
+    # every process that listens to the clock source must be matched before its first step, or it
+    # misses the start (the start gate, nermo_sim/start_gate.py); run_stack makes a monitor unless
+    # only the sim runs
+    from nermo_cli import bag_recorder, episode
+    listeners = [GRAPH_NAMES[c.name] for c in consumers] + ([episode.NODE_NAME] if nodes != ["sim"] else []) \
+        + ([bag_recorder.NODE_NAME] if args.record else [])
     if "sim" in nodes:
         if args.via_bridge:
             emu = ["--link", link, "--terrain", args.terrain, "--seed", args.seed, "--ground-truth"]
@@ -141,19 +147,15 @@ def build_specs(args, nodes: list[str], policy: "str | None", link: str) -> tupl
             if args.corrupt_rate:
                 emu += ["--corrupt-rate", args.corrupt_rate, "--fault-seed", args.seed]
             sources.append(NodeSpec("emulator", "nermo_sim", "robot_emulator", args=emu, ros=False))
-            listeners = [GRAPH_NAMES[c.name] for c in consumers] + ["episode_monitor"] + (["bag_recorder"] if args.record else [])
             sources.append(NodeSpec("bridge", "nermo_sim", "serial_bridge", {"port": link, "publish_clock": True,
                                                                             "wait_for_nodes": listeners}))
         else:
             only_sim = nodes == ["sim"]
-            listeners = [GRAPH_NAMES[c.name] for c in consumers] + (["episode_monitor"] if not only_sim else []) \
-                + (["bag_recorder"] if args.record else [])
             sources.append(NodeSpec("sim", "nermo_sim", "sim_node", {
                 "terrain": args.terrain, "seed": args.seed, "real_time_factor": float(args.real_time_factor),
                 "start_mode": "fixed" if start is not None else "center", "duration": float(args.duration),
                 **({"start_x": float(start[0]), "start_y": float(start[1]), "start_yaw": float(start[2])} if start else {}),
                 "wait_for_subscribers": bool(args.record) or not only_sim,
-                # every process that listens must be matched before the first step, or it misses the start
                 **({"wait_for_nodes": listeners} if listeners else {})}))
     return consumers, sources
 

@@ -34,6 +34,7 @@ def generate_launch_description():
         DeclareLaunchArgument("baud", default_value="460800", description="serial baud rate"),
     ]
     sim_time = {"use_sim_time": True}
+    listeners = ["perception_node", "policy_node", "decoder_node"]   # the clock source starts once they listen
     nodes = [
         Node(package="nermo_perception", executable="perception_node", name="perception_node", output="screen",
              parameters=[sim_time]),
@@ -45,10 +46,10 @@ def generate_launch_description():
              condition=UnlessCondition(arg("via_bridge")),
              parameters=[{"terrain": arg("terrain"), "seed": arg("seed"), "real_time_factor": arg("real_time_factor"),
                           "start_mode": "center", "wait_for_subscribers": True,
-                          "wait_for_nodes": ["perception_node", "policy_node", "decoder_node"]}]),
+                          "wait_for_nodes": listeners}]),
         Node(package="nermo_sim", executable="serial_bridge", name="serial_bridge", output="screen",
              condition=IfCondition(arg("via_bridge")),
              parameters=[{"port": arg("port"), "baud": arg("baud"), "publish_clock": True,
-                          "wait_for_nodes": ["perception_node", "policy_node", "decoder_node"]}]),
+                          "wait_for_nodes": listeners}]),
     ]
     return LaunchDescription(args + nodes)

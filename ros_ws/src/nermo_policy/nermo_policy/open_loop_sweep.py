@@ -53,15 +53,20 @@ class _FixedAction:
         return self.normalised
 
 
+def _normalised_action(env, rho_front, rho_hind, theta, frequency) -> np.ndarray:
+    """The uniform action (front/hind lift, one sweep and frequency), clipped to the bounds, normalised."""
+    action = PolarAction(np.array([rho_front, rho_front, rho_hind, rho_hind]), np.full(4, float(theta)),
+                         np.full(4, float(frequency)))
+    return env.bounds.to_normalised(env.bounds.clip(action.as_vector())[0])
+
+
 def run_setting(terrain: str, gait: str, rho_front: float, rho_hind: float, theta: float, frequency: float,
                 episodes: int = 4, seed: int = 100) -> SweepRow:
     """`episodes` evaluation episodes (reset seeds seed, seed + 1, ...) with one fixed action."""
     from nermo_policy.env import NermoTerrainEnv
     from nermo_policy.evaluate import run_episode
     env = NermoTerrainEnv(terrain, seed=seed, gait=gait)
-    action = PolarAction(np.array([rho_front, rho_front, rho_hind, rho_hind]), np.full(4, float(theta)),
-                         np.full(4, float(frequency)))
-    policy = _FixedAction(env.bounds.to_normalised(env.bounds.clip(action.as_vector())[0]))
+    policy = _FixedAction(_normalised_action(env, rho_front, rho_hind, theta, frequency))
     eps = [run_episode(env, policy, seed + k) for k in range(episodes)]
     progress = [e["progress_m"] for e in eps]
     return SweepRow(gait, rho_front, rho_hind, float(theta), float(frequency), float(np.median(progress)),
@@ -99,9 +104,7 @@ def trace_setting(terrain: str, gait: str, rho_front: float, rho_hind: float, th
 
     from nermo_policy.env import NermoTerrainEnv
     env = NermoTerrainEnv(terrain, seed=seed, gait=gait)
-    action = PolarAction(np.array([rho_front, rho_front, rho_hind, rho_hind]), np.full(4, float(theta)),
-                         np.full(4, float(frequency)))
-    a = env.bounds.to_normalised(env.bounds.clip(action.as_vector())[0])
+    a = _normalised_action(env, rho_front, rho_hind, theta, frequency)
     env.reset(seed=seed)
     sim = env.sim
     m, d = sim.model, sim.data
@@ -119,9 +122,8 @@ def trace_setting(terrain: str, gait: str, rho_front: float, rho_hind: float, th
     for k in range(max_strides):
         counts.clear()
         _, _, terminated, truncated, _ = env.step(a)
-        x, q = sim.base_position(), sim.base_quaternion()
-        yaw = math.degrees(math.atan2(2 * (q[0] * q[3] + q[1] * q[2]), 1 - 2 * (q[2] ** 2 + q[3] ** 2)))
-        rows.append(TraceRow(k, tuple(float(v) for v in x), yaw, dict(counts.most_common())))
+        rows.append(TraceRow(k, tuple(float(v) for v in sim.base_position()), math.degrees(sim.base_yaw()),
+                             dict(counts.most_common())))
         if terminated or truncated:
             break
     return rows
