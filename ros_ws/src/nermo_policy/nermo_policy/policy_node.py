@@ -274,7 +274,8 @@ class PolicyNode(Node):
         continue_from = None if policy in ("", "open-loop") else policy
         slug = "".join(c if c.isalnum() or c in "._-" else "_" for c in cfg["terrain"])
         out = Path(p["out"]) if p["out"] else Path("runs") / f"online_{slug}_s{cfg['seed']}_{time.strftime('%Y%m%d-%H%M%S')}"
-        env = TopicEnv(cfg["terrain"], seed=cfg["seed"], max_strides=cfg["max_strides"], features_timeout=timeout)
+        env = TopicEnv(cfg["terrain"], seed=cfg["seed"], task=T.task_of(cfg), max_strides=cfg["max_strides"],
+                       features_timeout=timeout)
         self.link = RosTopicLink(self, env)
         command = "./nermo run nermo_policy policy_node --ros-args " + shlex.join(
             a for a in sys.argv[1:] if a != "--ros-args")

@@ -152,7 +152,7 @@ class RewardTask:
     max_strides: int
     goal: str                    # 'progress' (>= success_progress) or 'platform' (spiral top)
     gait: str = "trot"           # footfall pattern the decoder uses for this task (decoder.GAITS)
-    source: str = ""
+    source: str = field(default="", compare=False)   # where it was read from (messages only)
 
     @staticmethod
     def load(path: str | Path) -> "RewardTask":
@@ -161,6 +161,13 @@ class RewardTask:
             raw = yaml.safe_load(p.read_text())
         except (OSError, yaml.YAMLError) as exc:
             raise TaskFileError(f"cannot read task file {p}: {exc}") from exc
+        return RewardTask.from_mapping(raw, str(p))
+
+    @staticmethod
+    def from_mapping(raw, source: str) -> "RewardTask":
+        """A task from its task-file mapping (a loaded YAML file, or the 'task' section of a
+        training config.yaml); source names it in the error messages."""
+        p = source
         if not isinstance(raw, dict):
             raise TaskFileError(f"{p}: expected a mapping with keys {', '.join(TOP_KEYS)}")
         unknown = set(raw) - set(TOP_KEYS)
@@ -208,7 +215,7 @@ class RewardTask:
             heading_threshold=heading["threshold"], heading_loss=heading["loss"],
             drift=DriftLoss(**drift),
             success_progress=episode["success_progress"], max_lateral_offset=episode["max_lateral_offset"],
-            max_strides=episode["max_strides"], goal=episode["goal"], gait=gait, source=str(p))
+            max_strides=episode["max_strides"], goal=episode["goal"], gait=gait, source=source)
 
     @staticmethod
     def for_terrain(terrain_name: str) -> "RewardTask":
@@ -247,11 +254,12 @@ class RewardTask:
                            sub_rewards=subs, L0=l0, L1=l1)
 
     def as_dict(self) -> dict:
-        """The task's constants (for writing the full config next to a trained model)."""
-        return {"name": self.name, "source": self.source,
-                "sub_rewards": {k: vars(v) for k, v in self.sub_rewards.items()},
+        """The task's constants as a task-file mapping: from_mapping(as_dict()) == self (but
+        for `source`). A training run writes it into its config.yaml ('task')."""
+        return {"name": self.name, "gait": self.gait,
+                "sub_rewards": {k: dict(vars(v)) for k, v in self.sub_rewards.items()},
                 "fall": {"roll_rate": self.fall_roll_rate, "tilt": self.fall_tilt, "penalty": self.fall_penalty},
                 "heading": {"threshold": self.heading_threshold, "loss": self.heading_loss},
-                "drift": vars(self.drift),
+                "drift": dict(vars(self.drift)),
                 "episode": {"success_progress": self.success_progress, "max_lateral_offset": self.max_lateral_offset,
                             "max_strides": self.max_strides, "goal": self.goal}}

@@ -41,6 +41,8 @@ SCHEMA = {
     "max_strides": (int, None),
     "gait": (str, None),       # footfall pattern (decoder.GAITS); null = the task file's, written resolved
     "init_from": (str, None),  # a run dir: start from its weights and normalisation (curriculum), null = fresh
+    "task": (dict, None),      # reward + episode constants (task-file format) merged over config/tasks/<family>.yaml,
+                               # null = that file; written resolved (in full), so a run carries its reward
     "normalize": {"obs": bool, "reward": bool, "clip_obs": float, "clip_reward": float},
     "ppo": {"learning_rate": float, "n_steps": int, "batch_size": int, "n_epochs": int, "gamma": float,
             "gae_lambda": float, "clip_range": float, "ent_coef": float, "vf_coef": float,
@@ -156,11 +158,25 @@ def resolve(terrain: str | None = None, config: str | None = None, **overrides) 
                 for s in sub if s not in cfg[k]]
     if missing:
         raise ConfigError(f"config lacks key(s) {', '.join(missing)} (see {family_file(family)})")
+    from nermo_policy.reward import RewardTask, TaskFileError
+    try:
+        base = RewardTask.for_terrain(family)
+        # the task file, overridden key by key by the config's 'task' (a partial mapping is fine)
+        where = f"{config}: section 'task'" if config else "config section 'task'"
+        cfg["task"] = RewardTask.from_mapping(_merge(base.as_dict(), cfg["task"] or {}), where).as_dict()
+    except TaskFileError as exc:
+        raise ConfigError(str(exc)) from None
     if cfg["gait"] is None:          # record the gait actually used, so the run carries it
-        from nermo_policy.reward import RewardTask
-        cfg["gait"] = RewardTask.for_terrain(family).gait
-    cfg["meta"] = {"family": family, "family_file": str(family_file(family)), "config_file": config}
+        cfg["gait"] = cfg["task"]["gait"]
+    cfg["meta"] = {"family": family, "family_file": str(family_file(family)), "config_file": config,
+                   "task_file": base.source}
     return cfg
+
+
+def task_of(cfg: dict):
+    """The RewardTask a resolved config trains with (its 'task' section)."""
+    from nermo_policy.reward import RewardTask
+    return RewardTask.from_mapping(cfg["task"], "config section 'task'")
 
 
 def git_commit() -> str:
@@ -175,15 +191,16 @@ def git_commit() -> str:
 
 
 # ---------------------------------------------------------------------------- envs
-def make_env(terrain: str, seed: int, max_strides, monitor_file: str | None, gait: str | None = None):
-    """A picklable thunk for SubprocVecEnv: one env, one torch thread, Monitor CSV."""
+def make_env(terrain: str, seed: int, max_strides, monitor_file: str | None, gait: str | None = None, task=None):
+    """A picklable thunk for SubprocVecEnv: one env, one torch thread, Monitor CSV.
+    task: a RewardTask (None = the terrain family's task file)."""
     def thunk():
         import gymnasium as gym
         import torch
         from stable_baselines3.common.monitor import Monitor
         import nermo_policy  # noqa: F401  (registers the env)
         torch.set_num_threads(1)
-        env = gym.make("NermoTerrain-v0", terrain=terrain, seed=seed, max_strides=max_strides, gait=gait)
+        env = gym.make("NermoTerrain-v0", terrain=terrain, seed=seed, max_strides=max_strides, gait=gait, task=task)
         env = _EpisodeKeys(env)
         env = Monitor(env, filename=monitor_file, info_keywords=EPISODE_KEYS)
         env.reset(seed=seed)
@@ -216,8 +233,9 @@ def build_vec_env(cfg: dict, out: Path | None):
     mon = None if out is None else out / "monitor"
     if mon is not None:
         mon.mkdir(parents=True, exist_ok=True)
+    task = task_of(cfg)
     fns = [make_env(cfg["terrain"], cfg["seed"] + i, cfg["max_strides"], None if mon is None else str(mon / f"env{i}"),
-                    cfg.get("gait")) for i in range(n)]
+                    cfg.get("gait"), task) for i in range(n)]
     venv = SubprocVecEnv(fns) if n > 1 else DummyVecEnv(fns)
     venv.seed(cfg["seed"])
     norm = cfg["normalize"]

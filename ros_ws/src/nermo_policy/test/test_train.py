@@ -202,3 +202,44 @@ def test_gait_is_validated_and_written_resolved():
     assert T.resolve("stairs:step_height=0.01", None, gait="walk_sway")["gait"] == "walk_sway"
     with pytest.raises(T.ConfigError, match="'gait' must be one of .*walk_sway"):
         T.resolve("flat", None, gait="gallop")
+
+
+def test_task_is_written_in_full_and_a_partial_override_changes_the_reward(tmp_path):
+    from nermo_policy.reward import RewardTask, StrideSignals
+    stairs = RewardTask.for_terrain("stairs")
+    plain = T.resolve("stairs:step_height=0.01", None)
+    assert plain["task"] == stairs.as_dict()                       # null -> the task file, in full
+    # a shipped run's config.yaml has no 'task' key (written before it existed): the task file's
+    assert T.resolve(config=str(ROOT / "policies/stairs10/config.yaml"))["task"] == stairs.as_dict()
+    over = tmp_path / "faster.yaml"
+    over.write_text("task:\n  sub_rewards:\n    forward_velocity: {beta: -0.07}\n  fall: {penalty: -5}\n")
+    cfg = T.resolve("stairs:step_height=0.01", str(over))
+    assert cfg["task"]["sub_rewards"]["forward_velocity"] == {"k": 2.0, "alpha": 60.0, "beta": -0.07, "gamma": 0.5}
+    assert cfg["task"]["sub_rewards"]["upward_velocity"] == plain["task"]["sub_rewards"]["upward_velocity"]
+    assert cfg["task"]["fall"]["penalty"] == -5.0 and cfg["task"]["episode"] == plain["task"]["episode"]
+    sig = StrideSignals(duration=1.0, forward_velocity=0.06, upward_velocity=0.0, yaw_rate=0.0,
+                        heading_deviation=0.0, lateral_offset=0.0, max_roll_rate=0.0, tilt=0.0)
+    assert T.task_of(cfg).compute(sig).total < stairs.compute(sig).total   # 6 cm/stride is now below target
+    env = T.make_env(cfg["terrain"], 0, None, None, cfg["gait"], T.task_of(cfg))()
+    try:
+        assert env.unwrapped.task == T.task_of(cfg)                 # what the run's envs are built with
+    finally:
+        env.close()
+    saved = tmp_path / "config.yaml"                               # the resolved task round-trips
+    saved.write_text(yaml.safe_dump({k: v for k, v in cfg.items() if k != "meta"}))
+    assert T.resolve(config=str(saved))["task"] == cfg["task"]
+
+
+def test_task_errors_are_one_line_and_name_the_key(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    for text, match in (("task:\n  fall: {rol_rate: 3}\n", r"bad.yaml: section 'task': unknown key 'fall.rol_rate'"),
+                        ("task:\n  heading: {loss: big}\n", r"section 'task': key 'heading.loss' must be float"),
+                        ("task:\n  sub_rewards: {speed: {k: 1}}\n", r"unknown key 'sub_rewards.speed'"),
+                        ("task: 5\n", r"'task' must be dict or null")):
+        bad.write_text(text)
+        with pytest.raises(T.ConfigError, match=match):
+            T.resolve("stairs:step_height=0.01", str(bad))
+    r = subprocess.run([sys.executable, "-m", "nermo_cli", "train", "--terrain", "flat", "--config", str(bad),
+                        "--out", str(tmp_path / "x")], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
+    assert not (tmp_path / "x").exists()

@@ -13,6 +13,7 @@ checkpoint_every: 25000       # [timesteps] model + VecNormalize statistics
 max_strides: null             # null = the task file's 60 (the evaluation protocol)
 gait: null                 # footfall pattern (decoder.GAITS); null = the task file's (config/tasks), written resolved
 init_from: null               # a run dir to start from (curriculum); null = a fresh policy
+task: null                    # reward/episode constants merged over config/tasks/<family>.yaml; null = that file (written resolved)
 normalize:                    # VecNormalize
   obs: true
   reward: true                # return-based reward scaling, as RL Zoo does for MuJoCo (fall = -10)
