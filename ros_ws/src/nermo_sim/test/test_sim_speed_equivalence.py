@@ -239,7 +239,8 @@ def test_standing_stream_bit_identical():
     assert not a["div"].any() and len(a["y"]) == 900
 
 
-def test_trotting_stream_bit_identical_with_dicts_bad_targets_and_divergence():
+def test_trotting_stream_bit_identical_with_dicts_bad_targets_and_divergence(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)             # MuJoCo writes its divergence warning to MUJOCO_LOG.TXT in the cwd
     sim = Simulation("flat", seed=0)
     tr = _trot(sim, 900)
     s = [("step", tr[k]) for k in range(400)]

@@ -111,7 +111,8 @@ def test_targets_by_name_clamped_and_rejected():
     assert np.isfinite(sim.joint_targets()).all()
 
 
-def test_divergence_is_detected_reset_and_counted():
+def test_divergence_is_detected_reset_and_counted(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)             # MuJoCo writes its warning to MUJOCO_LOG.TXT in the cwd
     sim = Simulation("flat", seed=0)
     for _ in range(10):
         sim.step()
