@@ -19,9 +19,9 @@ ev policies/stairs10 spiral:step_height=0.015   # cross-check: the 10 mm policy 
 ev results/unshipped/stairs15 stairs:step_height=0.015   # trained, not shipped (0 %): results/unshipped/README.md
 ev results/unshipped/spiral15 spiral:step_height=0.015
 ./nermo eval --summary results/*.json --plot results/fig8.png --markdown results/README.md
-# Fig. 6: the shipped policies and the 15 mm chain (stairs5 -> 10 -> 12.5 -> 15 mm, spiral);
+# Fig. 6: the shipped policies, the parent of stairs10 (stairs10_250k) and the 15 mm chain (stairs5 -> 10 -> 12.5 -> 15 mm, spiral);
 # each curriculum stage is drawn from where its parent ended. The other unshipped runs:
 # ./nermo figures --runs results/unshipped/*/ --out OUT.png
 runs=(policies/*/)
-for d in stairs10_first stairs10_b25k stairs12 stairs15 spiral15; do runs+=("results/unshipped/$d/"); done
+for d in stairs10_first stairs10_b25k stairs10_250k stairs12 stairs15 spiral15; do runs+=("results/unshipped/$d/"); done
 ./nermo figures --runs "${runs[@]}" --out results/fig6_training.png

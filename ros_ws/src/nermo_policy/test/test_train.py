@@ -210,7 +210,9 @@ def test_task_is_written_in_full_and_a_partial_override_changes_the_reward(tmp_p
     plain = T.resolve("stairs:step_height=0.01", None)
     assert plain["task"] == stairs.as_dict()                       # null -> the task file, in full
     # a shipped run's config.yaml has no 'task' key (written before it existed): the task file's
-    assert T.resolve(config=str(ROOT / "policies/stairs10/config.yaml"))["task"] == stairs.as_dict()
+    assert T.resolve(config=str(ROOT / "policies/stairs5/config.yaml"))["task"] == stairs.as_dict()
+    shipped = T.resolve(config=str(ROOT / "policies/stairs10/config.yaml"))["task"]   # the fine-tune carries its own
+    assert shipped["sub_rewards"]["forward_velocity"]["beta"] == -0.06 and shipped != stairs.as_dict()
     over = tmp_path / "faster.yaml"
     over.write_text("task:\n  sub_rewards:\n    forward_velocity: {beta: -0.07}\n  fall: {penalty: -5}\n")
     cfg = T.resolve("stairs:step_height=0.01", str(over))

@@ -1,0 +1,48 @@
+# nermo train: the resolved config of this run (family defaults < --config < CLI flags).
+# Reproduce: ./nermo train --config THIS_FILE --out NEW_DIR   ('meta' is recorded, not read)
+seed: 3
+n_envs: 2
+total_timesteps: 250000
+checkpoint_every: 25000
+max_strides: null
+gait: walk
+init_from: runs/stairs_5mm
+normalize:
+  obs: true
+  reward: true
+  clip_obs: 10.0
+  clip_reward: 10.0
+ppo:
+  learning_rate: 0.0003
+  n_steps: 256
+  batch_size: 64
+  n_epochs: 10
+  gamma: 0.99
+  gae_lambda: 0.95
+  clip_range: 0.2
+  ent_coef: 0.0
+  vf_coef: 0.5
+  max_grad_norm: 0.5
+  target_kl: null
+policy:
+  net_arch:
+  - 64
+  - 64
+  activation: tanh
+  log_std_init: -0.5
+  ortho_init: true
+terrain: stairs:step_height=0.01
+meta:
+  family: stairs
+  family_file: /work/main/ros_ws/src/nermo_policy/config/ppo/stairs.yaml
+  config_file: null
+  git_commit: 65ce02d5c965cde54e8b727d36259c3d2bdb84e0
+  command: ./nermo train --terrain stairs:step_height=0.01 --steps 250000 --seed 3
+    --envs 2 --init-from runs/stairs_5mm --out runs/stairs_10mm_250k --no-progress
+  created: '2026-12-15T00:26:17+00:00'
+  reproduce: ./nermo train --config runs/stairs_10mm_250k/config.yaml --out NEW_DIR
+  versions:
+    stable_baselines3: 2.9.2
+    torch: 2.13.0+cpu
+    gymnasium: 1.4.0
+    numpy: 2.4.6
