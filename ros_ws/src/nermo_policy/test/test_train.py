@@ -245,3 +245,15 @@ def test_task_errors_are_one_line_and_name_the_key(tmp_path):
                         "--out", str(tmp_path / "x")], capture_output=True, text=True, timeout=60)
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
     assert not (tmp_path / "x").exists()
+
+
+def test_every_kept_config_resolves_and_its_kept_parent_exists():
+    """The configs in policies/ and results/unshipped/ are valid (a reproduce command would run);
+    an init_from that points into the repository names a directory --init-from can read."""
+    configs = sorted(ROOT.glob("policies/*/config.yaml")) + sorted(ROOT.glob("results/unshipped/*/config.yaml"))
+    assert len(configs) >= 8
+    for path in configs:
+        cfg = T.resolve(config=str(path))
+        parent = cfg["init_from"]
+        if parent and not parent.startswith("runs/"):          # runs/ is git-ignored: the machine that trained it
+            T.init_state(str(ROOT / parent))                      # ConfigError if it cannot be read
