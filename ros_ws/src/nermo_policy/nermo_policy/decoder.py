@@ -38,6 +38,7 @@ class Gait:
     duty_factor: float
     spine_sway: float = 0.0     # [rad] lateral spine flexion spine_flex = A sin(clock phase + spine_phase)
     spine_phase: float = 0.0    # [rad]
+    lift_profile: tuple | None = None   # (rise, fall) fractions of the swing; None = half sine (foot_polar)
 
     @property
     def phase_offsets(self) -> np.ndarray:
@@ -55,10 +56,16 @@ class Gait:
 #: hind-foot clearance from 15 to 24 mm at 1.2 Hz, theta 0.5 (python -m nermo_policy.foot_lift
 #: --sweep; docs/decoder.md "Limit: 15 mm steps"). Experimental: no task file uses it yet;
 #: a run chooses it with the training config key 'gait'.
+#: walk_step: the walk with a step-over swing: the foot is fully lifted after the first 40 %
+#: of its swing, stays up while it moves forward and comes down in the last 15 %, so it is
+#: still high where a riser stands (the half sine has lost most of its lift there). It is
+#: the first shape with which one fixed action climbs the five 15 mm steps (docs/decoder.md,
+#: "Limit: 15 mm steps"); the stairs15 task uses it.
 GAITS = {
     "trot": Gait("trot", (0.5, 0.0, 0.0, 0.5), 0.5),
     "walk": Gait("walk", (0.25, 0.75, 0.0, 0.5), 0.75),
     "walk_sway": Gait("walk_sway", (0.25, 0.75, 0.0, 0.5), 0.75, spine_sway=0.15, spine_phase=1.75 * math.pi),
+    "walk_step": Gait("walk_step", (0.25, 0.75, 0.0, 0.5), 0.75, lift_profile=(0.4, 0.15)),
 }
 #: The gait of the no-learning baseline OPEN_LOOP_TROT (Decoder(gait=BASELINE_GAIT)).
 BASELINE_GAIT = "trot"
@@ -158,7 +165,20 @@ class ActionBounds:
         return c, int(np.count_nonzero(c != p))
 
 
-def foot_polar(phase, rho, theta, r0: float, psi0: float = 0.0, duty: float = 0.5):
+def swing_lift(s, profile: tuple | None = None):
+    """Fraction of the lift rho at swing progress s in [0, 1]. None: the half sine sin(pi s).
+    (rise, fall): a quarter sine up over the first `rise` of the swing, 1 in between, a quarter
+    cosine down over the last `fall` (a step-over swing: full height until late in the swing)."""
+    s = np.asarray(s, dtype=float)
+    if profile is None:
+        return np.sin(math.pi * s)
+    rise, fall = profile
+    up = np.sin(0.5 * math.pi * np.clip(s / rise, 0.0, 1.0))
+    down = np.cos(0.5 * math.pi * np.clip((s - (1.0 - fall)) / fall, 0.0, 1.0))
+    return np.minimum(up, down)
+
+
+def foot_polar(phase, rho, theta, r0: float, psi0: float = 0.0, duty: float = 0.5, lift_profile: tuple | None = None):
     """Foot position (r, psi) of legs at their own stride phase in [0, 2 pi).
 
     With b = 2 pi duty the stance part of the stride (duty 0.5: b = pi):
@@ -166,7 +186,7 @@ def foot_polar(phase, rho, theta, r0: float, psi0: float = 0.0, duty: float = 0.
                    r = r0 (the foot moves backwards under the hip, so the body moves forwards);
     swing [b, 2 pi), s = (phase - b) / (2 pi - b): psi returns as a half cosine from
                    psi0 - theta to psi0 + theta while r = r0 - rho sin(pi s) (the foot lifts
-                   by up to rho at mid-swing).
+                   by up to rho at mid-swing); with a lift_profile r = r0 - rho swing_lift(s, profile).
     Vectorised over legs (all arguments broadcast).
     """
     phase = np.mod(np.asarray(phase, dtype=float), 2.0 * math.pi)
@@ -177,7 +197,7 @@ def foot_polar(phase, rho, theta, r0: float, psi0: float = 0.0, duty: float = 0.
     s_stance = phase / b
     s_swing = np.clip((phase - b) / (2.0 * math.pi - b), 0.0, 1.0)
     psi = np.where(stance, theta * (1.0 - 2.0 * s_stance), -theta * np.cos(math.pi * s_swing)) + psi0
-    r = np.where(stance, r0, r0 - rho * np.sin(math.pi * s_swing))
+    r = np.where(stance, r0, r0 - rho * swing_lift(s_swing, lift_profile))
     return r, psi
 
 
@@ -356,7 +376,7 @@ class Decoder:
     def _targets_for(self, phases: np.ndarray, action: PolarAction) -> tuple[np.ndarray, np.ndarray]:
         """Foot paths -> IK -> clipped targets at clock phases (n,): ((n, 13), clips per row)."""
         r, psi = foot_polar(phases[:, None] + self.phase_offsets[None, :], action.rho, action.theta, self.r0,
-                            self.bounds.neutral_angle, self.gait.duty_factor)
+                            self.bounds.neutral_angle, self.gait.duty_factor, self.gait.lift_profile)
         q1, q2 = self.kin.inverse(r, psi)
         q = np.tile(self.standing_targets, (phases.size, 1))
         q[:, self.hip_idx] = q1

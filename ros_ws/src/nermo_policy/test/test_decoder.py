@@ -7,7 +7,8 @@ import pytest
 from nermo_sim.kinematics import LegKinematics, standing_pose
 from nermo_sim.robot import LEG_ORDER, load_description
 from nermo_policy.decoder import (ACTION_SIZE, BASELINE_GAIT, GAITS, OPEN_LOOP_TROT, STAND, TROT_PHASE_OFFSETS, ActionBounds,
-                                  ActionBoundsError, Decoder, GaitClock, PolarAction, foot_polar)
+                                  ActionBoundsError, Decoder, GaitClock, PolarAction, foot_polar,
+                                  swing_lift)
 
 DESC = load_description()
 KIN = LegKinematics(DESC)
@@ -48,7 +49,7 @@ def test_ik_round_trip_through_the_decoder(gait):
         assert clipped == 0
         r, psi = leg_feet(dec, q)
         r_cmd, psi_cmd = foot_polar(phase + GAITS[gait].phase_offsets, action.rho, action.theta, R0,
-                                    duty=GAITS[gait].duty_factor)
+                                    duty=GAITS[gait].duty_factor, lift_profile=GAITS[gait].lift_profile)
         assert np.allclose(r, r_cmd, atol=1e-9) and np.allclose(psi, psi_cmd, atol=1e-9)
         others = np.setdiff1d(np.arange(13), np.r_[dec.hip_idx, dec.knee_idx])
         if GAITS[gait].spine_sway:                           # walk_sway: the spine is the gait's (test below)
@@ -101,6 +102,34 @@ def test_foot_polar_duty_factor_splits_stance_and_swing():
     assert r[mid] == pytest.approx(R0 - 0.02, abs=1e-6)
     with pytest.raises(ValueError, match="gait must be one of"):
         Decoder(gait="gallop")
+
+
+def test_step_over_lift_profile_is_up_early_and_down_late():
+    s = np.linspace(0.0, 1.0, 201)
+    np.testing.assert_array_equal(swing_lift(s), np.sin(math.pi * s))       # None: the half sine
+    g = swing_lift(s, (0.4, 0.15))
+    assert g[0] == 0.0 and g[-1] == pytest.approx(0.0, abs=1e-12)          # leaves and lands on the stance path
+    assert np.all(g[(s >= 0.4) & (s <= 0.85)] == pytest.approx(1.0))        # full lift from 40 % to 85 % of the swing
+    assert np.all(np.diff(g[s <= 0.4]) > 0) and np.all(np.diff(g[s >= 0.85]) < 0)
+    assert np.all(g >= swing_lift(s) - 1e-12)                              # never lower than the half sine
+
+
+def test_walk_step_is_the_walk_with_the_feet_higher_late_in_the_swing():
+    action = PolarAction.uniform(0.025, 0.6, 1.2)
+    walk, step = Decoder(gait="walk"), Decoder(gait="walk_step")
+    assert np.allclose(walk.phase_offsets, step.phase_offsets) and step.gait.duty_factor == walk.gait.duty_factor
+    phases = np.linspace(0, 2 * math.pi, 400, endpoint=False)
+    r_w, psi_w = foot_polar(phases, 0.025, 0.6, R0, duty=0.75)
+    r_s, psi_s = foot_polar(phases, 0.025, 0.6, R0, duty=0.75, lift_profile=step.gait.lift_profile)
+    np.testing.assert_array_equal(psi_w, psi_s)                             # same sweep; only the lift differs
+    stance = phases < 1.5 * math.pi
+    np.testing.assert_array_equal(r_w[stance], r_s[stance])
+    late = (phases - 1.5 * math.pi) / (0.5 * math.pi) >= 0.8                 # last fifth of the swing
+    late &= phases < 2 * math.pi - 0.02
+    assert np.all(r_s[late] < r_w[late])                                   # foot higher where a riser stands
+    tw, _ = walk.stride_table(100, action)
+    ts, _ = step.stride_table(100, action)
+    assert not np.array_equal(tw, ts) and np.array_equal(tw[:, walk.spine_idx], ts[:, step.spine_idx])
 
 
 def test_gait_clock_boundaries_and_phase_continuity():
