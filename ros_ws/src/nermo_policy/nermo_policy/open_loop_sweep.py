@@ -141,7 +141,7 @@ def sweep(terrain: str, gaits, rhos, rhos_hind, thetas, frequencies, episodes: i
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m nermo_policy.open_loop_sweep", description=__doc__.splitlines()[0])
     p.add_argument("--terrain", required=True, help="terrain spec, e.g. stairs:step_height=0.015")
-    p.add_argument("--gaits", nargs="+", default=["walk", "walk_sway"], choices=sorted(GAITS))
+    p.add_argument("--gaits", nargs="+", default=["walk", "walk_sway", "walk_step"], choices=sorted(GAITS))
     p.add_argument("--rho", type=float, nargs="+", default=[0.015, 0.025], help="[m] lift (front, or all legs)")
     p.add_argument("--rho-hind", type=float, nargs="+", default=None, help="[m] hind lift (default: = --rho)")
     p.add_argument("--theta", type=float, nargs="+", default=[0.45, 0.7], help="[rad] sweep half-amplitude")

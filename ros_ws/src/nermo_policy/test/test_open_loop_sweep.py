@@ -53,3 +53,14 @@ def test_trace_cli_takes_one_setting(capsys):
     with pytest.raises(SystemExit) as exc:
         main(["--terrain", "flat", "--trace"])
     assert exc.value.code == 2 and "one value for --gaits, --rho, --theta, --frequency" in capsys.readouterr().err
+
+
+def test_the_step_over_swing_climbs_15_mm_steps_where_the_walk_stays_at_the_bottom():
+    """docs/decoder.md, "Limit: 15 mm steps": the same fixed action with the walk's half-sine lift
+    stays on the first steps; with walk_step's lift (full height until late in the swing) the
+    base gets onto the top tread (5 x 15 mm up: base z ~0.14 m against ~0.066 m on the floor)."""
+    from nermo_policy.open_loop_sweep import trace_setting
+    tops = {gait: max(r.position[2] for r in trace_setting("stairs:step_height=0.015", gait, 0.025, 0.025,
+                                                             0.6, 1.2, max_strides=34))
+            for gait in ("walk", "walk_step")}
+    assert tops["walk_step"] > 0.135 and tops["walk"] < 0.11, tops
