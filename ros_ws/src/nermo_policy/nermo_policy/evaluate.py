@@ -149,22 +149,42 @@ def load_results(paths) -> list[dict]:
 
 
 def _kind(r) -> str:
-    """learned | cross (a policy trained on another terrain) | baseline (open-loop in the task's gait) |
-    baseline_trot (open-loop plain trot where the task walks)."""
+    """learned | cross (a policy trained on another terrain) | open-loop."""
     if r["policy_kind"] != "open-loop":
         return "learned" if r.get("trained_on") in (None, r["terrain"]) else "cross"
-    return "baseline" if r.get("gait", "trot") == r.get("task_gait", "trot") else "baseline_trot"
+    return "open-loop"
 
 
 def _by_terrain(results):
-    terrains, table = [], {}
+    """Per terrain: the learned result, 'baseline' = the open-loop result in the learned policy's
+    gait (the same decoder, everything but the learning; the task's gait where no policy was
+    learned), and 'baseline_trot' = the open-loop plain trot where that gait is not the trot.
+    Open-loop results in other gaits are listed among the files only."""
+    terrains, learned, open_loop = [], {}, {}
     for r in results:
-        if _kind(r) == "cross":          # cross-checks get their own table (markdown_table), not a row
+        kind = _kind(r)
+        if kind == "cross":              # cross-checks get their own table (markdown_table), not a row
             continue
-        if r["terrain"] not in table:
+        if r["terrain"] not in learned:
             terrains.append(r["terrain"])
-            table[r["terrain"]] = {}
-        table[r["terrain"]][_kind(r)] = r
+            learned[r["terrain"]], open_loop[r["terrain"]] = None, {}
+        if kind == "learned":
+            learned[r["terrain"]] = r
+        else:
+            open_loop[r["terrain"]][r.get("gait", "trot")] = r
+    table = {}
+    for t in terrains:
+        L, by_gait = learned[t], open_loop[t]
+        some = L or next(iter(by_gait.values()))
+        gait = (L or {}).get("gait") or some.get("task_gait", "trot")
+        row = {"gait": gait}
+        if L:
+            row["learned"] = L
+        if gait in by_gait:
+            row["baseline"] = by_gait[gait]
+        if gait != "trot" and "trot" in by_gait:
+            row["baseline_trot"] = by_gait["trot"]
+        table[t] = row
     return terrains, table
 
 
@@ -237,7 +257,7 @@ def markdown_table(results, command: str | None = None) -> str:
         ts, _ = _cell(T)
         src = L or B or T
         f = src["failures"]
-        lines.append(f"| `{t}` | {src.get('task_gait', '-')} | {L['policy'] if L else '-'} | {ls} | {lt} | {bs} | {bt} | {ts} | "
+        lines.append(f"| `{t}` | {table[t]['gait']} | {L['policy'] if L else '-'} | {ls} | {lt} | {bs} | {bt} | {ts} | "
                      f"{f.get('fell', 0)}/{f.get('deviated', 0)}/{f.get('timeout', 0)} |")
     cross = [r for r in results if _kind(r) == "cross"]
     if cross:
@@ -249,9 +269,9 @@ def markdown_table(results, command: str | None = None) -> str:
             f = r["failures"]
             lines.append(f"| `{r['terrain']}` | {r['policy']} | `{r['trained_on']}` | {s} | {t} | "
                          f"{f.get('fell', 0)}/{f.get('deviated', 0)}/{f.get('timeout', 0)} |")
-    lines += ["", "Baseline = the fixed action OPEN_LOOP_TROT every stride, decoded with the task's footfall pattern "
-              "(the learned policy's decoder, no learning); where the task walks, the plain trot of that action is "
-              "shown too. Failures are those of the learned policy (of the baseline where there is none).",
+    lines += ["", "Baseline = the fixed action OPEN_LOOP_TROT every stride, decoded with the learned policy's footfall "
+              "pattern (gait column; the task's where nothing was learned): the same decoder, no learning; where that "
+              "gait is not the trot, the plain trot of that action is shown too. Failures are those of the learned policy (of the baseline where there is none).",
               "Files: " + ", ".join(f"`{r['_file']}`" for r in results if "_file" in r)]
     if command:
         lines += ["", f"Regenerate: `{command}`"]

@@ -96,7 +96,27 @@ def test_cross_checks_get_their_own_table_not_the_terrains_row():
     assert row.split("|")[3].strip() == "-"
     # results from before 'trained_on' existed count as trained on the terrain they were run on
     legacy = dict(own); del legacy["trained_on"]
-    assert ev._kind(legacy) == "learned" and ev._kind(cross) == "cross" and ev._kind(base) == "baseline"
+    assert ev._kind(legacy) == "learned" and ev._kind(cross) == "cross" and ev._kind(base) == "open-loop"
+
+
+def test_the_baseline_is_the_open_loop_run_in_the_learned_policys_gait():
+    def with_gait(r, gait, task_gait="walk"):
+        return {**r, "gait": gait, "task_gait": task_gait}
+    t = "stairs:step_height=0.015"
+    learned = with_gait(_result(t, trained_on=t, successes=2), "walk_step")
+    walk = with_gait(_result(t, kind="open-loop", successes=0), "walk")
+    step = with_gait(_result(t, kind="open-loop", successes=1), "walk_step")
+    trot = with_gait(_result(t, kind="open-loop", successes=0), "trot")
+    for order in ([learned, walk, step, trot], [trot, step, walk, learned]):
+        _, table = ev._by_terrain(order)
+        assert table[t]["gait"] == "walk_step"
+        assert table[t]["baseline"] is step and table[t]["baseline_trot"] is trot
+    row = next(line for line in ev.markdown_table([walk, learned, step, trot]).splitlines() if line.startswith(f"| `{t}`"))
+    cells = [c.strip() for c in row.split("|")[1:-1]]
+    assert cells[1] == "walk_step" and cells[3] == "100 % (2/2)" and cells[5] == "50 % (1/2)" and cells[7] == "0 % (0/2)"
+    # nothing learned: the task's gait picks the baseline
+    _, table = ev._by_terrain([walk, step, trot])
+    assert table[t]["gait"] == "walk" and table[t]["baseline"] is walk and "learned" not in table[t]
 
 
 def test_trained_on_reads_the_config_beside_the_policy_file(tmp_path):
