@@ -60,7 +60,7 @@ class Gait:
 #: of its swing, stays up while it moves forward and comes down in the last 15 %, so it is
 #: still high where a riser stands (the half sine has lost most of its lift there). It is
 #: the first shape with which one fixed action climbs the five 15 mm steps (docs/decoder.md,
-#: "Limit: 15 mm steps"); the stairs15 task uses it.
+#: "Limit: 15 mm steps"); the 15 mm stairs runs choose it (training config key 'gait').
 GAITS = {
     "trot": Gait("trot", (0.5, 0.0, 0.0, 0.5), 0.5),
     "walk": Gait("walk", (0.25, 0.75, 0.0, 0.5), 0.75),
