@@ -10,6 +10,7 @@ the highest foot clearance and the forward travel per stride.
     python -m nermo_policy.foot_lift [--rho 0.025] [--theta 0.5] [--frequencies 0.5 0.8 1.2 1.6]
                                      [--sway-amplitude 0.3] [--strides 6]
     python -m nermo_policy.foot_lift --sweep   # walk: f' x theta x sway amplitude x 8 phases
+    python -m nermo_policy.foot_lift --plot-swing docs/images/swing_profiles.png   # walk vs walk_step
 """
 from __future__ import annotations
 
@@ -31,14 +32,18 @@ def measure(gait: str, rho: float, theta: float, frequency: float, strides: int 
     from nermo_sim.simulation import Simulation
     sim = Simulation("flat", seed=seed)
     dec = Decoder(sim.description, ActionBounds.load(), start_mode="stand", dt=sim.CONTROL_DT, gait=gait)
-    dec.submit(PolarAction.uniform(rho, theta, frequency))
+    action = PolarAction.uniform(rho, theta, frequency)
+    dec.submit(action)
     m, d = sim.model, sim.data
     sites = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, f"{leg}_foot") for leg in LEGS]
     foot_radius = float(m.geom_size[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "lf_foot")][0])
     settle = 2.0 / frequency
-    heights, t, x_start = [], 0.0, None
+    heights, phases, t, x_start = [], [], 0.0, None
     for _ in range(int(round((strides + 2) / frequency / sim.CONTROL_DT))):
         tick = dec.tick(t)
+        if tick.stride is not None:      # a policy sends an action every stride; without one the
+            dec.submit(action)           # decoder stops after 4 strides (its watchdog)
+        assert not tick.standing
         q = tick.targets.copy()
         if sway_amplitude:
             q[dec.spine_idx] = sway_amplitude * math.sin(dec.clock.phase + sway_offset)
@@ -48,10 +53,47 @@ def measure(gait: str, rho: float, theta: float, frequency: float, strides: int 
             if x_start is None:
                 x_start = float(d.qpos[0])
             heights.append(d.site_xpos[sites, 2].copy())
+            phases.append(dec.clock.phase / (2.0 * math.pi))
     lift = np.max(np.asarray(heights), axis=0) - foot_radius
+    last_stride = int(round(1.0 / frequency / sim.CONTROL_DT))
     return {"gait": gait, "frequency": frequency, "sway_amplitude": sway_amplitude, "sway_offset": sway_offset,
             "max_clearance_m": dict(zip(LEGS, map(float, lift))),
-            "travel_per_stride_m": (float(d.qpos[0]) - x_start) / strides}
+            "travel_per_stride_m": (float(d.qpos[0]) - x_start) / strides,
+            "last_stride_clearance_m": np.asarray(heights)[-last_stride:] - foot_radius,   # (ticks, 4 legs)
+            "last_stride_clock": np.asarray(phases)[-last_stride:]}                        # gait-clock fraction [0, 1)
+
+
+def plot_swing(out, gaits=("walk", "walk_step"), rho: float = 0.025, theta: float = 0.6, frequency: float = 1.2):
+    """Two panels: (a) the commanded foot path of each gait in the hip frame, (b) the measured
+    clearance of the left hind foot over its last stride on flat ground (the same action)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from nermo_policy.decoder import foot_polar
+    from nermo_policy.evaluate import save_figure
+    dec = Decoder(gait=gaits[0])
+    phases = np.linspace(0.0, 2.0 * math.pi, 400)
+    fig, ax = plt.subplots(1, 2, figsize=(11, 4))
+    for gait in gaits:
+        g = GAITS[gait]
+        r, psi = foot_polar(phases, rho, theta, dec.r0, dec.bounds.neutral_angle, g.duty_factor, g.lift_profile)
+        ax[0].plot(1000 * r * np.sin(psi), -1000 * r * np.cos(psi), label=gait)
+        m = measure(gait, rho, theta, frequency)
+        order = np.argsort(m["last_stride_clock"])
+        c = m["last_stride_clearance_m"][order, LEGS.index("lh")]
+        ax[1].plot(m["last_stride_clock"][order], 1000 * c, label=f"{gait} (max {1000 * c.max():.0f} mm)")
+    ax[0].set_xlabel("x forward of the hip [mm]"); ax[0].set_ylabel("z [mm]"); ax[0].set_aspect("equal")
+    ax[0].set_title(f"(a) commanded foot path, rho {rho * 1000:.0f} mm, theta {theta} rad")
+    ax[1].axhline(15, color="0.5", ls="--", lw=1, label="15 mm riser")
+    lh = LEGS.index("lh")
+    lift_off = GAITS[gaits[0]].swing_start[lh]
+    ax[1].axvspan(lift_off, lift_off + 1.0 - GAITS[gaits[0]].duty_factor, color="0.9", label="commanded swing")
+    ax[1].set_xlabel("gait clock [fraction of the stride]"); ax[1].set_ylabel("left hind foot clearance [mm]")
+    ax[1].set_title(f"(b) measured on flat ground, {frequency} Hz")
+    for a in ax:
+        a.legend(fontsize=8)
+    return save_figure(fig, out)
 
 
 def sweep(rho: float = 0.025, strides: int = 4, min_travel: float = 0.03, top: int = 8,
@@ -82,7 +124,12 @@ def main(argv=None) -> int:
     p.add_argument("--sway-amplitude", type=float, default=0.3, help="[rad] spine sway rows at 0.8 Hz (0: none)")
     p.add_argument("--strides", type=int, default=6)
     p.add_argument("--sweep", action="store_true", help="search spine-sway settings of the walk instead (~15 s)")
+    p.add_argument("--plot-swing", metavar="PNG", help="draw the walk's and walk_step's foot paths and measured "
+                   "hind-foot clearance (docs/images/swing_profiles.png) instead")
     a = p.parse_args(argv)
+    if a.plot_swing:
+        print(f"wrote {plot_swing(a.plot_swing)}")
+        return 0
     if a.sweep:
         best = sweep(a.rho)
         print("highest hind-foot clearance with a spine sway, among settings travelling >= 30 mm/stride:")

@@ -32,3 +32,17 @@ def test_sweep_keeps_only_settings_that_travel_far_enough_best_first(capsys):
     assert len(rows) == 2 and [r[0] for r in rows] == sorted((r[0] for r in rows), reverse=True)
     assert {r[5] for r in rows} == {0, 1} and "no sway" in capsys.readouterr().out
     assert sweep(strides=2, min_travel=1.0, frequencies=(1.0,), thetas=(0.5,), amplitudes=(0.3,), phases=2) == []
+
+
+def test_the_robot_walks_to_the_end_of_a_long_measurement():
+    # the decoder stands the robot still 4 strides after its last action (watchdog): the tool
+    # must send the action every stride like a policy, or the last strides measure a standing robot
+    r = measure("walk_step", rho=0.025, theta=0.6, frequency=1.2, strides=6)
+    last = r["last_stride_clearance_m"]
+    assert last.shape[1] == len(LEGS) and last[:, LEGS.index("lh")].max() > 0.010, last.max(axis=0)
+
+
+def test_plot_swing_writes_a_png(tmp_path):
+    from nermo_policy.foot_lift import plot_swing
+    out = plot_swing(tmp_path / "swing.png")
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
