@@ -213,7 +213,7 @@ def plot_fig8(results, out) -> Path:
         if all(np.isnan(rates)):
             continue
         bars = ax[0].bar(x + dx, rates, width=0.38, color=color,
-                         label="learned (PPO)" if kind == "learned" else "open-loop baseline (task gait)")
+                         label="learned (PPO)" if kind == "learned" else "open-loop baseline (same gait)")
         for b, v in zip(bars, rates):
             if np.isfinite(v):
                 ax[0].text(b.get_x() + b.get_width() / 2, v + 1, f"{v:.0f}", ha="center", fontsize=8)
