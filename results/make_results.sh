@@ -16,7 +16,8 @@ ev policies/stairs5 stairs:step_height=0.005
 ev policies/stairs10 stairs:step_height=0.01
 ev policies/stairs10 stairs:step_height=0.015  # cross-check: the 10 mm policy on 15 mm steps
 ev policies/stairs10 spiral:step_height=0.015   # cross-check: the 10 mm policy on the spiral
-ev results/unshipped/stairs15 stairs:step_height=0.015   # trained, not shipped (0 %): results/unshipped/README.md
+ev policies/stairs15 stairs:step_height=0.015
+ev policies/stairs15 spiral:step_height=0.015   # cross-check: the 15 mm policy on the spiral
 ev results/unshipped/spiral15 spiral:step_height=0.015
 ./nermo eval --summary results/*.json --plot results/fig8.png --markdown results/README.md
 # Fig. 6: the shipped policies, the parent of stairs10 (stairs10_250k) and the 15 mm chain (stairs5 -> 10 -> 12.5 -> 15 mm, spiral);
