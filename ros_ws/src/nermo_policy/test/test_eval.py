@@ -144,3 +144,26 @@ def test_evaluation_uses_the_gait_the_policy_was_trained_with(tmp_path):
     assert ev.evaluate(Fixed(), "ramp:slope_deg=5", episodes=1, progress=False, max_strides=2, gait="trot")["gait"] == "trot"
     (tmp_path / "config.yaml").write_text("terrain: ramp:slope_deg=5\n")      # a run from before the key
     assert ev.evaluate(Fixed(), "ramp:slope_deg=5", episodes=1, progress=False, max_strides=2)["gait"] == "trot"
+
+
+def test_evaluation_uses_the_policys_gait_but_the_task_files_protocol(monkeypatch):
+    """policies/stairs15 trained with gait walk_step and a `task` section (fall penalty -30,
+    another forward reward): it is evaluated in its gait, but judged by the task file."""
+    import nermo_policy.env as env_module
+    from nermo_policy.policy_io import load_policy
+    from nermo_policy.reward import RewardTask
+    made = []
+
+    class Recording(env_module.NermoTerrainEnv):
+        def __init__(self, *args, **kwargs):
+            super().__init__(*args, **kwargs)
+            made.append(self)
+    monkeypatch.setattr(env_module, "NermoTerrainEnv", Recording)
+    from pathlib import Path
+    shipped = Path(__file__).resolve().parents[4] / "policies" / "stairs15"
+    r = ev.evaluate(load_policy(shipped), "stairs:step_height=0.015", episodes=1, seed=1000, progress=False)
+    (env,) = made
+    assert env.gait == "walk_step" and r["gait"] == "walk_step"
+    file_task = RewardTask.resolve(None, "stairs")
+    assert env.task == file_task and env.task.fall_penalty == -10.0
+    assert env.task.fall_roll_rate == file_task.fall_roll_rate and env.max_strides == file_task.max_strides
