@@ -177,7 +177,7 @@ def _by_terrain(results):
         L, by_gait = learned[t], open_loop[t]
         some = L or next(iter(by_gait.values()))
         gait = (L or {}).get("gait") or some.get("task_gait", "trot")
-        row = {"gait": gait}
+        row = {"gait": gait, "any": some}      # 'any': for the failures column when no row result exists
         if L:
             row["learned"] = L
         if gait in by_gait:
@@ -255,7 +255,7 @@ def markdown_table(results, command: str | None = None) -> str:
         ls, lt = _cell(L)
         bs, bt = _cell(B)
         ts, _ = _cell(T)
-        src = L or B or T
+        src = L or B or T or table[t]["any"]
         f = src["failures"]
         lines.append(f"| `{t}` | {table[t]['gait']} | {L['policy'] if L else '-'} | {ls} | {lt} | {bs} | {bt} | {ts} | "
                      f"{f.get('fell', 0)}/{f.get('deviated', 0)}/{f.get('timeout', 0)} |")

@@ -117,6 +117,9 @@ def test_the_baseline_is_the_open_loop_run_in_the_learned_policys_gait():
     # nothing learned: the task's gait picks the baseline
     _, table = ev._by_terrain([walk, step, trot])
     assert table[t]["gait"] == "walk" and table[t]["baseline"] is walk and "learned" not in table[t]
+    # only an open-loop run in another gait: a row without a baseline, not a crash
+    row = next(line for line in ev.markdown_table([step]).splitlines() if line.startswith(f"| `{t}`"))
+    assert [c.strip() for c in row.split("|")[1:-1]][1:6] == ["walk", "-", "-", "-", "-"]
 
 
 def test_trained_on_reads_the_config_beside_the_policy_file(tmp_path):
