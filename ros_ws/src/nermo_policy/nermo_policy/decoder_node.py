@@ -59,7 +59,7 @@ class DecoderNode(Node):
         mode = self.get_parameter("start_mode").value
         if mode not in Decoder.START_MODES:
             raise ValueError(f"parameter start_mode must be one of {', '.join(Decoder.START_MODES)}, got {mode!r}")
-        # gait: a name of decoder.GAITS (trot, walk, walk_sway, walk_step); '' = the footfall pattern of the terrain's task file
+        # gait: a name of decoder.GAITS; '' = the footfall pattern of the terrain's task file
         self.declare_parameter("gait", "")
         self.declare_parameter("terrain", "flat")
         gait = self.get_parameter("gait").value or gait_for_terrain(self.get_parameter("terrain").value)

@@ -55,7 +55,7 @@ def measure(gait: str, rho: float, theta: float, frequency: float, strides: int 
             heights.append(d.site_xpos[sites, 2].copy())
             phases.append(dec.clock.phase / (2.0 * math.pi))
     lift = np.max(np.asarray(heights), axis=0) - foot_radius
-    last_stride = int(round(1.0 / frequency / sim.CONTROL_DT))
+    last_stride = dec.clock.ticks_per_stride
     return {"gait": gait, "frequency": frequency, "sway_amplitude": sway_amplitude, "sway_offset": sway_offset,
             "max_clearance_m": dict(zip(LEGS, map(float, lift))),
             "travel_per_stride_m": (float(d.qpos[0]) - x_start) / strides,
@@ -73,6 +73,7 @@ def plot_swing(out, gaits=("walk", "walk_step"), rho: float = 0.025, theta: floa
     from nermo_policy.decoder import foot_polar
     from nermo_policy.evaluate import save_figure
     dec = Decoder(gait=gaits[0])
+    lh = LEGS.index("lh")
     phases = np.linspace(0.0, 2.0 * math.pi, 400)
     fig, ax = plt.subplots(1, 2, figsize=(11, 4))
     for gait in gaits:
@@ -81,12 +82,11 @@ def plot_swing(out, gaits=("walk", "walk_step"), rho: float = 0.025, theta: floa
         ax[0].plot(1000 * r * np.sin(psi), -1000 * r * np.cos(psi), label=gait)
         m = measure(gait, rho, theta, frequency)
         order = np.argsort(m["last_stride_clock"])
-        c = m["last_stride_clearance_m"][order, LEGS.index("lh")]
+        c = m["last_stride_clearance_m"][order, lh]
         ax[1].plot(m["last_stride_clock"][order], 1000 * c, label=f"{gait} (max {1000 * c.max():.0f} mm)")
     ax[0].set_xlabel("x forward of the hip [mm]"); ax[0].set_ylabel("z [mm]"); ax[0].set_aspect("equal")
     ax[0].set_title(f"(a) commanded foot path, rho {rho * 1000:.0f} mm, theta {theta} rad")
     ax[1].axhline(15, color="0.5", ls="--", lw=1, label="15 mm riser")
-    lh = LEGS.index("lh")
     lift_off = GAITS[gaits[0]].swing_start[lh]
     ax[1].axvspan(lift_off, lift_off + 1.0 - GAITS[gaits[0]].duty_factor, color="0.9", label="commanded swing")
     ax[1].set_xlabel("gait clock [fraction of the stride]"); ax[1].set_ylabel("left hind foot clearance [mm]")
