@@ -6,6 +6,7 @@ driven by a YAML task file per terrain family (config/tasks/{flat,ramp,stairs,sp
     r(s) = k * (sigmoid(alpha * (s + beta)) - gamma)
     L0 = -1 (heading.loss) if theta_d > theta_u, else 0
     L1 = -k' * (|l_x| + delta)^alpha' + beta'
+    L2 = -k_r * max(0, omega_d - onset)^2    (optional 'rocking' section; our addition, not the paper's)
 
 Signals are ground truth over one stride (docs/reward.md), as rates per stride (the RL
 timestep; the evaluation counts strides, not seconds): forward_velocity = progress along
@@ -37,7 +38,9 @@ SCHEMA: dict[str, dict[str, tuple]] = {
     "drift": {"k": (float, True), "delta": (float, True), "alpha": (float, True), "beta": (float, True)},
     "episode": {"success_progress": (float, True), "max_lateral_offset": (float, True),
                 "max_strides": (int, True), "goal": (str, True)},
+    "rocking": {"onset": (float, True), "k": (float, True)},
 }
+OPTIONAL_SECTIONS = ("rocking",)       # absent = that loss is not part of the task
 TOP_KEYS = ("name", "description", "gait", "sub_rewards", *SCHEMA)
 GAIT_NAMES = tuple(GAITS)              # the footfall patterns a task file may name
 GOALS = ("progress", "platform")
@@ -78,6 +81,18 @@ class DriftLoss:
         return -self.k * (abs(lateral_offset) + self.delta) ** self.alpha + self.beta
 
 
+@dataclass(frozen=True)
+class RockingLoss:
+    """L2 = -k * max(0, omega_d - onset)^2: a graded cost of the roll rate below omega_f, so a
+    learner sees how close a stride came to a fall, not only the falls (docs/reward.md)."""
+    onset: float
+    k: float
+
+    def __call__(self, max_roll_rate: float) -> float:
+        excess = max_roll_rate - self.onset
+        return -self.k * excess * excess if excess > 0.0 else 0.0
+
+
 @dataclass
 class StrideSignals:
     """Ground-truth quantities of one stride, as the reward needs them."""
@@ -99,9 +114,11 @@ class RewardTerms:
     sub_rewards: dict = field(default_factory=dict)   # signal -> r(s) (required ones only)
     L0: float = 0.0
     L1: float = 0.0
+    L2: float = 0.0                             # rocking loss (0 when the task has none)
 
     def as_info(self) -> dict:
-        d = {"reward_total": self.total, "reward_fall": self.fall_penalty, "reward_L0": self.L0, "reward_L1": self.L1}
+        d = {"reward_total": self.total, "reward_fall": self.fall_penalty, "reward_L0": self.L0, "reward_L1": self.L1,
+             "reward_L2": self.L2}
         for name in SIGNALS:
             d[f"reward_{name}"] = self.sub_rewards.get(name, 0.0)
         return d
@@ -122,8 +139,12 @@ def _check_number(path, where, value, kind):
 def _section(path, raw, name):
     sec = raw.get(name)
     schema = SCHEMA[name]
-    if not isinstance(sec, dict):
+    if sec is None and name in OPTIONAL_SECTIONS:
+        return None
+    if sec is None:
         raise TaskFileError(f"{path}: missing section '{name}' (a mapping with keys {', '.join(schema)})")
+    if not isinstance(sec, dict):
+        raise TaskFileError(f"{path}: section '{name}' must be a mapping with keys {', '.join(schema)}, got {sec!r}")
     unknown = set(sec) - set(schema)
     if unknown:
         raise TaskFileError(f"{path}: unknown key '{name}.{sorted(unknown)[0]}'; allowed keys in '{name}': {', '.join(schema)}")
@@ -152,6 +173,7 @@ class RewardTask:
     max_strides: int
     goal: str                    # 'progress' (>= success_progress) or 'platform' (spiral top)
     gait: str = "trot"           # footfall pattern the decoder uses for this task (decoder.GAITS)
+    rocking: RockingLoss | None = None   # L2 (optional section 'rocking')
     source: str = field(default="", compare=False)   # where it was read from (messages only)
 
     @staticmethod
@@ -202,6 +224,9 @@ class RewardTask:
         heading = _section(p, raw, "heading")
         drift = _section(p, raw, "drift")
         episode = _section(p, raw, "episode")
+        rocking = _section(p, raw, "rocking")
+        if rocking is not None and not rocking["onset"] > 0:
+            raise TaskFileError(f"{p}: key 'rocking.onset' must be > 0, got {rocking['onset']}")
         if episode["goal"] not in GOALS:
             raise TaskFileError(f"{p}: key 'episode.goal' must be one of {', '.join(GOALS)}, got {episode['goal']!r}")
         for where, v in (("fall.roll_rate", fall["roll_rate"]), ("fall.tilt", fall["tilt"]),
@@ -215,7 +240,8 @@ class RewardTask:
             heading_threshold=heading["threshold"], heading_loss=heading["loss"],
             drift=DriftLoss(**drift),
             success_progress=episode["success_progress"], max_lateral_offset=episode["max_lateral_offset"],
-            max_strides=episode["max_strides"], goal=episode["goal"], gait=gait, source=source)
+            max_strides=episode["max_strides"], goal=episode["goal"], gait=gait,
+            rocking=RockingLoss(**rocking) if rocking is not None else None, source=source)
 
     @staticmethod
     def for_terrain(terrain_name: str) -> "RewardTask":
@@ -250,16 +276,20 @@ class RewardTask:
             return RewardTerms(total=self.fall_penalty, fell=True, fall_penalty=self.fall_penalty)
         subs = {name: r(getattr(s, name)) for name, r in self.sub_rewards.items()}
         l0, l1 = self.L0(s), self.L1(s)
-        return RewardTerms(total=sum(subs.values()) + l0 + l1, fell=False, fall_penalty=0.0,
-                           sub_rewards=subs, L0=l0, L1=l1)
+        l2 = self.rocking(s.max_roll_rate) if self.rocking is not None else 0.0
+        return RewardTerms(total=sum(subs.values()) + l0 + l1 + l2, fell=False, fall_penalty=0.0,
+                           sub_rewards=subs, L0=l0, L1=l1, L2=l2)
 
     def as_dict(self) -> dict:
         """The task's constants as a task-file mapping: from_mapping(as_dict()) == self (but
         for `source`). A training run writes it into its config.yaml ('task')."""
-        return {"name": self.name, "gait": self.gait,
+        out = {"name": self.name, "gait": self.gait,
                 "sub_rewards": {k: dict(vars(v)) for k, v in self.sub_rewards.items()},
                 "fall": {"roll_rate": self.fall_roll_rate, "tilt": self.fall_tilt, "penalty": self.fall_penalty},
                 "heading": {"threshold": self.heading_threshold, "loss": self.heading_loss},
                 "drift": dict(vars(self.drift)),
                 "episode": {"success_progress": self.success_progress, "max_lateral_offset": self.max_lateral_offset,
                             "max_strides": self.max_strides, "goal": self.goal}}
+        if self.rocking is not None:
+            out["rocking"] = dict(vars(self.rocking))
+        return out

@@ -115,3 +115,37 @@ def test_task_file_errors_name_the_file_the_key_and_the_allowed_keys(tmp_path):
         RewardTask.load(p)
     with pytest.raises(TaskFileError, match=r"no task file for terrain 'moon'; known: flat, ramp, stairs, spiral"):
         RewardTask.for_terrain("moon")
+
+
+def test_rocking_loss_is_optional_graded_and_round_trips(tmp_path):
+    plain = RewardTask.for_terrain("stairs")
+    assert plain.rocking is None
+    s_rock = signals(forward_velocity=0.05, max_roll_rate=5.5)
+    assert plain.compute(s_rock).L2 == 0.0 and plain.compute(s_rock).as_info()["reward_L2"] == 0.0
+    p = write_task(tmp_path, lambda r: r.update(rocking={"onset": 4.0, "k": 0.5}))
+    t = RewardTask.load(p)
+    calm = t.compute(signals(forward_velocity=0.05, max_roll_rate=3.9))
+    rocked = t.compute(s_rock)
+    assert calm.L2 == 0.0
+    assert rocked.L2 == pytest.approx(-0.5 * 1.5 ** 2)                        # -k (5.5 - 4)^2
+    assert rocked.total == pytest.approx(sum(rocked.sub_rewards.values()) + rocked.L0 + rocked.L1 - 1.125)
+    assert rocked.as_info()["reward_L2"] == pytest.approx(-1.125)
+    fell = t.compute(signals(max_roll_rate=t.fall_roll_rate + 0.1))
+    assert fell.fell and fell.total == t.fall_penalty and fell.L2 == 0.0     # a fall is P_f alone
+    assert RewardTask.from_mapping(t.as_dict(), "again") == t
+    assert "rocking" not in plain.as_dict()
+
+
+def test_rocking_section_errors(tmp_path):
+    p = write_task(tmp_path, lambda r: r.update(rocking={"onset": 4.0}))
+    with pytest.raises(TaskFileError, match=r"missing key 'rocking\.k'; 'rocking' needs onset, k"):
+        RewardTask.load(p)
+    p = write_task(tmp_path, lambda r: r.update(rocking={"onset": 4.0, "k": 0.5, "power": 2}))
+    with pytest.raises(TaskFileError, match=r"unknown key 'rocking\.power'; allowed keys in 'rocking': onset, k"):
+        RewardTask.load(p)
+    p = write_task(tmp_path, lambda r: r.update(rocking={"onset": 0.0, "k": 0.5}))
+    with pytest.raises(TaskFileError, match=r"'rocking\.onset' must be > 0"):
+        RewardTask.load(p)
+    p = write_task(tmp_path, lambda r: r.update(rocking=3))
+    with pytest.raises(TaskFileError, match=r"section 'rocking' must be a mapping with keys onset, k, got 3"):
+        RewardTask.load(p)
