@@ -71,17 +71,25 @@ def trained_on(policy) -> str | None:
     return _text(_policy_config(policy), "terrain")
 
 
+def evaluation_env(policy, terrain: str, seed: int = 0, max_strides: int | None = None, gait: str | None = None,
+                   task=None, cfg: dict | None = None):
+    """The env the protocol runs `policy` in. gait: None = the one the policy was trained with
+    (its config.yaml; the task file's if it has none); task: None = the terrain's task file,
+    never the run's `task` section (docs/training.md); cfg: the policy's config if already read."""
+    from nermo_policy.env import NermoTerrainEnv
+    if gait is None:
+        gait = _text(_policy_config(policy) if cfg is None else cfg, "gait")
+    return NermoTerrainEnv(terrain, seed=seed, max_strides=max_strides, gait=gait, task=task)
+
+
 def evaluate(policy, terrain: str, episodes: int = 100, seed: int = 0, progress: bool = True,
              max_strides: int | None = None, gait: str | None = None) -> dict:
     """Run the protocol; returns the JSON-able result dict. gait: None = the one the policy was
     trained with (its config.yaml), else the task's footfall pattern."""
-    from nermo_policy.env import NermoTerrainEnv
     if episodes < 1:
         raise ValueError(f"episodes must be >= 1, got {episodes}")
     cfg = _policy_config(policy)                # read once: the gait and the terrain it was trained on
-    if gait is None:
-        gait = _text(cfg, "gait")
-    env = NermoTerrainEnv(terrain, seed=seed, max_strides=max_strides, gait=gait)
+    env = evaluation_env(policy, terrain, seed=seed, max_strides=max_strides, gait=gait, cfg=cfg)
     it = range(episodes)
     if progress:
         from tqdm import tqdm

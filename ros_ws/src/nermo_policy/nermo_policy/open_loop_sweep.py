@@ -82,13 +82,15 @@ class TraceRow:
     side_contacts: dict       # "robot geom>terrain geom" -> control ticks in contact, normal within 60 deg of horizontal
 
 
-def _side_contacts(model, data, names) -> list[str]:
+def terrain_contacts(model, data, names, side_only: bool = False) -> list[str]:
+    """'robot geom>terrain geom' for each robot-terrain contact; side_only: only those whose normal
+    is within 60 deg of horizontal (a riser or a wall, not a tread)."""
     out = []
     for i in range(data.ncon):
         c = data.contact[i]
         b1, b2 = model.geom_bodyid[c.geom1], model.geom_bodyid[c.geom2]
-        if (b1 == 0) == (b2 == 0) or abs(c.frame[2]) >= 0.5:
-            continue                       # robot-robot, terrain-terrain, or a tread (normal near vertical)
+        if (b1 == 0) == (b2 == 0) or (side_only and abs(c.frame[2]) >= 0.5):
+            continue                       # robot-robot, terrain-terrain, or (side_only) a tread
         robot, other = (c.geom2, c.geom1) if b1 == 0 else (c.geom1, c.geom2)
         out.append(f"{names[robot]}>{names[other]}")
     return out
@@ -114,7 +116,7 @@ def trace_setting(terrain: str, gait: str, rho_front: float, rho_hind: float, th
 
     def step_and_look(targets=None):        # contacts sampled once per control tick (100 Hz)
         res = step(targets)
-        counts.update(_side_contacts(m, d, names))
+        counts.update(terrain_contacts(m, d, names, side_only=True))
         return res
 
     sim.step = step_and_look                # this env's instance only
