@@ -10,9 +10,10 @@ were on the ground at that peak.
         --terrain stairs:step_height=0.015 --seed 2000 --episodes 40
 
 `--recovery N` then replays each falling episode with the fall rule switched off (same seed,
-same policy, so the same motion up to the fall) and walks N strides on: did the robot tip
-over (|roll| or |pitch| > fall.tilt), or did it recover? That separates a tip-over from a
-stride that only crossed omega_f (docs/reward.md).
+same policy, so the same motion up to the fall) and walks up to N strides on (within the
+protocol's 60): did the robot tip over (|roll| or |pitch| > fall.tilt), or did it recover, and
+did it then reach the goal? That separates a tip-over from a stride that only crossed
+omega_f (docs/reward.md). A replay is a diagnosis, not an evaluation: `./nermo eval` is.
 
 The peak is searched in the last MAX_TICKS_PER_STRIDE ticks (more than the longest stride): a stride
 that exceeds omega_f peaks higher than every earlier stride, which stayed below it, so the
@@ -102,6 +103,7 @@ class Recovery:
     max_tilt_after: float     # max(|roll|, |pitch|) at the boundaries after it [rad]
     max_roll_rate_after: float  # [rad/s]
     tipped_over: bool         # max_tilt_after > the task's fall.tilt
+    reached_goal: bool        # the replay met the protocol's goal (3 m; spiral: platform) without tipping over
 
 
 def recovery(policy, terrain: str, event: FallEvent, strides_after: int = 3, gait: str | None = None) -> Recovery:
@@ -115,7 +117,7 @@ def recovery(policy, terrain: str, event: FallEvent, strides_after: int = 3, gai
     no_falls = dataclasses.replace(task, fall_roll_rate=float("inf"), fall_tilt=float("inf"))
     env = evaluation_env(policy, terrain, seed=event.seed, gait=gait, task=no_falls)
     obs, _ = env.reset(seed=event.seed)
-    peak, tilts, rates = 0.0, [], []
+    peak, tilts, rates, info = 0.0, [], [], {}
     for k in range(1, event.strides + strides_after + 1):
         obs, _, terminated, truncated, info = env.step(policy.act(obs))
         if k == event.strides:
@@ -126,16 +128,18 @@ def recovery(policy, terrain: str, event: FallEvent, strides_after: int = 3, gai
         if terminated or truncated:
             break
     max_tilt = max(tilts, default=0.0)
+    tipped = max_tilt > task.fall_tilt
     return Recovery(event.seed, float(peak), len(tilts), float(max_tilt), float(max(rates, default=0.0)),
-                    max_tilt > task.fall_tilt)
+                    tipped, bool(info.get("success", False)) and not tipped)
 
 
 def recovery_summary(recs, strides_after: int) -> str:
     tipped = sum(r.tipped_over for r in recs)
     tilts = sorted(r.max_tilt_after for r in recs)
     spread = f"; max tilt after the fall: median {tilts[len(tilts) // 2]:.2f}, largest {tilts[-1]:.2f} rad" if tilts else ""
+    goal = sum(r.reached_goal for r in recs)
     return (f"replayed with the fall rule off for {strides_after} strides: {len(recs) - tipped} recovered, "
-            f"{tipped} tipped over{spread}")
+            f"{tipped} tipped over{spread}; {goal} reached the goal within the protocol's strides")
 
 
 def summary(events, episodes: int) -> str:
@@ -169,7 +173,8 @@ def main(argv=None) -> int:
     p.add_argument("--episodes", type=int, default=40, help="episodes (default 40)")
     p.add_argument("--lookback", type=int, default=5, help="ticks printed up to each peak (default 5)")
     p.add_argument("--recovery", type=int, default=0, metavar="N",
-                   help="replay each fall with the fall rule off and walk N strides on (default 0: no replay)")
+                   help="replay each fall with the fall rule off and walk up to N strides on (default 0: no replay; "
+                        "60: to the end of the protocol's episode)")
     p.add_argument("--quiet", action="store_true", help="the summary only")
     a = p.parse_args(argv)
     if a.episodes < 1 or a.lookback < 1 or a.recovery < 0:

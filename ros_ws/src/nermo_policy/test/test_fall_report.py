@@ -48,14 +48,19 @@ def test_cli_rejects_a_bad_terrain_and_a_missing_policy(capsys, tmp_path):
 
 def test_recovery_replays_the_same_fall_and_walks_on():
     from nermo_policy.fall_report import recovery
-    strict = dataclasses.replace(RewardTask.for_terrain("flat"), fall_roll_rate=0.3)
-    (event,), _ = fall_events(OpenLoopPolicy(), "flat", [5], task=strict, gait="trot")
-    rec = recovery(OpenLoopPolicy(), "flat", event, strides_after=3, gait="trot")
+    ramp = "ramp:slope_deg=5"             # walls: the open-loop trot cannot drift off the line
+    strict = dataclasses.replace(RewardTask.for_terrain("ramp"), fall_roll_rate=0.3)
+    (event,), _ = fall_events(OpenLoopPolicy(), ramp, [5], task=strict, gait="trot")
+    rec = recovery(OpenLoopPolicy(), ramp, event, strides_after=3, gait="trot")
     assert rec.seed == 5 and rec.strides_after == 3
     assert rec.replayed_peak == pytest.approx(abs(event.peak_roll_rate))      # the same motion up to the fall
     assert 0.3 < rec.max_roll_rate_after < 6.0 and not rec.tipped_over       # a trot rocks past 0.3 rad/s, stands
+    assert not rec.reached_goal                                               # 3 strides more are not 3 m
+    far = recovery(OpenLoopPolicy(), ramp, event, strides_after=60, gait="trot")
+    assert far.strides_after < 60 and far.reached_goal                        # the trot climbs the 5 deg ramp
     from nermo_policy.fall_report import recovery_summary
     assert recovery_summary([rec], 3).startswith("replayed with the fall rule off for 3 strides: 1 recovered, 0 tipped over")
+    assert recovery_summary([rec, far], 3).endswith("1 reached the goal within the protocol's strides")
 
 
 def test_cli_prints_the_summary(capsys):
