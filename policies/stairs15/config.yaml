@@ -1,12 +1,14 @@
 # nermo train: the resolved config of this run (family defaults < --config < CLI flags).
 # Reproduce: ./nermo train --config THIS_FILE --out NEW_DIR   ('meta' is recorded, not read)
-seed: 8
+seed: 9
 n_envs: 2
-total_timesteps: 150000
+total_timesteps: 100000
 checkpoint_every: 25000
 max_strides: null
 gait: walk_step
-init_from: policies/stairs10
+# init_from edited by hand: the parent (policies/stairs15 when this ran) moved to results/unshipped/stairs15_step_fwd3_fall30 when this run was shipped in its place.
+# Trained at the working tree of commit f66b5fa (the rocking loss; the run started before that commit, hence '8be3e9b-dirty' below).
+init_from: results/unshipped/stairs15_step_fwd3_fall30
 task:
   name: stairs
   gait: walk
@@ -38,6 +40,9 @@ task:
     max_lateral_offset: 0.3
     max_strides: 60
     goal: progress
+  rocking:
+    onset: 4.0
+    k: 0.5
 normalize:
   obs: true
   reward: true
@@ -66,15 +71,14 @@ terrain: stairs:step_height=0.015
 meta:
   family: stairs
   family_file: /work/main/ros_ws/src/nermo_policy/config/ppo/stairs.yaml
-  config_file: runs/stairs15_step_fwd3_fall30.yaml
+  config_file: runs/stairs15_step_rocking.yaml
   task_file: /work/main/ros_ws/src/nermo_policy/config/tasks/stairs.yaml
-  git_commit: 46e0e0abafef15f4f13041757caea84bcdf2da8c
-  command: ./nermo train --terrain stairs:step_height=0.015 --steps 150000 --seed
-    8 --envs 2 --init-from policies/stairs10 --config runs/stairs15_step_fwd3_fall30.yaml
-    --out runs/stairs15_step_fwd3_fall30 --no-progress
-  created: '2026-12-15T11:00:49+00:00'
-  reproduce: ./nermo train --config runs/stairs15_step_fwd3_fall30/config.yaml --out
-    NEW_DIR
+  git_commit: 8be3e9b5ccc5b0696e5874151405efcb963b36fc-dirty
+  command: ./nermo train --terrain stairs:step_height=0.015 --steps 100000 --seed
+    9 --envs 2 --init-from policies/stairs15 --config runs/stairs15_step_rocking.yaml
+    --out runs/stairs15_step_rocking
+  created: '2026-12-15T12:53:35+00:00'
+  reproduce: ./nermo train --config runs/stairs15_step_rocking/config.yaml --out NEW_DIR
   versions:
     stable_baselines3: 2.9.2
     torch: 2.13.0+cpu

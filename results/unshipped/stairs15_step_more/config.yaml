@@ -7,7 +7,8 @@ checkpoint_every: 25000
 max_strides: null
 gait: walk_step
 # init_from edited by hand: the parent run (runs/stairs15_step_fwd3_fall30) is shipped as policies/stairs15
-init_from: policies/stairs15
+# init_from edited by hand again: policies/stairs15 of that time is now results/unshipped/stairs15_step_fwd3_fall30.
+init_from: results/unshipped/stairs15_step_fwd3_fall30
 task:
   name: stairs
   gait: walk

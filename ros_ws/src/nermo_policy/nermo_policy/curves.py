@@ -126,10 +126,12 @@ def plot_runs(runs, out, window: int = 50, title: str | None = None) -> Path:
     offsets = stage_offsets(runs, {str(r): int(d["timesteps"][-1]) if d["timesteps"].size else 0
                                    for r, (_, d) in zip(runs, data)})
     fig, ax = plt.subplots(2, 1, figsize=(9, 7), sharex=True, gridspec_kw={"height_ratios": [2, 1]})
+    # the default cycle has 10 colours and Fig. 6 draws more runs: tab20 keeps them apart
+    colours = [f"C{i}" for i in range(10)] if len(runs) <= 10 else list(plt.get_cmap("tab20").colors)
     for i, (run, (label, d)) in enumerate(zip(runs, data)):
         if d["reward"].size == 0:
             continue
-        c = f"C{i % 10}"
+        c = colours[i % len(colours)]
         x = d["timesteps"] + offsets[str(run)]
         ax[0].plot(x, d["reward"], color=c, alpha=0.15, lw=0.6)
         ax[0].plot(x, smooth(d["reward"], window), color=c, lw=1.8, label=label)
