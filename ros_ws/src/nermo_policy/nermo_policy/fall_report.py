@@ -57,16 +57,14 @@ def fall_events(policy, terrain: str, seeds, lookback: int = 5, task=None, gait:
     """(events, episodes): one FallEvent per episode of `seeds` that ended in a fall.
 
     task: None = the terrain's task file (as the evaluation); gait: None = the policy's."""
-    import mujoco
-
     from nermo_policy.env import MAX_TICKS_PER_STRIDE
     from nermo_policy.evaluate import evaluation_env, run_episode
-    from nermo_policy.open_loop_sweep import terrain_contacts
+    from nermo_policy.open_loop_sweep import geom_names, terrain_contacts
     seeds = list(seeds)
     env = evaluation_env(policy, terrain, seed=seeds[0] if seeds else 0, gait=gait, task=task)
     sim = env.sim
     m, d = sim.model, sim.data
-    names = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, g) or f"geom{g}" for g in range(m.ngeom)]
+    names = geom_names(m)
     log = collections.deque(maxlen=MAX_TICKS_PER_STRIDE)
     step = sim.step
 

@@ -82,6 +82,12 @@ class TraceRow:
     side_contacts: dict       # "robot geom>terrain geom" -> control ticks in contact, normal within 60 deg of horizontal
 
 
+def geom_names(model) -> list[str]:
+    """Every geom's name by id ('geom<id>' for an unnamed one)."""
+    import mujoco
+    return [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g) or f"geom{g}" for g in range(model.ngeom)]
+
+
 def terrain_contacts(model, data, names, side_only: bool = False) -> list[str]:
     """'robot geom>terrain geom' for each robot-terrain contact; side_only: only those whose normal
     is within 60 deg of horizontal (a riser or a wall, not a tread)."""
@@ -102,15 +108,13 @@ def trace_setting(terrain: str, gait: str, rho_front: float, rho_hind: float, th
     import collections
     import math
 
-    import mujoco
-
     from nermo_policy.env import NermoTerrainEnv
     env = NermoTerrainEnv(terrain, seed=seed, gait=gait)
     a = _normalised_action(env, rho_front, rho_hind, theta, frequency)
     env.reset(seed=seed)
     sim = env.sim
     m, d = sim.model, sim.data
-    names = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, g) or f"geom{g}" for g in range(m.ngeom)]
+    names = geom_names(m)
     counts = collections.Counter()
     step = sim.step
 

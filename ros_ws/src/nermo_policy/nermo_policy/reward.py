@@ -284,12 +284,12 @@ class RewardTask:
         """The task's constants as a task-file mapping: from_mapping(as_dict()) == self (but
         for `source`). A training run writes it into its config.yaml ('task')."""
         out = {"name": self.name, "gait": self.gait,
-                "sub_rewards": {k: dict(vars(v)) for k, v in self.sub_rewards.items()},
-                "fall": {"roll_rate": self.fall_roll_rate, "tilt": self.fall_tilt, "penalty": self.fall_penalty},
-                "heading": {"threshold": self.heading_threshold, "loss": self.heading_loss},
-                "drift": dict(vars(self.drift)),
-                "episode": {"success_progress": self.success_progress, "max_lateral_offset": self.max_lateral_offset,
-                            "max_strides": self.max_strides, "goal": self.goal}}
+               "sub_rewards": {k: dict(vars(v)) for k, v in self.sub_rewards.items()},
+               "fall": {"roll_rate": self.fall_roll_rate, "tilt": self.fall_tilt, "penalty": self.fall_penalty},
+               "heading": {"threshold": self.heading_threshold, "loss": self.heading_loss},
+               "drift": dict(vars(self.drift)),
+               "episode": {"success_progress": self.success_progress, "max_lateral_offset": self.max_lateral_offset,
+                           "max_strides": self.max_strides, "goal": self.goal}}
         if self.rocking is not None:
             out["rocking"] = dict(vars(self.rocking))
         return out
