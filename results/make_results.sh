@@ -21,9 +21,9 @@ ev policies/stairs15 spiral:step_height=0.015   # cross-check: the 15 mm policy 
 ev results/unshipped/spiral15 spiral:step_height=0.015
 ./nermo eval --summary results/*.json --plot results/fig8.png --markdown results/README.md
 # Fig. 6: the shipped policies, the parent of stairs10 (stairs10_250k), the walk's 15 mm chain (stairs5 -> 10 -> 12.5 -> 15 mm, spiral)
-# and the parent of the shipped stairs15 (stairs15_step_fwd3_fall30);
+# and the parents of the shipped stairs15 (stairs15_step_fwd3_fall30 -> stairs15_step_rocking);
 # each curriculum stage is drawn from where its parent ended. The other unshipped runs:
 # ./nermo figures --runs results/unshipped/*/ --out OUT.png
 runs=(policies/*/)
-for d in stairs10_first stairs10_b25k stairs10_250k stairs12 stairs15 stairs15_step_fwd3_fall30 spiral15; do runs+=("results/unshipped/$d/"); done
+for d in stairs10_first stairs10_b25k stairs10_250k stairs12 stairs15 stairs15_step_fwd3_fall30 stairs15_step_rocking spiral15; do runs+=("results/unshipped/$d/"); done
 ./nermo figures --runs "${runs[@]}" --out results/fig6_training.png

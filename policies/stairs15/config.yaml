@@ -1,14 +1,14 @@
 # nermo train: the resolved config of this run (family defaults < --config < CLI flags).
 # Reproduce: ./nermo train --config THIS_FILE --out NEW_DIR   ('meta' is recorded, not read)
-seed: 9
+seed: 10
 n_envs: 2
 total_timesteps: 100000
 checkpoint_every: 25000
 max_strides: null
 gait: walk_step
-# init_from edited by hand: the parent (policies/stairs15 when this ran) moved to results/unshipped/stairs15_step_fwd3_fall30 when this run was shipped in its place.
-# Trained at the working tree of commit f66b5fa (the rocking loss; the run started before that commit, hence '8be3e9b-dirty' below).
-init_from: results/unshipped/stairs15_step_fwd3_fall30
+# init_from edited by hand: the parent (policies/stairs15 when this ran, candidate 5) moved to results/unshipped/stairs15_step_rocking when this run was shipped in its place.
+init_from: results/unshipped/stairs15_step_rocking
+# '2844260-dirty' below: the code of 2844260; the uncommitted files were results and docs (committed as db91735).
 task:
   name: stairs
   gait: walk
@@ -73,12 +73,13 @@ meta:
   family_file: /work/main/ros_ws/src/nermo_policy/config/ppo/stairs.yaml
   config_file: runs/stairs15_step_rocking.yaml
   task_file: /work/main/ros_ws/src/nermo_policy/config/tasks/stairs.yaml
-  git_commit: 8be3e9b5ccc5b0696e5874151405efcb963b36fc-dirty
+  git_commit: 28442608f607228750df8c9b1a775fa0abb7e0e3-dirty
   command: ./nermo train --terrain stairs:step_height=0.015 --steps 100000 --seed
-    9 --envs 2 --init-from policies/stairs15 --config runs/stairs15_step_rocking.yaml
-    --out runs/stairs15_step_rocking
-  created: '2026-12-15T12:53:35+00:00'
-  reproduce: ./nermo train --config runs/stairs15_step_rocking/config.yaml --out NEW_DIR
+    10 --envs 2 --init-from policies/stairs15 --config runs/stairs15_step_rocking.yaml
+    --out runs/stairs15_step_rocking_more
+  created: '2026-12-15T13:53:23+00:00'
+  reproduce: ./nermo train --config runs/stairs15_step_rocking_more/config.yaml --out
+    NEW_DIR
   versions:
     stable_baselines3: 2.9.2
     torch: 2.13.0+cpu

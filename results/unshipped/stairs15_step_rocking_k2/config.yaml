@@ -6,8 +6,8 @@ total_timesteps: 100000
 checkpoint_every: 25000
 max_strides: null
 gait: walk_step
-# init_from: policies/stairs15 = candidate 5 of results/stairs15_selection.md (shipped when this ran, 2026-12-15)
-init_from: policies/stairs15
+# init_from edited by hand: that parent (candidate 5) is now results/unshipped/stairs15_step_rocking.
+init_from: results/unshipped/stairs15_step_rocking
 task:
   name: stairs
   gait: walk
