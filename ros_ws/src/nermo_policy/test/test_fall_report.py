@@ -19,7 +19,7 @@ def test_a_forced_fall_is_reported_at_its_peak_with_the_contacts_before_it():
     assert n == 2 and [e.seed for e in events] == [5, 6]
     for e in events:
         assert e.by_roll_rate and abs(e.peak_roll_rate) > 0.3
-        assert 1 <= len(e.ticks) <= 4 and e.ticks[-1].roll_rate == e.peak_roll_rate
+        assert 0 < len(e.ticks) <= 4 and e.ticks[-1].roll_rate == e.peak_roll_rate
         assert all(abs(t.roll_rate) <= abs(e.peak_roll_rate) for t in e.ticks)
         assert set(e.feet_down) <= set(LEGS) and e.feet_down == feet_in(e.ticks[-1].contacts)
         assert all(">" in c for t in e.ticks for c in t.contacts)
