@@ -47,7 +47,8 @@ SCHEMA = {
     "ppo": {"learning_rate": float, "n_steps": int, "batch_size": int, "n_epochs": int, "gamma": float,
             "gae_lambda": float, "clip_range": float, "ent_coef": float, "vf_coef": float,
             "max_grad_norm": float, "target_kl": (float, None)},
-    "policy": {"net_arch": list, "activation": str, "log_std_init": float, "ortho_init": bool},
+    "policy": {"net_arch": list, "activation": str, "log_std_init": float, "ortho_init": bool,
+               "reset_log_std": (float, None)},   # with init_from: the action noise's log std restarts here; null = the parent's
     "meta": dict,            # written by train (git commit, command line, ...); ignored on input
 }
 POSITIVE = {"n_envs", "total_timesteps", "checkpoint_every", "ppo.n_steps", "ppo.batch_size", "ppo.n_epochs",
@@ -264,7 +265,7 @@ def init_state(source):
         raise ConfigError(f"init_from: {exc}") from None
 
 
-def init_from_run(model, venv, source) -> None:
+def init_from_run(model, venv, source, reset_log_std: float | None = None) -> None:
     """Curriculum start: copy another run's policy/value weights and observation statistics.
 
     source: a TrainState or what init_state() reads. The optimiser, the learning-rate
@@ -274,6 +275,8 @@ def init_from_run(model, venv, source) -> None:
     (Until 2026-12-15 the parent's model.zip was loaded here with SB3's PPO.load, which
     reseeded the global generators with the parent's seed: the shipped stairs10 was trained
     that way: docs/training.md, "Seeds of a stage".)
+    reset_log_std: set every action's noise log std to this after the copy (a stage on a new
+    task explores again; a long chain narrows the parent's noise to std ~0.1); None = keep it.
     """
     import torch
     from stable_baselines3.common.running_mean_std import RunningMeanStd
@@ -284,6 +287,9 @@ def init_from_run(model, venv, source) -> None:
     except RuntimeError as exc:
         raise ConfigError(f"init_from {state.source}: its network does not match this config's "
                           f"({exc.__class__.__name__})") from None
+    if reset_log_std is not None:
+        with torch.no_grad():
+            model.policy.log_std.fill_(float(reset_log_std))
     rms = RunningMeanStd(shape=state.obs_mean.shape)
     rms.mean, rms.var, rms.count = state.obs_mean.copy(), state.obs_var.copy(), state.obs_count
     venv.obs_rms = rms
@@ -336,7 +342,7 @@ def train(cfg: dict, out, *, command: str | None = None, progress_bar: bool = Tr
     try:
         model = build_model(cfg, venv)
         if start is not None:
-            init_from_run(model, venv, start)
+            init_from_run(model, venv, start, cfg["policy"]["reset_log_std"])
         model.set_logger(configure(str(out / "logs"), ["csv", "tensorboard"]))
         ckpt = CheckpointCallback(save_freq=max(cfg["checkpoint_every"] // cfg["n_envs"], 1),
                                   save_path=str(out / "checkpoints"), name_prefix="model", save_vecnormalize=True)

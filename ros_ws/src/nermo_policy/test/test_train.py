@@ -122,6 +122,27 @@ def test_init_from_copies_weights_and_obs_statistics(run_dir):
         T.init_from_run(None, None, run_dir / "checkpoints")
 
 
+def test_reset_log_std_restarts_only_the_action_noise(run_dir):
+    """policy.reset_log_std: the stage takes the parent's weights but its own exploration noise."""
+    from stable_baselines3 import PPO
+    source = PPO.load(run_dir / "model.zip", device="cpu").policy.state_dict()
+    cfg = T.resolve("stairs:step_height=0.005", None, n_envs=1, init_from=str(run_dir))
+    assert cfg["policy"]["reset_log_std"] is None                 # the family default: keep the parent's
+    venv = T.build_vec_env(cfg, None)
+    try:
+        model = T.build_model(cfg, venv, tensorboard=False)
+        T.init_from_run(model, venv, cfg["init_from"], -1.25)
+        for k, v in model.policy.state_dict().items():
+            if k == "log_std":
+                assert (v == -1.25).all() and not (source[k] == -1.25).all()
+            else:
+                assert (v == source[k]).all(), k
+    finally:
+        venv.close()
+    with pytest.raises(T.ConfigError, match=r"'policy.reset_log_std' must be float or null"):
+        T.validate({"policy": {"reset_log_std": "wide"}})
+
+
 def _started_from(cfg, source):
     """(state_dict, obs_rms, torch/numpy RNG states) of a model built from cfg and started from source."""
     import torch

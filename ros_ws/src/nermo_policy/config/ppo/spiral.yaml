@@ -36,3 +36,4 @@ policy:                       # SB3 MlpPolicy, separate actor and critic MLPs
   activation: tanh
   log_std_init: -0.5
   ortho_init: true
+  reset_log_std: null          # with init_from: restart the action noise's log std here (a new task); null = the parent's
