@@ -18,7 +18,7 @@ ev policies/stairs10 stairs:step_height=0.015  # cross-check: the 10 mm policy o
 ev policies/stairs10 spiral:step_height=0.015   # cross-check: the 10 mm policy on the spiral
 ev policies/stairs15 stairs:step_height=0.015
 ev policies/stairs15 spiral:step_height=0.015   # cross-check: the 15 mm policy on the spiral
-ev results/unshipped/spiral15 spiral:step_height=0.015
+ev policies/spiral15 spiral:step_height=0.015    # trained on the 10 mm spiral (results/spiral15_selection.md): a cross-check row
 ./nermo eval --summary results/*.json --plot results/fig8.png --markdown results/README.md
 # Fig. 6: the shipped policies, the parent of stairs10 (stairs10_250k), the walk's 15 mm chain (stairs5 -> 10 -> 12.5 -> 15 mm, spiral)
 # and the parents of the shipped stairs15 (stairs15_step_fwd3_fall30 -> stairs15_step_rocking);
