@@ -1,14 +1,12 @@
 # nermo train: the resolved config of this run (family defaults < --config < CLI flags).
 # Reproduce: ./nermo train --config THIS_FILE --out NEW_DIR   ('meta' is recorded, not read)
-seed: 10
+seed: 17
 n_envs: 2
 total_timesteps: 100000
 checkpoint_every: 25000
 max_strides: null
 gait: walk_step
-# init_from edited by hand: the parent (policies/stairs15 when this ran, candidate 5) moved to results/unshipped/stairs15_step_rocking when this run was shipped in its place.
-init_from: results/unshipped/stairs15_step_rocking
-# '2844260-dirty' below: the code of 2844260; the uncommitted files were results and docs (committed as db91735).
+init_from: results/unshipped/stairs15_step_rocking_explore
 task:
   name: stairs
   gait: walk
@@ -67,19 +65,21 @@ policy:
   activation: tanh
   log_std_init: -0.5
   ortho_init: true
+  reset_log_std: null
 terrain: stairs:step_height=0.015
 meta:
   family: stairs
   family_file: /work/main/ros_ws/src/nermo_policy/config/ppo/stairs.yaml
-  config_file: runs/stairs15_step_rocking.yaml
+  config_file: runs/stairs15_step_rocking_explore_more.yaml
   task_file: /work/main/ros_ws/src/nermo_policy/config/tasks/stairs.yaml
-  git_commit: 28442608f607228750df8c9b1a775fa0abb7e0e3-dirty
+  git_commit: 06cec59222042c7ec7f0fe904bfb21d7a6a5c59b
   command: ./nermo train --terrain stairs:step_height=0.015 --steps 100000 --seed
-    10 --envs 2 --init-from policies/stairs15 --config runs/stairs15_step_rocking.yaml
-    --out runs/stairs15_step_rocking_more
-  created: '2026-12-15T13:53:23+00:00'
-  reproduce: ./nermo train --config runs/stairs15_step_rocking_more/config.yaml --out
-    NEW_DIR
+    17 --envs 2 --init-from results/unshipped/stairs15_step_rocking_explore --config
+    runs/stairs15_step_rocking_explore_more.yaml --out runs/stairs15_step_rocking_explore_more
+    --no-progress
+  created: '2026-12-15T16:36:30+00:00'
+  reproduce: ./nermo train --config runs/stairs15_step_rocking_explore_more/config.yaml
+    --out NEW_DIR
   versions:
     stable_baselines3: 2.9.2
     torch: 2.13.0+cpu
