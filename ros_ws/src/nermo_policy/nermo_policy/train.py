@@ -159,6 +159,9 @@ def resolve(terrain: str | None = None, config: str | None = None, **overrides) 
                 for s in sub if s not in cfg[k]]
     if missing:
         raise ConfigError(f"config lacks key(s) {', '.join(missing)} (see {family_file(family)})")
+    if cfg["policy"]["reset_log_std"] is not None and not cfg["init_from"]:
+        raise ConfigError("'policy.reset_log_std' restarts a parent's noise and needs 'init_from' (--init-from); "
+                          "a fresh run starts at 'policy.log_std_init'")
     from nermo_policy.reward import RewardTask, TaskFileError
     try:
         base = RewardTask.for_terrain(family)

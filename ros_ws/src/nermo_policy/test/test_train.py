@@ -141,6 +141,8 @@ def test_reset_log_std_restarts_only_the_action_noise(run_dir):
         venv.close()
     with pytest.raises(T.ConfigError, match=r"'policy.reset_log_std' must be float or null"):
         T.validate({"policy": {"reset_log_std": "wide"}})
+    with pytest.raises(T.ConfigError, match=r"'policy.reset_log_std' restarts a parent's noise and needs 'init_from'"):
+        T.resolve("stairs:step_height=0.005", None, policy={**cfg["policy"], "reset_log_std": -1.0})
 
 
 def _started_from(cfg, source):
