@@ -1,12 +1,13 @@
 # nermo train: the resolved config of this run (family defaults < --config < CLI flags).
 # Reproduce: ./nermo train --config THIS_FILE --out NEW_DIR   ('meta' is recorded, not read)
-seed: 17
+seed: 18
 n_envs: 2
 total_timesteps: 100000
 checkpoint_every: 25000
 max_strides: null
 gait: walk_step
-init_from: results/unshipped/stairs15_step_rocking_explore
+# init_from edited by hand: the parent (policies/stairs15 when this ran, candidate 10) moved to results/unshipped/stairs15_step_rocking_explore_more when this run was shipped in its place.
+init_from: results/unshipped/stairs15_step_rocking_explore_more
 task:
   name: stairs
   gait: walk
@@ -72,13 +73,12 @@ meta:
   family_file: /work/main/ros_ws/src/nermo_policy/config/ppo/stairs.yaml
   config_file: runs/stairs15_step_rocking_explore_more.yaml
   task_file: /work/main/ros_ws/src/nermo_policy/config/tasks/stairs.yaml
-  git_commit: 06cec59222042c7ec7f0fe904bfb21d7a6a5c59b
+  git_commit: 241856c2881d1cde768b6a2e1a61800274760759
   command: ./nermo train --terrain stairs:step_height=0.015 --steps 100000 --seed
-    17 --envs 2 --init-from results/unshipped/stairs15_step_rocking_explore --config
-    runs/stairs15_step_rocking_explore_more.yaml --out runs/stairs15_step_rocking_explore_more
-    --no-progress
-  created: '2026-12-15T16:36:30+00:00'
-  reproduce: ./nermo train --config runs/stairs15_step_rocking_explore_more/config.yaml
+    18 --envs 2 --init-from policies/stairs15 --config runs/stairs15_step_rocking_explore_more.yaml
+    --out runs/stairs15_step_rocking_explore_more2 --no-progress
+  created: '2026-12-15T17:14:21+00:00'
+  reproduce: ./nermo train --config runs/stairs15_step_rocking_explore_more2/config.yaml
     --out NEW_DIR
   versions:
     stable_baselines3: 2.9.2
