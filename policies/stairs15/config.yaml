@@ -1,13 +1,13 @@
 # nermo train: the resolved config of this run (family defaults < --config < CLI flags).
 # Reproduce: ./nermo train --config THIS_FILE --out NEW_DIR   ('meta' is recorded, not read)
-seed: 18
+seed: 22
 n_envs: 2
-total_timesteps: 100000
+total_timesteps: 50000
 checkpoint_every: 25000
 max_strides: null
 gait: walk_step
-# init_from edited by hand: the parent (policies/stairs15 when this ran, candidate 10) moved to results/unshipped/stairs15_step_rocking_explore_more when this run was shipped in its place.
-init_from: results/unshipped/stairs15_step_rocking_explore_more
+# init_from edited by hand: the parent (policies/stairs15 when this ran, candidate 11) moved to results/unshipped/stairs15_step_rocking_explore_more2 when this run was shipped in its place.
+init_from: results/unshipped/stairs15_step_rocking_explore_more2
 task:
   name: stairs
   gait: walk
@@ -48,7 +48,7 @@ normalize:
   clip_obs: 10.0
   clip_reward: 10.0
 ppo:
-  learning_rate: 0.0001
+  learning_rate: 5.0e-05
   n_steps: 256
   batch_size: 64
   n_epochs: 10
@@ -66,20 +66,19 @@ policy:
   activation: tanh
   log_std_init: -0.5
   ortho_init: true
-  reset_log_std: null
+  reset_log_std: -2.0
 terrain: stairs:step_height=0.015
 meta:
   family: stairs
   family_file: /work/main/ros_ws/src/nermo_policy/config/ppo/stairs.yaml
-  config_file: runs/stairs15_step_rocking_explore_more.yaml
+  config_file: runs/stairs15_polish.yaml
   task_file: /work/main/ros_ws/src/nermo_policy/config/tasks/stairs.yaml
-  git_commit: 241856c2881d1cde768b6a2e1a61800274760759
-  command: ./nermo train --terrain stairs:step_height=0.015 --steps 100000 --seed
-    18 --envs 2 --init-from policies/stairs15 --config runs/stairs15_step_rocking_explore_more.yaml
-    --out runs/stairs15_step_rocking_explore_more2 --no-progress
-  created: '2026-12-15T17:14:21+00:00'
-  reproduce: ./nermo train --config runs/stairs15_step_rocking_explore_more2/config.yaml
-    --out NEW_DIR
+  git_commit: 3ae5d4ccd578a9c6024e5a405b7fedf15e3a0f05
+  command: ./nermo train --terrain stairs:step_height=0.015 --steps 50000 --seed 22
+    --envs 2 --init-from policies/stairs15 --config runs/stairs15_polish.yaml --out
+    runs/stairs15_polish
+  created: '2026-12-15T18:46:08+00:00'
+  reproduce: ./nermo train --config runs/stairs15_polish/config.yaml --out NEW_DIR
   versions:
     stable_baselines3: 2.9.2
     torch: 2.13.0+cpu

@@ -6,7 +6,8 @@ total_timesteps: 100000
 checkpoint_every: 25000
 max_strides: null
 gait: walk_step
-init_from: policies/stairs15
+# init_from edited by hand: the parent (policies/stairs15 when this ran, candidate 11) moved to results/unshipped/stairs15_step_rocking_explore_more2 when candidate 15 was shipped in its place.
+init_from: results/unshipped/stairs15_step_rocking_explore_more2
 task:
   name: stairs
   gait: walk
