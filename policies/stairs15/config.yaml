@@ -1,13 +1,13 @@
 # nermo train: the resolved config of this run (family defaults < --config < CLI flags).
 # Reproduce: ./nermo train --config THIS_FILE --out NEW_DIR   ('meta' is recorded, not read)
-seed: 22
+seed: 23
 n_envs: 2
 total_timesteps: 50000
 checkpoint_every: 25000
 max_strides: null
 gait: walk_step
-# init_from edited by hand: the parent (policies/stairs15 when this ran, candidate 11) moved to results/unshipped/stairs15_step_rocking_explore_more2 when this run was shipped in its place.
-init_from: results/unshipped/stairs15_step_rocking_explore_more2
+# init_from edited by hand: the parent (policies/stairs15 when this ran, candidate 15) moved to results/unshipped/stairs15_polish when this run was shipped in its place.
+init_from: results/unshipped/stairs15_polish
 task:
   name: stairs
   gait: walk
@@ -15,7 +15,7 @@ task:
     forward_velocity:
       k: 2.0
       alpha: 60.0
-      beta: -0.03
+      beta: -0.05
       gamma: 0.5
     upward_velocity:
       k: 1.0
@@ -71,14 +71,14 @@ terrain: stairs:step_height=0.015
 meta:
   family: stairs
   family_file: /work/main/ros_ws/src/nermo_policy/config/ppo/stairs.yaml
-  config_file: runs/stairs15_polish.yaml
+  config_file: runs/stairs15_polish_fwd5.yaml
   task_file: /work/main/ros_ws/src/nermo_policy/config/tasks/stairs.yaml
-  git_commit: 3ae5d4ccd578a9c6024e5a405b7fedf15e3a0f05
-  command: ./nermo train --terrain stairs:step_height=0.015 --steps 50000 --seed 22
-    --envs 2 --init-from policies/stairs15 --config runs/stairs15_polish.yaml --out
-    runs/stairs15_polish
-  created: '2026-12-15T18:46:08+00:00'
-  reproduce: ./nermo train --config runs/stairs15_polish/config.yaml --out NEW_DIR
+  git_commit: c6806b2d1bc00435d5fc2a7388f934a3f21e5f58
+  command: ./nermo train --terrain stairs:step_height=0.015 --steps 50000 --seed 23
+    --envs 2 --init-from policies/stairs15 --config runs/stairs15_polish_fwd5.yaml
+    --out runs/stairs15_polish_fwd5
+  created: '2026-12-15T19:03:21+00:00'
+  reproduce: ./nermo train --config runs/stairs15_polish_fwd5/config.yaml --out NEW_DIR
   versions:
     stable_baselines3: 2.9.2
     torch: 2.13.0+cpu
