@@ -21,9 +21,9 @@ ev policies/stairs15 spiral:step_height=0.015   # cross-check: the 15 mm policy 
 ev policies/spiral15 spiral:step_height=0.015    # trained on the 10 mm spiral (results/spiral15_selection.md): a cross-check row
 ./nermo eval --summary results/*.json --plot results/fig8.png --markdown results/README.md
 # Fig. 6: the shipped policies, the parent of stairs10 (stairs10_250k), the walk's 15 mm chain (stairs5 -> 10 -> 12.5 -> 15 mm, spiral)
-# and the parents of the shipped stairs15 (stairs15_step_fwd3_fall30 -> stairs15_step_rocking -> _more -> _explore -> _explore_more -> _explore_more2);
+# and the parents of the shipped stairs15 (stairs15_step_fwd3_fall30 -> stairs15_step_rocking -> _more -> _explore -> _explore_more -> _explore_more2 -> _polish);
 # each curriculum stage is drawn from where its parent ended. The other unshipped runs:
 # ./nermo figures --runs results/unshipped/*/ --out OUT.png
 runs=(policies/*/)
-for d in stairs10_first stairs10_b25k stairs10_250k stairs12 stairs15 stairs15_step_fwd3_fall30 stairs15_step_rocking stairs15_step_rocking_more stairs15_step_rocking_explore stairs15_step_rocking_explore_more stairs15_step_rocking_explore_more2 spiral15; do runs+=("results/unshipped/$d/"); done
+for d in stairs10_first stairs10_b25k stairs10_250k stairs12 stairs15 stairs15_step_fwd3_fall30 stairs15_step_rocking stairs15_step_rocking_more stairs15_step_rocking_explore stairs15_step_rocking_explore_more stairs15_step_rocking_explore_more2 stairs15_polish spiral15; do runs+=("results/unshipped/$d/"); done
 ./nermo figures --runs "${runs[@]}" --out results/fig6_training.png
