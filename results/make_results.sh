@@ -20,10 +20,21 @@ ev policies/stairs15 stairs:step_height=0.015
 ev policies/stairs15 spiral:step_height=0.015   # cross-check: the 15 mm policy on the spiral
 ev policies/spiral15 spiral:step_height=0.015    # trained on the 10 mm spiral (results/spiral15_selection.md): a cross-check row
 ./nermo eval --summary results/*.json --plot results/fig8.png --markdown results/README.md
-# Fig. 6: the shipped policies, the parent of stairs10 (stairs10_250k), the walk's 15 mm chain (stairs5 -> 10 -> 12.5 -> 15 mm, spiral)
-# and the parents of the shipped stairs15 (stairs15_step_fwd3_fall30 -> stairs15_step_rocking -> _more -> _explore -> _explore_more -> _explore_more2 -> _polish);
-# each curriculum stage is drawn from where its parent ended. The other unshipped runs:
-# ./nermo figures --runs results/unshipped/*/ --out OUT.png
-runs=(policies/*/)
-for d in stairs10_first stairs10_b25k stairs10_250k stairs12 stairs15 stairs15_step_fwd3_fall30 stairs15_step_rocking stairs15_step_rocking_more stairs15_step_rocking_explore stairs15_step_rocking_explore_more stairs15_step_rocking_explore_more2 stairs15_polish spiral15; do runs+=("results/unshipped/$d/"); done
+# Fig. 6: the shipped policies, their parents in results/unshipped/ (followed through each config's
+# init_from, so a newly shipped stage needs no edit here), the earlier shipped stairs10 policies and
+# the walk's 15 mm chain (stairs5 -> 10 -> 12.5 -> 15 mm, spiral); each curriculum stage is drawn
+# from where its parent ended. The other unshipped runs: ./nermo figures --runs results/unshipped/*/ --out OUT.png
+parents() {  # the init_from chain of a run directory that lies in results/unshipped/, oldest first
+  local d=$1 chain=() p
+  while p=$(sed -n 's/^init_from: *\([^ #]*\).*/\1/p' "$d/config.yaml"); [ -n "$p" ] && [ -f "$p/config.yaml" ]; do
+    case $p in results/unshipped/*) chain=("${p%/}/" "${chain[@]}") ;; policies/*) ;; *) break ;; esac
+    d=$p
+  done
+  printf '%s\n' "${chain[@]}"
+}
+runs=(policies/*/ results/unshipped/stairs10_first/ results/unshipped/stairs10_b25k/)
+for d in policies/*/; do
+  while read -r p; do [[ -n $p && " ${runs[*]} " != *" $p "* ]] && runs+=("$p"); done < <(parents "$d")
+done
+runs+=(results/unshipped/stairs12/ results/unshipped/stairs15/ results/unshipped/spiral15/)
 ./nermo figures --runs "${runs[@]}" --out results/fig6_training.png
