@@ -1,13 +1,13 @@
 # nermo train: the resolved config of this run (family defaults < --config < CLI flags).
 # Reproduce: ./nermo train --config THIS_FILE --out NEW_DIR   ('meta' is recorded, not read)
-seed: 23
+seed: 25
 n_envs: 2
-total_timesteps: 50000
+total_timesteps: 100000
 checkpoint_every: 25000
 max_strides: null
 gait: walk_step
-# init_from edited by hand: the parent (policies/stairs15 when this ran, candidate 15) moved to results/unshipped/stairs15_polish when this run was shipped in its place.
-init_from: results/unshipped/stairs15_polish
+# init_from edited by hand: the parent (policies/stairs15 when this ran, candidate 16) moved to results/unshipped/stairs15_polish_fwd5 when this run was shipped in its place.
+init_from: results/unshipped/stairs15_polish_fwd5
 task:
   name: stairs
   gait: walk
@@ -23,7 +23,7 @@ task:
       beta: 0.0
       gamma: 0.5
   fall:
-    roll_rate: 6.0
+    roll_rate: 5.0
     tilt: 1.0
     penalty: -30.0
   heading:
@@ -71,14 +71,14 @@ terrain: stairs:step_height=0.015
 meta:
   family: stairs
   family_file: /work/main/ros_ws/src/nermo_policy/config/ppo/stairs.yaml
-  config_file: runs/stairs15_polish_fwd5.yaml
+  config_file: runs/stairs15_margin5.yaml
   task_file: /work/main/ros_ws/src/nermo_policy/config/tasks/stairs.yaml
-  git_commit: c6806b2d1bc00435d5fc2a7388f934a3f21e5f58
-  command: ./nermo train --terrain stairs:step_height=0.015 --steps 50000 --seed 23
-    --envs 2 --init-from policies/stairs15 --config runs/stairs15_polish_fwd5.yaml
-    --out runs/stairs15_polish_fwd5
-  created: '2026-12-15T19:03:21+00:00'
-  reproduce: ./nermo train --config runs/stairs15_polish_fwd5/config.yaml --out NEW_DIR
+  git_commit: 5d68e54e906d95b81e6c257aa5d0486511c0d0f9
+  command: ./nermo train --terrain stairs:step_height=0.015 --steps 100000 --seed
+    25 --envs 2 --init-from policies/stairs15 --config runs/stairs15_margin5.yaml
+    --out runs/stairs15_margin5
+  created: '2026-12-15T20:21:40+00:00'
+  reproduce: ./nermo train --config runs/stairs15_margin5/config.yaml --out NEW_DIR
   versions:
     stable_baselines3: 2.9.2
     torch: 2.13.0+cpu

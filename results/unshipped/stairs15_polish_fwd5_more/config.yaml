@@ -6,7 +6,8 @@ total_timesteps: 50000
 checkpoint_every: 25000
 max_strides: null
 gait: walk_step
-init_from: policies/stairs15
+# init_from edited by hand: the parent (policies/stairs15 when this ran, candidate 16) moved to results/unshipped/stairs15_polish_fwd5 when candidate 18 was shipped in its place.
+init_from: results/unshipped/stairs15_polish_fwd5
 task:
   name: stairs
   gait: walk
