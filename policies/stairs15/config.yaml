@@ -1,13 +1,13 @@
 # nermo train: the resolved config of this run (family defaults < --config < CLI flags).
 # Reproduce: ./nermo train --config THIS_FILE --out NEW_DIR   ('meta' is recorded, not read)
-seed: 25
+seed: 26
 n_envs: 2
 total_timesteps: 100000
 checkpoint_every: 25000
 max_strides: null
 gait: walk_step
-# init_from edited by hand: the parent (policies/stairs15 when this ran, candidate 16) moved to results/unshipped/stairs15_polish_fwd5 when this run was shipped in its place.
-init_from: results/unshipped/stairs15_polish_fwd5
+# init_from edited by hand: the parent (policies/stairs15 when this ran, candidate 18) moved to results/unshipped/stairs15_margin5 when this run was shipped in its place.
+init_from: results/unshipped/stairs15_margin5
 task:
   name: stairs
   gait: walk
@@ -73,12 +73,12 @@ meta:
   family_file: /work/main/ros_ws/src/nermo_policy/config/ppo/stairs.yaml
   config_file: runs/stairs15_margin5.yaml
   task_file: /work/main/ros_ws/src/nermo_policy/config/tasks/stairs.yaml
-  git_commit: 5d68e54e906d95b81e6c257aa5d0486511c0d0f9
+  git_commit: 5d68e54e906d95b81e6c257aa5d0486511c0d0f9-dirty
   command: ./nermo train --terrain stairs:step_height=0.015 --steps 100000 --seed
-    25 --envs 2 --init-from policies/stairs15 --config runs/stairs15_margin5.yaml
-    --out runs/stairs15_margin5
-  created: '2026-12-15T20:21:40+00:00'
-  reproduce: ./nermo train --config runs/stairs15_margin5/config.yaml --out NEW_DIR
+    26 --envs 2 --init-from policies/stairs15 --config runs/stairs15_margin5.yaml
+    --out runs/stairs15_margin5_more
+  created: '2026-12-15T20:47:28+00:00'
+  reproduce: ./nermo train --config runs/stairs15_margin5_more/config.yaml --out NEW_DIR
   versions:
     stable_baselines3: 2.9.2
     torch: 2.13.0+cpu
