@@ -7,6 +7,10 @@ one-tick action delay of the real robot) and nermo_perception.stride_features (t
 Env(accel_x)] of the stride that just ended + the previous normalised action (40 float32).
 Action = the normalised foot-polar action in [-1, 1]^12 (decoder.ActionBounds).
 
+terrain may be a list of specs of one family (a training terrain mix, `terrain_mix` in a run's
+config): each reset draws one of them uniformly from the env's seeded generator; `info`
+names the episode's terrain.
+
 Episode (the paper's evaluation protocol, Section V-C; constants in the task file):
 reset places the robot uniformly in the terrain's 0.5 m x 0.2 m start zone (seeded) and
 lets it stand for one stride (the first observation describes standing there). Then
@@ -37,10 +41,19 @@ MAX_TICKS_PER_STRIDE = 256        # > 1 / (0.5 Hz * 0.01 s) = 200
 class NermoTerrainEnv(gym.Env):
     metadata = {"render_modes": []}
 
-    def __init__(self, terrain: str = "flat", seed: int | None = None, task=None, max_strides: int | None = None,
-                 imu=None, stop_on_success: bool = True, gait: str | None = None):
+    def __init__(self, terrain: "str | list[str]" = "flat", seed: int | None = None, task=None,
+                 max_strides: int | None = None, imu=None, stop_on_success: bool = True, gait: str | None = None):
         super().__init__()
-        self.sim = Simulation(terrain, seed=seed, imu=imu)     # raises TerrainSpecError on a bad spec
+        # a list of specs = a terrain mix (one family, so one task file): each reset draws one
+        # uniformly from the env's seeded generator; every terrain keeps its own built model
+        specs = [terrain] if isinstance(terrain, str) else list(terrain)
+        if not specs:
+            raise ValueError("terrain: an empty terrain mix; give a spec or a list of specs")
+        self._sims = [Simulation(s, seed=seed, imu=imu) for s in specs]    # raises TerrainSpecError on a bad spec
+        families = sorted({sim.terrain.name for sim in self._sims})
+        if len(families) > 1:
+            raise ValueError(f"a terrain mix must be of one family (one task file), got {', '.join(families)}")
+        self.sim = self._sims[0]
         self.terrain = self.sim.terrain
         self.task = RewardTask.resolve(task, self.terrain.name)
         self.max_strides = int(max_strides) if max_strides is not None else self.task.max_strides
@@ -133,6 +146,9 @@ class NermoTerrainEnv(gym.Env):
             seed = self._init_seed          # the constructor's seed, once: later episodes continue its stream
         self._seeded = self._seeded or seed is not None
         super().reset(seed=seed)
+        if len(self._sims) > 1:           # drawn only for a mix: a single terrain keeps its random stream
+            self.sim = self._sims[int(self.np_random.integers(len(self._sims)))]
+            self.terrain = self.sim.terrain
         options = options or {}
         start = options.get("start")
         if start is None:
@@ -155,7 +171,7 @@ class NermoTerrainEnv(gym.Env):
         self._walk_start_time = self.sim.time
         self._origin = self._start_state
         self._last_feats = feats
-        info = {"start": tuple(float(v) for v in start), "progress": 0.0, "lateral_offset": float(self._origin["lateral"]),
+        info = {"terrain": str(self.terrain.spec), "start": tuple(float(v) for v in start), "progress": 0.0, "lateral_offset": float(self._origin["lateral"]),
                 "features_valid": bool(feats.valid), "features_reason": feats.reason, "sim_time": float(self.sim.time)}
         return self._obs(feats), info
 
@@ -172,6 +188,7 @@ class NermoTerrainEnv(gym.Env):
             self._ready = False
             obs = self._obs(self._last_feats)
             info = {"diverged": True, "divergences": self._divergences, "fell": False, "success": False,
+                    "terrain": str(self.terrain.spec),
                     "strides": self._strides, "sim_time": float(self.sim.time)}
             return obs, 0.0, False, True, info
         terms = self.task.compute(signals)
@@ -186,7 +203,7 @@ class NermoTerrainEnv(gym.Env):
         info = terms.as_info()
         info.update({
             "progress": progress, "lateral_offset": lateral, "fell": bool(fell), "off_line": bool(off_line),
-            "success": bool(success), "strides": self._strides, "sim_time": float(self.sim.time),
+            "success": bool(success), "terrain": str(self.terrain.spec), "strides": self._strides, "sim_time": float(self.sim.time),
             "episode_time": float(self.sim.time - self._walk_start_time), "stride_period": float(signals.duration),
             "forward_velocity": signals.forward_velocity, "upward_velocity": signals.upward_velocity,
             "yaw_rate": signals.yaw_rate, "heading_deviation": signals.heading_deviation,

@@ -270,6 +270,9 @@ class PolicyNode(Node):
                             total_timesteps=p["steps"] or None, max_strides=p["max_strides"] or None, n_envs=1)
         except TerrainSpecError as exc:
             raise ValueError(f"parameter terrain: {exc}") from None
+        if cfg["terrain_mix"] is not None:
+            raise ValueError("the config's terrain_mix is for ./nermo train (in-process envs); online training "
+                             "learns on the one terrain the sim node runs: set terrain_mix: null")
         policy = str(self.get_parameter("policy").value)
         continue_from = None if policy in ("", "open-loop") else policy
         slug = "".join(c if c.isalnum() or c in "._-" else "_" for c in cfg["terrain"])

@@ -34,6 +34,7 @@ EPISODE_KEYS = ("success", "progress", "fell", "off_line", "episode_time")
 # key -> type (or a nested schema); None in a tuple = may be null
 SCHEMA = {
     "terrain": str,
+    "terrain_mix": (list, None),  # training episodes draw their terrain from these specs (one family); null = terrain
     "seed": int,
     "n_envs": int,
     "total_timesteps": int,
@@ -98,6 +99,8 @@ def validate(cfg: dict, source: str = "config", schema: dict = SCHEMA, prefix: s
             raise ConfigError(f"{source}: '{name}' must be > 0, got {value!r}")
         if name in UNIT and not 0 < value <= 1:
             raise ConfigError(f"{source}: '{name}' must be in (0, 1], got {value!r}")
+        if name == "terrain_mix" and value is not None and not (value and all(isinstance(v, str) for v in value)):
+            raise ConfigError(f"{source}: 'terrain_mix' must be a non-empty list of terrain specs or null, got {value!r}")
         if name == "gait" and value is not None:
             from nermo_policy.decoder import GAITS
             if value not in GAITS:
@@ -159,6 +162,16 @@ def resolve(terrain: str | None = None, config: str | None = None, **overrides) 
                 for s in sub if s not in cfg[k]]
     if missing:
         raise ConfigError(f"config lacks key(s) {', '.join(missing)} (see {family_file(family)})")
+    if cfg["terrain_mix"] is not None:
+        from nermo_sim.terrain import TerrainSpecError
+        for mixed in cfg["terrain_mix"]:
+            try:
+                mixed_family = terrain_family(mixed)
+            except TerrainSpecError as exc:
+                raise ConfigError(f"terrain_mix: {exc}") from None
+            if mixed_family != family:
+                raise ConfigError(f"terrain_mix: {mixed!r} is of family '{mixed_family}', the run's terrain "
+                                  f"{spec!r} of '{family}'; a mix shares one task file, so one family")
     if cfg["policy"]["reset_log_std"] is not None and not cfg["init_from"]:
         raise ConfigError("'policy.reset_log_std' restarts a parent's noise and needs 'init_from' (--init-from); "
                           "a fresh run starts at 'policy.log_std_init'")
@@ -195,9 +208,11 @@ def git_commit() -> str:
 
 
 # ---------------------------------------------------------------------------- envs
-def make_env(terrain: str, seed: int, max_strides, monitor_file: str | None, gait: str | None = None, task=None):
+def make_env(terrain, seed: int, max_strides, monitor_file: str | None, gait: str | None = None, task=None):
     """A picklable thunk for SubprocVecEnv: one env, one torch thread, Monitor CSV.
-    task: a RewardTask (None = the terrain family's task file)."""
+    terrain: a spec, or a list of specs (a terrain mix: the monitor then also records each
+    episode's terrain). task: a RewardTask (None = the terrain family's task file)."""
+    keys = EPISODE_KEYS if isinstance(terrain, str) else EPISODE_KEYS + ("terrain",)
     def thunk():
         import gymnasium as gym
         import torch
@@ -206,7 +221,7 @@ def make_env(terrain: str, seed: int, max_strides, monitor_file: str | None, gai
         torch.set_num_threads(1)
         env = gym.make("NermoTerrain-v0", terrain=terrain, seed=seed, max_strides=max_strides, gait=gait, task=task)
         env = _EpisodeKeys(env)
-        env = Monitor(env, filename=monitor_file, info_keywords=EPISODE_KEYS)
+        env = Monitor(env, filename=monitor_file, info_keywords=keys)
         env.reset(seed=seed)
         env.action_space.seed(seed)
         return env
@@ -223,6 +238,7 @@ def _episode_keys_wrapper():
             if term or trunc:
                 for k in EPISODE_KEYS:
                     info.setdefault(k, float("nan") if k in ("progress", "episode_time") else False)
+                info.setdefault("terrain", str(self.env.unwrapped.terrain.spec))
             return obs, r, term, trunc, info
     return EpisodeKeys
 
@@ -238,7 +254,7 @@ def build_vec_env(cfg: dict, out: Path | None):
     if mon is not None:
         mon.mkdir(parents=True, exist_ok=True)
     task = task_of(cfg)
-    fns = [make_env(cfg["terrain"], cfg["seed"] + i, cfg["max_strides"], None if mon is None else str(mon / f"env{i}"),
+    fns = [make_env(cfg["terrain_mix"] or cfg["terrain"], cfg["seed"] + i, cfg["max_strides"], None if mon is None else str(mon / f"env{i}"),
                     cfg.get("gait"), task) for i in range(n)]
     venv = SubprocVecEnv(fns) if n > 1 else DummyVecEnv(fns)
     venv.seed(cfg["seed"])

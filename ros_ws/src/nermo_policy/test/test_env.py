@@ -102,3 +102,30 @@ def test_episodes_after_the_first_draw_new_starts_from_the_constructor_seed():
     a = starts(5)
     assert len({tuple(s) for s in a}) == 3, a          # three different starts
     assert a == starts(5)                               # and the same three for the same seed
+
+
+def test_a_terrain_mix_draws_its_terrains_from_the_seed_and_keeps_one_family():
+    mix = ["stairs:step_height=0.015", "stairs:step_height=0.015,tread=0.1"]
+
+    def terrains(seed):
+        env = NermoTerrainEnv(terrain=mix, seed=seed, max_strides=1)
+        out = []
+        for _ in range(12):
+            _, info = env.reset()
+            out.append(info["terrain"])
+            assert str(env.terrain.spec) == info["terrain"] and env.sim.terrain is env.terrain
+            _, _, _, _, info = env.step(env.action_space.sample() * 0)
+            assert info["terrain"] == out[-1]
+        return out
+    a = terrains(1)
+    assert a == terrains(1)                         # same seed, same terrains
+    assert set(a) == set(mix)                       # both drawn (p = 2 * 0.5^12 that this fails by chance)
+    assert a != terrains(2)
+    # a one-element mix is the plain terrain: the same random stream, the same episodes
+    obs_single = NermoTerrainEnv(terrain=mix[0], seed=3, max_strides=1).reset()[0]
+    obs_mix1 = NermoTerrainEnv(terrain=mix[:1], seed=3, max_strides=1).reset()[0]
+    assert np.array_equal(obs_single, obs_mix1)
+    with pytest.raises(ValueError, match="one family"):
+        NermoTerrainEnv(terrain=["stairs:step_height=0.01", "ramp:slope_deg=5"])
+    with pytest.raises(ValueError, match="empty terrain mix"):
+        NermoTerrainEnv(terrain=[])

@@ -280,3 +280,34 @@ def test_every_kept_config_resolves_and_its_kept_parent_exists():
         parent = cfg["init_from"]
         if parent and not parent.startswith("runs/"):          # runs/ is git-ignored: the machine that trained it
             T.init_state(str(ROOT / parent))                      # ConfigError if it cannot be read
+
+
+def test_terrain_mix_is_validated_and_reaches_the_envs(tmp_path):
+    mix = ["stairs:step_height=0.015", "stairs:step_height=0.015,tread=0.1"]
+    cfg_file = tmp_path / "mix.yaml"
+    cfg_file.write_text(yaml.safe_dump({"terrain_mix": mix}))
+    cfg = T.resolve("stairs:step_height=0.015", str(cfg_file), n_envs=1, max_strides=2)
+    assert cfg["terrain_mix"] == mix and cfg["terrain"] == "stairs:step_height=0.015"
+    assert T.resolve("stairs:step_height=0.015")["terrain_mix"] is None
+    for bad, message in (({"terrain_mix": ["ramp:slope_deg=5"]}, "family 'ramp'"),
+                         ({"terrain_mix": ["stairs:tread=0.1"]}, "terrain_mix: .*step_height"),
+                         ({"terrain_mix": []}, "non-empty list"),
+                         ({"terrain_mix": "stairs:step_height=0.01"}, "'terrain_mix' must be list or null")):
+        cfg_file.write_text(yaml.safe_dump(bad))
+        with pytest.raises(T.ConfigError, match=message):
+            T.resolve("stairs:step_height=0.015", str(cfg_file))
+    venv = T.build_vec_env(cfg, tmp_path / "run")
+    try:
+        venv.reset()
+        seen = set()
+        for _ in range(120):
+            _, _, dones, infos = venv.step(np.zeros((1, 12), dtype=np.float32))
+            if dones[0]:
+                seen.add(infos[0]["terrain"])
+            if seen == set(mix):
+                break
+    finally:
+        venv.close()
+    assert seen == set(mix)
+    header = (tmp_path / "run/monitor/env0.monitor.csv").read_text().splitlines()[1]
+    assert header.split(",")[-1] == "terrain"

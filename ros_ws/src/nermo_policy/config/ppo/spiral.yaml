@@ -11,6 +11,7 @@ n_envs: 2                     # SubprocVecEnv workers (this machine has 2 cores)
 total_timesteps: 250000
 checkpoint_every: 25000       # [timesteps] model + VecNormalize statistics
 max_strides: null             # null = the task file's 60 (the evaluation protocol)
+terrain_mix: null             # training terrains, each episode draws one (one family); null = the run's terrain
 gait: null                 # footfall pattern (decoder.GAITS); null = the task file's (config/tasks), written resolved
 init_from: null               # a run dir to start from (curriculum); null = a fresh policy
 task: null                    # reward/episode constants merged over config/tasks/<family>.yaml; null = that file (written resolved)
