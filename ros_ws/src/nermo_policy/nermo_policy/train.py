@@ -165,6 +165,9 @@ def resolve(terrain: str | None = None, config: str | None = None, **overrides) 
     if cfg["terrain_mix"] is not None:
         from nermo_sim.terrain import TerrainSpecError
         for mixed in cfg["terrain_mix"]:
+            if ":" not in mixed and "=" in mixed:
+                raise ConfigError(f"terrain_mix: {mixed!r} is a spec's parameter on its own: YAML splits a "
+                                  "[a, b] flow list at every comma; write one spec per '- ' line")
             try:
                 mixed_family = terrain_family(mixed)
             except TerrainSpecError as exc:

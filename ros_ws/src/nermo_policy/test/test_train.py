@@ -292,6 +292,7 @@ def test_terrain_mix_is_validated_and_reaches_the_envs(tmp_path):
     for bad, message in (({"terrain_mix": ["ramp:slope_deg=5"]}, "family 'ramp'"),
                          ({"terrain_mix": ["stairs:tread=0.1"]}, "terrain_mix: .*step_height"),
                          ({"terrain_mix": []}, "non-empty list"),
+                         ({"terrain_mix": ["stairs:step_height=0.015", "tread=0.1"]}, "one spec per '- ' line"),
                          ({"terrain_mix": "stairs:step_height=0.01"}, "'terrain_mix' must be list or null")):
         cfg_file.write_text(yaml.safe_dump(bad))
         with pytest.raises(T.ConfigError, match=message):
