@@ -125,20 +125,31 @@ def plot_runs(runs, out, window: int = 50, title: str | None = None) -> Path:
     data = [(run_label(r), read_episodes(r)) for r in runs]
     offsets = stage_offsets(runs, {str(r): int(d["timesteps"][-1]) if d["timesteps"].size else 0
                                    for r, (_, d) in zip(runs, data)})
-    fig, ax = plt.subplots(2, 1, figsize=(9, 7), sharex=True, gridspec_kw={"height_ratios": [2, 1]})
-    # the default cycle has 10 colours and Fig. 6 draws more runs: tab20 keeps them apart
+    # a few runs: the legend inside; Fig. 6's twenty-odd long labels would hide the curves, so
+    # they go in a column beside the axes
+    many = len(runs) > 8
+    fig, ax = plt.subplots(2, 1, figsize=(16, 7) if many else (9, 7), sharex=True,
+                           gridspec_kw={"height_ratios": [2, 1]})
+    # the default cycle has 10 colours and Fig. 6 draws more runs: tab20 keeps them apart, and
+    # past 20 runs the line style changes so that no two runs look alike
     colours = [f"C{i}" for i in range(10)] if len(runs) <= 10 else list(plt.get_cmap("tab20").colors)
+    styles = ("-", "--", ":")
     for i, (run, (label, d)) in enumerate(zip(runs, data)):
         if d["reward"].size == 0:
             continue
         c = colours[i % len(colours)]
+        ls = styles[(i // len(colours)) % len(styles)]
         x = d["timesteps"] + offsets[str(run)]
         ax[0].plot(x, d["reward"], color=c, alpha=0.15, lw=0.6)
-        ax[0].plot(x, smooth(d["reward"], window), color=c, lw=1.8, label=label)
-        ax[1].plot(x, 100 * smooth(d["success"], window), color=c, lw=1.5)
+        ax[0].plot(x, smooth(d["reward"], window), color=c, lw=1.8, ls=ls, label=label)
+        ax[1].plot(x, 100 * smooth(d["success"], window), color=c, lw=1.5, ls=ls)
     ax[0].set_ylabel("reward per episode")
     ax[0].set_title(title or f"training reward (moving average over {window} episodes; faint: raw)")
-    ax[0].legend(fontsize=8)
+    if many:
+        ax[0].legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
+        fig.subplots_adjust(left=0.06, right=0.56, top=0.95, bottom=0.08)
+    else:
+        ax[0].legend(fontsize=8)
     ax[1].set_ylabel("success [%]")
     ax[1].set_ylim(-5, 105)
     ax[1].set_xlabel("timesteps (strides; a curriculum stage starts where its plotted parent ended)")
