@@ -111,3 +111,13 @@ def test_bad_parameters_are_refused(ros_context):
         PolicyNode(context=ros_context, parameter_overrides=[Parameter("policy", value="/nonexistent/x.npz")])
     with pytest.raises(ValueError, match="mode"):
         PolicyNode(context=ros_context, parameter_overrides=[Parameter("mode", value="fly")])
+
+
+def test_online_training_refuses_a_terrain_mix(ros_context, tmp_path):
+    cfg = tmp_path / "mix.yaml"
+    cfg.write_text("terrain_mix:\n  - stairs:step_height=0.01\n  - stairs:step_height=0.01,tread=0.1\n")
+    with pytest.raises(ValueError, match="terrain_mix is for ./nermo train"):
+        PolicyNode(context=ros_context, parameter_overrides=[
+            Parameter("mode", value="train"), Parameter("terrain", value="stairs:step_height=0.01"),
+            Parameter("config", value=str(cfg)), Parameter("out", value=str(tmp_path / "run"))])
+    assert not (tmp_path / "run").exists()
