@@ -213,15 +213,22 @@ def plot_fig8(results, out) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     terrains, table = _by_terrain(results)
+    kinds = [("learned", "C0", -0.2, 0.38, "learned (PPO)"), ("baseline", "0.6", 0.2, 0.38, "open-loop baseline (same gait)")]
+    if not terrains:
+        # only cross-checks (policies on terrains they were not trained on, e.g. a sweep over a
+        # terrain parameter): one bar per result, in the order given
+        labels = [r["terrain"] for r in results]
+        labels = [t if labels.count(t) == 1 else f"{t}\n{Path(str(r.get('policy'))).parent.name}"
+                  for t, r in zip(labels, results)]
+        terrains, table = labels, {t: {"cross": r} for t, r in zip(labels, results)}
+        kinds = [("cross", "C1", 0.0, 0.6, "policy on a terrain it was not trained on")]
     x = np.arange(len(terrains))
     fig, ax = plt.subplots(2, 1, figsize=(max(6, 1.6 * len(terrains) + 2), 8))
-    kinds = [("learned", "C0", -0.2), ("baseline", "0.6", 0.2)]
-    for kind, color, dx in kinds:
+    for kind, color, dx, width, name in kinds:
         rates = [table[t][kind]["success_rate"] * 100 if kind in table[t] else np.nan for t in terrains]
         if all(np.isnan(rates)):
             continue
-        bars = ax[0].bar(x + dx, rates, width=0.38, color=color,
-                         label="learned (PPO)" if kind == "learned" else "open-loop baseline (same gait)")
+        bars = ax[0].bar(x + dx, rates, width=width, color=color, label=name)
         for b, v in zip(bars, rates):
             if np.isfinite(v):
                 ax[0].text(b.get_x() + b.get_width() / 2, v + 1, f"{v:.0f}", ha="center", fontsize=8)
@@ -229,7 +236,7 @@ def plot_fig8(results, out) -> Path:
                 for t in terrains]
         pos = [xi + dx for xi, d in zip(x, data) if d]
         if pos:
-            ax[1].boxplot([d for d in data if d], positions=pos, widths=0.34, patch_artist=True,
+            ax[1].boxplot([d for d in data if d], positions=pos, widths=width - 0.04, patch_artist=True,
                           boxprops=dict(facecolor=color, alpha=0.5), medianprops=dict(color="red", lw=2))
     ax[0].set_ylabel("success rate [%]"); ax[0].set_ylim(0, 110); ax[0].legend(fontsize=8)
     ax[0].set_title("(a) success rate (n = " + ", ".join(sorted({str(r['n']) for r in results})) + " episodes)")

@@ -170,3 +170,20 @@ def test_evaluation_uses_the_policys_gait_but_the_task_files_protocol(monkeypatc
     file_task = RewardTask.resolve(None, "stairs")
     assert env.task == file_task and env.task.fall_penalty == -10.0
     assert env.task.fall_roll_rate == file_task.fall_roll_rate and env.max_strides == file_task.max_strides
+
+
+def test_a_plot_of_cross_checks_only_draws_one_bar_each_in_the_order_given(monkeypatch, tmp_path):
+    """A sweep over a terrain parameter is all cross-checks: the plot once came out empty."""
+    figures = []
+    monkeypatch.setattr(ev, "save_figure", lambda fig, out: figures.append(fig) or out)
+    sweep = [_result(f"stairs:step_height=0.015,tread={t}", trained_on="stairs:step_height=0.015", successes=k)
+             for t, k in (("0.1", 0), ("0.12", 2), ("0.14", 1))]
+    ev.plot_fig8(sweep, tmp_path / "sweep.png")
+    ax = figures[0].axes[0]
+    assert [round(b.get_height()) for b in ax.patches] == [0, 100, 50]
+    assert [t.get_text() for t in ax.get_xticklabels()] == [r["terrain"] for r in sweep]
+    # two policies on one terrain: the labels tell them apart
+    twin = dict(sweep[1], policy="policies/other/policy.npz")
+    ev.plot_fig8([sweep[1], twin], tmp_path / "twin.png")
+    labels = [t.get_text() for t in figures[1].axes[0].get_xticklabels()]
+    assert len(set(labels)) == 2 and labels[1].endswith("other")
