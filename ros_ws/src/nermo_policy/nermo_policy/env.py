@@ -149,6 +149,7 @@ class NermoTerrainEnv(gym.Env):
         if len(self._sims) > 1:           # drawn only for a mix: a single terrain keeps its random stream
             self.sim = self._sims[int(self.np_random.integers(len(self._sims)))]
             self.terrain = self.sim.terrain
+        self._terrain_label = str(self.terrain.spec)      # for info, once per episode, not per stride
         options = options or {}
         start = options.get("start")
         if start is None:
@@ -171,7 +172,7 @@ class NermoTerrainEnv(gym.Env):
         self._walk_start_time = self.sim.time
         self._origin = self._start_state
         self._last_feats = feats
-        info = {"terrain": str(self.terrain.spec), "start": tuple(float(v) for v in start), "progress": 0.0, "lateral_offset": float(self._origin["lateral"]),
+        info = {"terrain": self._terrain_label, "start": tuple(float(v) for v in start), "progress": 0.0, "lateral_offset": float(self._origin["lateral"]),
                 "features_valid": bool(feats.valid), "features_reason": feats.reason, "sim_time": float(self.sim.time)}
         return self._obs(feats), info
 
@@ -188,7 +189,7 @@ class NermoTerrainEnv(gym.Env):
             self._ready = False
             obs = self._obs(self._last_feats)
             info = {"diverged": True, "divergences": self._divergences, "fell": False, "success": False,
-                    "terrain": str(self.terrain.spec),
+                    "terrain": self._terrain_label,
                     "strides": self._strides, "sim_time": float(self.sim.time)}
             return obs, 0.0, False, True, info
         terms = self.task.compute(signals)
@@ -203,7 +204,7 @@ class NermoTerrainEnv(gym.Env):
         info = terms.as_info()
         info.update({
             "progress": progress, "lateral_offset": lateral, "fell": bool(fell), "off_line": bool(off_line),
-            "success": bool(success), "terrain": str(self.terrain.spec), "strides": self._strides, "sim_time": float(self.sim.time),
+            "success": bool(success), "terrain": self._terrain_label, "strides": self._strides, "sim_time": float(self.sim.time),
             "episode_time": float(self.sim.time - self._walk_start_time), "stride_period": float(signals.duration),
             "forward_velocity": signals.forward_velocity, "upward_velocity": signals.upward_velocity,
             "yaw_rate": signals.yaw_rate, "heading_deviation": signals.heading_deviation,

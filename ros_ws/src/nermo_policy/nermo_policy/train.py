@@ -241,7 +241,6 @@ def _episode_keys_wrapper():
             if term or trunc:
                 for k in EPISODE_KEYS:
                     info.setdefault(k, float("nan") if k in ("progress", "episode_time") else False)
-                info.setdefault("terrain", str(self.env.unwrapped.terrain.spec))
             return obs, r, term, trunc, info
     return EpisodeKeys
 
