@@ -48,17 +48,14 @@ def hip_offsets() -> tuple[float, float]:
     return max(xs), -min(xs)
 
 
-def climb_of(terrain: str, offsets: tuple[float, float]) -> Climb:
-    """The climb of a staircase terrain spec; ValueError for a terrain without steps up."""
-    t = Terrain(terrain)
-    if t.name == "stairs":
-        x0, _, tread, n, _ = t._stairs
-    elif t.name == "spiral":
-        x0, _, tread, n, *_ = t._spiral           # tread and progress along the centre line
-    else:
-        raise ValueError(f"terrain {terrain!r} has no steps up; climb_survival reads stairs and spiral results")
-    first = x0 - t.start_x
-    return Climb(n + 1, first - offsets[0], first + n * tread + offsets[1])
+def climb_of(terrain: "str | Terrain", offsets: tuple[float, float]) -> Climb:
+    """The climb of a staircase terrain; ValueError for a terrain without steps up."""
+    t = terrain if isinstance(terrain, Terrain) else Terrain(terrain)
+    flight = t.flight_up()
+    if flight is None:
+        raise ValueError(f"terrain {str(t.spec)!r} has no steps up; climb_survival reads stairs and spiral results")
+    first, tread, steps = flight
+    return Climb(steps + 1, first - offsets[0], first + steps * tread + offsets[1])
 
 
 @dataclass(frozen=True)
@@ -91,8 +88,8 @@ def survival(results) -> list[Survival]:
         groups.setdefault((r["policy"], r["terrain"]), []).extend(r["episodes"])
     out = []
     for (policy, terrain), episodes in groups.items():
-        c = climb_of(terrain, offsets)
         t = Terrain(terrain)
+        c = climb_of(t, offsets)
         # an episode's progress_m counts from its own start; the climb is placed from the zone centre
         progress = [t.progress(e["start"]) + float(e["progress_m"]) for e in episodes]
         fell = [p for p, e in zip(progress, episodes) if e["reason"] == "fell"]

@@ -302,6 +302,17 @@ class Terrain:
             candidates.append(((x0 - self.start_x) + R * min(phi, self._phi_end), R - math.hypot(dx, dy)))
         return min(candidates, key=lambda c: abs(c[1]))
 
+    def flight_up(self) -> tuple[float, float, int] | None:
+        """The steps up of stairs and the spiral: (progress of the first riser [m], tread along the
+        path [m], steps; the landing or platform is one riser more). None for other terrains."""
+        if self.name == "stairs":
+            x0, _, tread, n, _ = self._stairs
+        elif self.name == "spiral":
+            x0, _, tread, n, *_ = self._spiral
+        else:
+            return None
+        return x0 - self.start_x, tread, n
+
     def progress(self, position) -> float:
         """Metres advanced along the intended path from the start zone centre."""
         x, y = float(position[0]), float(position[1])

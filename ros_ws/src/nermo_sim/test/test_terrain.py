@@ -108,6 +108,26 @@ def test_spiral_turns_and_climbs_to_a_platform():
     assert t.lateral_offset((x0 + (R - 0.05) * math.sin(phi), R - (R - 0.05) * math.cos(phi))) == pytest.approx(0.05)
 
 
+@pytest.mark.parametrize("spec", ["stairs:step_height=0.015,tread=0.1", "spiral:step_height=0.015"])
+def test_the_flight_up_names_where_the_surface_rises(spec):
+    t = Terrain(spec)
+    first, tread, steps = t.flight_up()
+    assert (tread, steps) == (0.10, 5 if t.name == "stairs" else 24)
+
+    def height_along(s):      # the surface height on the intended path, s metres of progress in
+        if t.name == "stairs":
+            return t.height_at(t.start_x + s, 0.0)
+        x0, R = t.center
+        phi = (s - (x0 - t.start_x)) / R
+        return t.height_at(x0 + R * math.sin(phi), R - R * math.cos(phi))
+    H = t.spec["step_height"]
+    for k in range(steps + 1):                              # each riser, the landing's or platform's last
+        riser = first + k * tread
+        assert height_along(riser - 1e-4) == pytest.approx(k * H, abs=1e-9)
+        assert height_along(riser + 1e-4) == pytest.approx((k + 1) * H, abs=1e-9)
+    assert Terrain("ramp:slope_deg=5").flight_up() is None and Terrain("flat").flight_up() is None
+
+
 def test_flat_progress_and_start_zone():
     t = Terrain("flat")
     assert t.progress((1.2, 0.3)) == pytest.approx(1.2) and t.lateral_offset((1.2, 0.3)) == pytest.approx(0.3)
