@@ -3,7 +3,7 @@
     flat
     ramp:slope_deg=8            flat, up-ramp, plateau, down-ramp, flat
     stairs:step_height=0.01     flat, steps up, landing, steps down, flat
-    spiral:step_height=0.015    a helical staircase turning left, ending on a platform
+    spiral:step_height=0.015    a helical staircase turning left (radial risers), ending on a platform
 
 Every terrain shares one layout: the robot starts in a 0.5 m (along) x 0.2 m (across)
 zone centred on the world origin, facing +x; the feature begins `approach` metres
@@ -218,14 +218,25 @@ class Terrain:
         self._spiral = (x0, R, T, n, W, Lp, H)
         self.center = (x0, R)
         dphi = T / R
+        # Step i is the ring sector from angle i*dphi to (i+1)*dphi, built as one box whose back face
+        # lies on the radial line at i*dphi: the risers are radial, as on a real spiral staircase and
+        # as height_at() answers. In the box frame (x along the tangent at i*dphi, y towards the
+        # helix centre, origin on the centre line) the sector spans x in [0, (R + W/2) sin dphi] and
+        # y in [-W/2, W/2 + (R - W/2)(1 - cos dphi)]; what the box covers beyond the next radial line
+        # lies under the next, higher step (or the platform).
+        length = (R + W / 2) * math.sin(dphi) + 1e-3
+        y_lo, y_hi = -W / 2, W / 2 + (R - W / 2) * (1.0 - math.cos(dphi))
         for i in range(n):
-            phi = (i + 0.5) * dphi
+            a = i * dphi
             top = (i + 1) * H
-            # box long enough to cover the outer edge of the sector; neighbours overlap at the inner edge
-            half_len = 0.5 * T * (R + W / 2) / R + 1e-3
-            cx, cy = x0 + R * math.sin(phi), R - R * math.cos(phi)
-            self.boxes.append(Box(f"spiral_step_{i}", (cx, cy, top / 2), (half_len, W / 2, top / 2), yaw=phi))
+            tx, ty, nx, ny = math.cos(a), math.sin(a), -math.sin(a), math.cos(a)
+            bx, by = x0 + R * math.sin(a), R - R * math.cos(a)            # back face on the centre line
+            off_x, off_y = length / 2, (y_lo + y_hi) / 2
+            cx, cy = bx + tx * off_x + nx * off_y, by + ty * off_x + ny * off_y
+            self.boxes.append(Box(f"spiral_step_{i}", (cx, cy, top / 2), (length / 2, (y_hi - y_lo) / 2, top / 2),
+                                  yaw=a))
             if p["walls"]:
+                phi = (i + 0.5) * dphi
                 wtop = top + WALL_HEIGHT
                 for side, off in (("in", -(W / 2 + WALL_THICKNESS / 2)), ("out", W / 2 + WALL_THICKNESS / 2)):
                     r = R + off

@@ -109,23 +109,40 @@ def test_spiral_turns_and_climbs_to_a_platform():
 
 
 @pytest.mark.parametrize("spec", ["stairs:step_height=0.015,tread=0.1", "spiral:step_height=0.015"])
-def test_the_flight_up_names_where_the_surface_rises(spec):
-    t = Terrain(spec)
+def test_the_flight_up_names_where_the_built_surface_rises(spec):
+    t, m, d = _model(spec)
     first, tread, steps = t.flight_up()
     assert (tread, steps) == (0.10, 5 if t.name == "stairs" else 24)
 
-    def height_along(s):      # the surface height on the intended path, s metres of progress in
-        if t.name == "stairs":
-            return t.height_at(t.start_x + s, 0.0)
+    def on_path(s, lateral=0.0):      # the point s metres of progress in, `lateral` to the left
+        if t.name == "stairs" or s <= t.center[0] - t.start_x:
+            return t.start_x + s, lateral
         x0, R = t.center
-        phi = (s - (x0 - t.start_x)) / R
-        return t.height_at(x0 + R * math.sin(phi), R - R * math.cos(phi))
+        phi, r = (s - (x0 - t.start_x)) / R, R - lateral
+        return x0 + r * math.sin(phi), R - r * math.cos(phi)
     H = t.spec["step_height"]
     for k in range(steps + 1):                              # each riser, the landing's or platform's last
         riser = first + k * tread
-        assert height_along(riser - 1e-4) == pytest.approx(k * H, abs=1e-9)
-        assert height_along(riser + 1e-4) == pytest.approx((k + 1) * H, abs=1e-9)
+        for lateral in (-0.12, 0.0, 0.12):
+            assert _ray_height(m, d, *on_path(riser - 2e-3, lateral)) == pytest.approx(k * H, abs=1e-9)
+            assert _ray_height(m, d, *on_path(riser + 2e-3, lateral)) == pytest.approx((k + 1) * H, abs=1e-9)
     assert Terrain("ramp:slope_deg=5").flight_up() is None and Terrain("flat").flight_up() is None
+
+
+@pytest.mark.parametrize("spec", ["spiral:step_height=0.015", "spiral:step_height=0.015,radius=0.72,tread=0.12,steps=12"])
+def test_spiral_risers_are_radial_and_the_built_steps_match_height_at(spec):
+    # each step is the ring sector between two radial lines: ray casts just before and after every
+    # riser, across the whole width, agree with the analytic height_at
+    t, m, d = _model(spec)
+    x0, R, T, n, W, Lp, H = t._spiral
+    dphi = T / R
+    for i in range(n + 1):
+        for r in np.linspace(R - W / 2 + 0.002, R + W / 2 - 0.002, 7):
+            for a in (i * dphi - 0.004 * R / r, i * dphi + 0.004 * R / r, (i + 0.5) * dphi):   # +-4 mm of arc
+                if a < 0 or a > n * dphi:
+                    continue
+                x, y = x0 + r * math.sin(a), R - r * math.cos(a)
+                assert _ray_height(m, d, x, y) == pytest.approx(t.height_at(x, y), abs=1e-9), (i, r, a)
 
 
 def test_flat_progress_and_start_zone():
