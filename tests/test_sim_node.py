@@ -80,7 +80,13 @@ def test_imu_arrives_at_100_hz_of_sim_time_and_commands_are_policed(ros_context)
                 seen = {kv.key: kv.value for kv in diags[-1].status[0].values}
                 if seen.get("clamped") == "1" and seen.get("rejected_unknown_name") == "1":
                     break
-        knee = js[-1].position[list(js[-1].name).index("lf_knee")]
+        # the diagnostics can report the clamp before the servo has moved the knee there: wait for it
+        def knee_now():
+            return js[-1].position[list(js[-1].name).index("lf_knee")] if js else float("nan")
+        end = time.monotonic() + 5
+        while not knee_now() > 2.0 and time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.05)
+        knee = knee_now()
     finally:
         out = _stop(proc)
         node.destroy_node()
