@@ -226,13 +226,13 @@ class Terrain:
         # lies under the next, higher step (or the platform).
         length = (R + W / 2) * math.sin(dphi) + 1e-3
         y_lo, y_hi = -W / 2, W / 2 + (R - W / 2) * (1.0 - math.cos(dphi))
+        off_x, off_y = length / 2, (y_lo + y_hi) / 2                      # box centre in the box frame
         for i in range(n):
             a = i * dphi
             top = (i + 1) * H
-            tx, ty, nx, ny = math.cos(a), math.sin(a), -math.sin(a), math.cos(a)
-            bx, by = x0 + R * math.sin(a), R - R * math.cos(a)            # back face on the centre line
-            off_x, off_y = length / 2, (y_lo + y_hi) / 2
-            cx, cy = bx + tx * off_x + nx * off_y, by + ty * off_x + ny * off_y
+            tx, ty = math.cos(a), math.sin(a)                                 # tangent; inward normal (-ty, tx)
+            bx, by = x0 + R * ty, R - R * tx                                  # back face on the centre line
+            cx, cy = bx + tx * off_x - ty * off_y, by + ty * off_x + tx * off_y
             self.boxes.append(Box(f"spiral_step_{i}", (cx, cy, top / 2), (length / 2, (y_hi - y_lo) / 2, top / 2),
                                   yaw=a))
             if p["walls"]:
