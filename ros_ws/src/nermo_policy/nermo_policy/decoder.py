@@ -8,6 +8,7 @@ benchmarks all run this code.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -69,6 +70,38 @@ GAITS = {
 }
 #: The gait of the no-learning baseline OPEN_LOOP_TROT (Decoder(gait=BASELINE_GAIT)).
 BASELINE_GAIT = "trot"
+
+
+def gait_variant(base: str, duty: float | None = None, spine_sway: float | None = None,
+                 spine_phase: float | None = None, lift_profile: tuple | None = None) -> Gait:
+    """The named gait `base` with some of its parameters changed (None = the base's), for
+    measurements such as `open_loop_sweep --duty/--sway/--lift-rise`; the footfall order stays
+    the base's. Its name lists what changed, e.g. 'walk_step[duty=0.85]'. A policy runs only
+    with the named GAITS (a run's config.yaml records a name)."""
+    if base not in GAITS:
+        raise ValueError(f"gait must be one of {sorted(GAITS)}, got {base!r}")
+    g = GAITS[base]
+    changes = []
+    if duty is not None:
+        if not (math.isfinite(duty) and 0.0 < duty < 1.0):
+            raise ValueError(f"duty (the stance fraction of the stride) must lie strictly between 0 and 1, got {duty!r}")
+        g = dataclasses.replace(g, duty_factor=float(duty))
+        changes.append(f"duty={duty:g}")
+    if spine_sway is not None or spine_phase is not None:
+        amp = g.spine_sway if spine_sway is None else spine_sway
+        phase = g.spine_phase if spine_phase is None else spine_phase
+        if not (math.isfinite(amp) and amp >= 0.0 and math.isfinite(phase)):
+            raise ValueError(f"spine sway needs an amplitude >= 0 rad and a finite phase [rad], got {amp!r}, {phase!r}")
+        g = dataclasses.replace(g, spine_sway=float(amp), spine_phase=float(phase))
+        changes.append(f"sway={amp:g}@{phase:.3g}")
+    if lift_profile is not None:
+        rise, fall = (float(v) for v in lift_profile)
+        if not (0.0 < rise and 0.0 < fall and rise + fall <= 1.0):
+            raise ValueError("a lift profile (rise, fall) needs fractions of the swing > 0 with rise + fall <= 1, "
+                             f"got ({rise:g}, {fall:g})")
+        g = dataclasses.replace(g, lift_profile=(rise, fall))
+        changes.append(f"lift={rise:g}/{fall:g}")
+    return dataclasses.replace(g, name=f"{base}[{','.join(changes)}]") if changes else g
 
 
 class ActionBoundsError(ValueError):
@@ -299,14 +332,17 @@ class Decoder:
 
     def __init__(self, description: RobotDescription | None = None, bounds: ActionBounds | None = None,
                  start_mode: str = "stand", dt: float = CONTROL_DT,
-                 keep_walking_strides: int = 2, stand_after_strides: int = 4, gait: str | None = None):
+                 keep_walking_strides: int = 2, stand_after_strides: int = 4, gait: str | Gait | None = None):
         if start_mode not in self.START_MODES:
             raise ValueError(f"start_mode must be one of {self.START_MODES}, got {start_mode!r}")
         self.bounds = bounds or ActionBounds.load()
-        name = BASELINE_GAIT if gait is None else gait
-        if name not in GAITS:
-            raise ValueError(f"gait must be one of {sorted(GAITS)}, got {name!r}")
-        self.gait = GAITS[name]
+        if isinstance(gait, Gait):                  # a measured variant (gait_variant)
+            self.gait = gait
+        else:
+            name = BASELINE_GAIT if gait is None else gait
+            if name not in GAITS:
+                raise ValueError(f"gait must be one of {sorted(GAITS)}, got {name!r}")
+            self.gait = GAITS[name]
         self.phase_offsets = self.gait.phase_offsets
         self.description = description or load_description()
         self.kin = LegKinematics(self.description)

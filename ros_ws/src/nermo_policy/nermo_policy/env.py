@@ -28,7 +28,7 @@ import numpy as np
 
 from nermo_perception import stride_features
 from nermo_sim import Simulation
-from nermo_policy.decoder import ACTION_SIZE, CONTROL_DT, STAND, ActionBounds, Decoder
+from nermo_policy.decoder import ACTION_SIZE, CONTROL_DT, STAND, ActionBounds, Decoder, Gait
 from nermo_policy.protocol import boundary_state, judge_stride, policy_action, stride_signals
 from nermo_policy.reward import RewardTask
 
@@ -42,7 +42,7 @@ class NermoTerrainEnv(gym.Env):
     metadata = {"render_modes": []}
 
     def __init__(self, terrain: "str | list[str]" = "flat", seed: int | None = None, task=None,
-                 max_strides: int | None = None, imu=None, stop_on_success: bool = True, gait: str | None = None):
+                 max_strides: int | None = None, imu=None, stop_on_success: bool = True, gait: "str | Gait | None" = None):
         super().__init__()
         # a list of specs = a terrain mix (one family, so one task file): each reset draws one
         # uniformly from the env's seeded generator; every terrain keeps its own built model
@@ -61,7 +61,8 @@ class NermoTerrainEnv(gym.Env):
             raise ValueError(f"max_strides must be >= 1, got {max_strides}")
         self.stop_on_success = bool(stop_on_success)
         self.bounds = ActionBounds.load()
-        # gait: None = the task's footfall pattern (config/tasks/*.yaml 'gait')
+        # gait: None = the task's footfall pattern (config/tasks/*.yaml 'gait'); a name of
+        # decoder.GAITS, or a decoder.Gait (a measured variant: open_loop_sweep --duty ...)
         self.gait = self.task.gait if gait is None else gait
         self.decoder = Decoder(self.sim.description, self.bounds, start_mode="stand", dt=self.sim.CONTROL_DT, gait=self.gait)
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(ACTION_SIZE,), dtype=np.float32)

@@ -16,6 +16,13 @@ where a fixed action gets stuck, and on what.
 
     python -m nermo_policy.open_loop_sweep --terrain stairs:step_height=0.015 --trace \
         --gaits walk --rho 0.025 --theta 0.45 --frequency 1.2
+
+`--duty`, `--sway`/`--sway-phase` and `--lift-rise`/`--lift-fall` sweep variants of the named
+gaits too (decoder.gait_variant: the stance fraction, the spine sway, the swing's lift profile;
+the footfall order stays the gait's), each value a further axis of the grid:
+
+    python -m nermo_policy.open_loop_sweep --terrain stairs:step_height=0.015,tread=0.1 \
+        --gaits walk_step --rho 0.025 --theta 0.5 0.6 0.7 --frequency 0.6 0.8 1.0 --duty 0.8 0.85 0.9
 """
 from __future__ import annotations
 
@@ -25,12 +32,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from nermo_policy.decoder import GAITS, ActionBounds, PolarAction
+from nermo_policy.decoder import GAITS, ActionBounds, Gait, PolarAction, gait_variant
 
 
 @dataclass(frozen=True)
 class SweepRow:
-    gait: str
+    gait: str                 # the gait's name (a variant's lists its changes: 'walk_step[duty=0.85]')
     rho_front: float          # [m]
     rho_hind: float           # [m]
     theta: float              # [rad]
@@ -60,16 +67,17 @@ def _normalised_action(env, rho_front, rho_hind, theta, frequency) -> np.ndarray
     return env.bounds.to_normalised(env.bounds.clip(action.as_vector())[0])
 
 
-def run_setting(terrain: str, gait: str, rho_front: float, rho_hind: float, theta: float, frequency: float,
+def run_setting(terrain: str, gait: str | Gait, rho_front: float, rho_hind: float, theta: float, frequency: float,
                 episodes: int = 4, seed: int = 100) -> SweepRow:
-    """`episodes` evaluation episodes (reset seeds seed, seed + 1, ...) with one fixed action."""
+    """`episodes` evaluation episodes (reset seeds seed, seed + 1, ...) with one fixed action;
+    gait: a name of decoder.GAITS or a variant (decoder.gait_variant)."""
     from nermo_policy.env import NermoTerrainEnv
     from nermo_policy.evaluate import run_episode
     env = NermoTerrainEnv(terrain, seed=seed, gait=gait)
     policy = _FixedAction(_normalised_action(env, rho_front, rho_hind, theta, frequency))
     eps = [run_episode(env, policy, seed + k) for k in range(episodes)]
     progress = [e["progress_m"] for e in eps]
-    return SweepRow(gait, rho_front, rho_hind, float(theta), float(frequency), float(np.median(progress)),
+    return SweepRow(env.decoder.gait.name, rho_front, rho_hind, float(theta), float(frequency), float(np.median(progress)),
                     float(max(progress)), sum(e["success"] for e in eps), sum(e["reason"] == "fell" for e in eps),
                     episodes)
 
@@ -102,7 +110,7 @@ def terrain_contacts(model, data, names, side_only: bool = False) -> list[str]:
     return out
 
 
-def trace_setting(terrain: str, gait: str, rho_front: float, rho_hind: float, theta: float, frequency: float,
+def trace_setting(terrain: str, gait: str | Gait, rho_front: float, rho_hind: float, theta: float, frequency: float,
                   seed: int = 100, max_strides: int = 60) -> list[TraceRow]:
     """One episode with one fixed action (the start of reset seed `seed`), stride by stride."""
     import collections
@@ -135,8 +143,25 @@ def trace_setting(terrain: str, gait: str, rho_front: float, rho_hind: float, th
     return rows
 
 
+def gait_grid(gaits, duties=None, sways=None, sway_phases=None, lift_rises=None, lift_falls=None) -> list:
+    """Every named gait x every variant of it the lists ask for (None or empty = the gait's own value):
+    names for the plain gaits, decoder.Gait objects for the variants. Raises ValueError."""
+    if bool(lift_rises) != bool(lift_falls):
+        raise ValueError("a lift profile needs both --lift-rise and --lift-fall")
+    lifts = list(itertools.product(lift_rises, lift_falls)) if lift_rises else [None]
+    out = []
+    for name, duty, amp, phase, lift in itertools.product(gaits, duties or [None], sways or [None],
+                                                          sway_phases or [None], lifts):
+        if (duty, amp, phase, lift) == (None, None, None, None):
+            out.append(name)
+        else:
+            out.append(gait_variant(name, duty=duty, spine_sway=amp, spine_phase=phase, lift_profile=lift))
+    return out
+
+
 def sweep(terrain: str, gaits, rhos, rhos_hind, thetas, frequencies, episodes: int = 4, seed: int = 100) -> list[SweepRow]:
-    """Every combination; rhos_hind None = the same lift front and hind. Best median progress first."""
+    """Every combination; gaits: names or Gait variants (gait_grid); rhos_hind None = the same
+    lift front and hind. Best median progress first."""
     rows = []
     for gait, rho, rho_h, theta, f in itertools.product(gaits, rhos, rhos_hind or [None], thetas, frequencies):
         rows.append(run_setting(terrain, gait, rho, rho if rho_h is None else rho_h, theta, f, episodes, seed))
@@ -148,6 +173,12 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m nermo_policy.open_loop_sweep", description=__doc__.splitlines()[0])
     p.add_argument("--terrain", required=True, help="terrain spec, e.g. stairs:step_height=0.015")
     p.add_argument("--gaits", nargs="+", default=["walk", "walk_sway", "walk_step"], choices=sorted(GAITS))
+    p.add_argument("--duty", type=float, nargs="+", default=None, help="stance fractions in (0, 1) (default: the gait's)")
+    p.add_argument("--sway", type=float, nargs="+", default=None, help="[rad] spine sway amplitudes (default: the gait's)")
+    p.add_argument("--sway-phase", type=float, nargs="+", default=None, help="[rad] spine sway phases (default: the gait's)")
+    p.add_argument("--lift-rise", type=float, nargs="+", default=None,
+                   help="fractions of the swing to full lift (with --lift-fall; default: the gait's profile)")
+    p.add_argument("--lift-fall", type=float, nargs="+", default=None, help="fractions of the swing to land in")
     p.add_argument("--rho", type=float, nargs="+", default=[0.015, 0.025], help="[m] lift (front, or all legs)")
     p.add_argument("--rho-hind", type=float, nargs="+", default=None, help="[m] hind lift (default: = --rho)")
     p.add_argument("--theta", type=float, nargs="+", default=[0.45, 0.7], help="[rad] sweep half-amplitude")
@@ -165,18 +196,25 @@ def main(argv=None) -> int:
         bad = [v for v in values if not bounds.low[k] <= v <= bounds.high[k]]
         if bad:
             p.error(f"{name} {bad} outside the action bounds [{bounds.low[k]}, {bounds.high[k]}] (config/action_bounds.yaml)")
+    try:
+        gaits = gait_grid(a.gaits, a.duty, a.sway, a.sway_phase, a.lift_rise, a.lift_fall)
+    except ValueError as exc:
+        p.error(str(exc))
     from nermo_sim.terrain import TerrainSpecError
     if a.trace:
         many = [n for n, v in (("--gaits", a.gaits), ("--rho", a.rho), ("--rho-hind", a.rho_hind or [0]),
-                               ("--theta", a.theta), ("--frequency", a.frequency)) if len(v) != 1]
+                               ("--theta", a.theta), ("--frequency", a.frequency), ("--duty", a.duty or [0]),
+                               ("--sway", a.sway or [0]), ("--sway-phase", a.sway_phase or [0]),
+                               ("--lift-rise", a.lift_rise or [0]), ("--lift-fall", a.lift_fall or [0])) if len(v) != 1]
         if many:
             p.error(f"--trace runs one setting: give one value for {', '.join(many)}")
         try:
-            trace = trace_setting(a.terrain, a.gaits[0], a.rho[0], (a.rho_hind or a.rho)[0], a.theta[0], a.frequency[0],
+            trace = trace_setting(a.terrain, gaits[0], a.rho[0], (a.rho_hind or a.rho)[0], a.theta[0], a.frequency[0],
                                   a.seed)
         except TerrainSpecError as exc:
             p.error(str(exc))
-        print(f"{a.terrain}, {a.gaits[0]}, rho {a.rho[0] * 1000:g}/{(a.rho_hind or a.rho)[0] * 1000:g} mm, theta "
+        gait_name = gaits[0] if isinstance(gaits[0], str) else gaits[0].name
+        print(f"{a.terrain}, {gait_name}, rho {a.rho[0] * 1000:g}/{(a.rho_hind or a.rho)[0] * 1000:g} mm, theta "
               f"{a.theta[0]:g}, f' {a.frequency[0]:g} Hz, reset seed {a.seed}: per stride, base x y z [m], yaw [deg], "
               "control ticks pressing on a vertical face (top 3)")
         for r in trace:
@@ -185,13 +223,13 @@ def main(argv=None) -> int:
                   f"yaw {r.yaw_deg:+6.1f}  {top}")
         return 0
     try:
-        rows = sweep(a.terrain, a.gaits, a.rho, a.rho_hind, a.theta, a.frequency, a.episodes, a.seed)
+        rows = sweep(a.terrain, gaits, a.rho, a.rho_hind, a.theta, a.frequency, a.episodes, a.seed)
     except TerrainSpecError as exc:
         p.error(str(exc))
     n = len(rows)
     print(f"{a.terrain}: {n} fixed actions x {a.episodes} episodes (evaluation protocol); best {min(n, a.top)} by median progress")
     for r in rows[:a.top]:
-        print(f"  {r.gait:9s} rho {r.rho_front * 1000:4.1f}/{r.rho_hind * 1000:4.1f} mm theta {r.theta:.2f} f' {r.frequency:.1f} Hz: "
+        print(f"  {r.gait:9s} rho {r.rho_front * 1000:4.1f}/{r.rho_hind * 1000:4.1f} mm theta {r.theta:.2f} f' {r.frequency:.2f} Hz: "
               f"progress median {r.median_progress:.2f} m, max {r.max_progress:.2f} m; "
               f"{r.successes}/{r.episodes} successes, {r.falls} falls")
     best = max(r.max_progress for r in rows)

@@ -314,3 +314,21 @@ def test_walk_sway_moves_the_spine_in_phase_with_the_clock_and_leaves_the_legs_a
     for k in (0, 37, 99):
         q, _ = sway.targets_at(phases[k], action)
         np.testing.assert_allclose(q, ts[k], atol=1e-12)
+
+
+def test_a_gait_variant_changes_only_what_it_names():
+    from nermo_policy.decoder import gait_variant
+    base = GAITS["walk_step"]
+    v = gait_variant("walk_step", duty=0.85, spine_sway=0.1, spine_phase=1.0)
+    assert v.name == "walk_step[duty=0.85,sway=0.1@1]"
+    assert (v.duty_factor, v.spine_sway, v.spine_phase) == (0.85, 0.1, 1.0)
+    assert v.swing_start == base.swing_start and v.lift_profile == base.lift_profile
+    assert gait_variant("walk") is GAITS["walk"]                      # nothing changed: the gait itself
+    dec = Decoder(start_mode="open_loop", gait=v)
+    assert dec.gait is v
+    # each foot is in the air 15 % of the stride: its commanded radius leaves r0 only there
+    phases = np.linspace(0.0, 2 * math.pi, 2000, endpoint=False)
+    r, _ = foot_polar(phases, 0.025, 0.6, R0, duty=v.duty_factor, lift_profile=v.lift_profile)
+    assert abs(np.mean(r < R0 - 1e-9) - 0.15) < 0.01
+    with pytest.raises(ValueError, match="gait must be one of"):
+        gait_variant("gallop", duty=0.8)

@@ -64,3 +64,34 @@ def test_the_step_over_swing_climbs_15_mm_steps_where_the_walk_stays_at_the_bott
                                                              0.6, 1.2, max_strides=34))
             for gait in ("walk", "walk_step")}
     assert tops["walk_step"] > 0.135 and tops["walk"] < 0.11, tops
+
+
+def test_gait_variants_are_a_further_axis_of_the_grid_and_are_what_the_robot_walks():
+    from nermo_policy.decoder import GAITS
+    from nermo_policy.open_loop_sweep import gait_grid
+    grid = gait_grid(["walk_step"], duties=[0.85, 0.9], lift_rises=[0.3], lift_falls=[0.1, 0.2])
+    assert [g.name for g in grid] == ["walk_step[duty=0.85,lift=0.3/0.1]", "walk_step[duty=0.85,lift=0.3/0.2]",
+                                      "walk_step[duty=0.9,lift=0.3/0.1]", "walk_step[duty=0.9,lift=0.3/0.2]"]
+    assert gait_grid(["walk", "trot"]) == ["walk", "trot"]          # no variant asked: the named gaits
+    # a slower stance changes the walk: the same fixed action on flat ground covers another distance
+    plain, slow = (run_setting("flat", g, 0.025, 0.025, 0.6, 1.0, episodes=1)
+                   for g in ("walk_step", gait_grid(["walk_step"], duties=[0.9])[0]))
+    assert slow.gait == "walk_step[duty=0.9]" and plain.gait == "walk_step"
+    assert abs(slow.median_progress - plain.median_progress) > 0.05, (plain, slow)
+    same = run_setting("flat", gait_grid(["walk_step"], duties=[0.75])[0], 0.025, 0.025, 0.6, 1.0, episodes=1)
+    assert same.median_progress == plain.median_progress              # its own duty: the same walk, bit for bit
+    assert GAITS["walk_step"].duty_factor == 0.75                     # the named gait is untouched
+
+
+def test_cli_rejects_bad_gait_variants(capsys):
+    for args, said in ((["--duty", "1.0"], "strictly between 0 and 1"),
+                       (["--lift-rise", "0.5"], "both --lift-rise and --lift-fall"),
+                       (["--lift-rise", "0.7", "--lift-fall", "0.5"], "rise + fall <= 1"),
+                       (["--sway", "-0.1"], "amplitude >= 0")):
+        with pytest.raises(SystemExit) as exc:
+            main(["--terrain", "flat", "--gaits", "walk", "--episodes", "1", *args])
+        assert exc.value.code == 2 and said in capsys.readouterr().err, args
+    with pytest.raises(SystemExit) as exc:
+        main(["--terrain", "flat", "--trace", "--gaits", "walk", "--rho", "0.02", "--theta", "0.5",
+              "--frequency", "1", "--duty", "0.8", "0.9"])
+    assert exc.value.code == 2 and "one value for --duty" in capsys.readouterr().err
