@@ -324,6 +324,17 @@ class Terrain:
             return None
         return x0 - self.start_x, tread, n
 
+    def tread_at(self, lateral: float) -> float | None:
+        """The tread [m] under a line `lateral` metres left of the centre line (+ = left, as
+        lateral_offset): the stairs' tread everywhere; on the left-turning spiral the tread
+        scales with the radius, tread * (R - lateral) / R. None for terrains without steps up."""
+        if self.name == "stairs":
+            return self._stairs[2]
+        if self.name == "spiral":
+            _, R, T, *_ = self._spiral
+            return T * (R - float(lateral)) / R
+        return None
+
     def progress(self, position) -> float:
         """Metres advanced along the intended path from the start zone centre."""
         x, y = float(position[0]), float(position[1])

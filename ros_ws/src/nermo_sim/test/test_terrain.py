@@ -129,6 +129,24 @@ def test_the_flight_up_names_where_the_built_surface_rises(spec):
     assert Terrain("ramp:slope_deg=5").flight_up() is None and Terrain("flat").flight_up() is None
 
 
+def test_tread_at_is_the_riser_spacing_the_built_steps_have_along_each_line():
+    # walk a line `lateral` off the centre line over the built steps (ray casts every 0.5 mm of
+    # arc) and measure the spacing of the height jumps: inside the turn the treads are shorter
+    t, m, d = _model("spiral:step_height=0.015")
+    x0, R = t.center
+    first, tread, steps = t.flight_up()
+    for lateral in (-0.1, 0.0, 0.1):
+        r = R - lateral
+        arcs = np.arange(-0.01, (steps - 0.5) * tread * r / R, 0.0005)     # risers 0 .. steps-1
+        heights = [_ray_height(m, d, x0 + r * math.sin(a / r), R - r * math.cos(a / r)) for a in arcs]
+        jumps = arcs[1:][np.diff(heights) > 0.01]
+        assert len(jumps) == steps, (lateral, len(jumps))
+        assert np.mean(np.diff(jumps)) == pytest.approx(t.tread_at(lateral), abs=0.001), lateral
+    assert t.tread_at(0.1) < t.tread_at(0.0) < t.tread_at(-0.1) and t.tread_at(0.0) == pytest.approx(0.10)
+    assert Terrain("stairs:step_height=0.015,tread=0.12").tread_at(0.1) == 0.12
+    assert Terrain("ramp:slope_deg=5").tread_at(0.0) is None
+
+
 @pytest.mark.parametrize("spec", ["spiral:step_height=0.015", "spiral:step_height=0.015,radius=0.72,tread=0.12,steps=12"])
 def test_spiral_risers_are_radial_and_the_built_steps_match_height_at(spec):
     # each step is the ring sector between two radial lines: ray casts just before and after every

@@ -1,0 +1,125 @@
+"""Where on the steps does a policy walk, and what does that line ask of it? (a measurement)
+
+On the spiral the tread is shorter inside the turn and longer outside (`Terrain.tread_at`),
+and the path to the platform is longer outside. This runs a policy's evaluation episodes as
+`./nermo eval` does and records the trunk's position at every stride boundary on the climb
+(from the first riser to the last riser up, along the centre line). It prints the quantiles
+of the lateral offset there and, for each, the tread under that line, the length of the path
+from the start zone's centre to the goal along it, and the mean speed that path needs within
+the protocol's strides, beside the speed the policy walks on the climb.
+
+    python -m nermo_policy.walked_line --policy policies/spiral15 --terrain spiral:step_height=0.015
+    python -m nermo_policy.walked_line --policy policies/stairs15 --terrain spiral:step_height=0.015 --seed 2000 --episodes 40
+
+A diagnosis, not an evaluation: `./nermo eval` is.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+QUANTILES = (10, 25, 50, 75, 90)
+
+
+@dataclass(frozen=True)
+class WalkedLine:
+    seeds: int
+    offsets: tuple            # [m] lateral offset (+ = left) at every stride boundary on the climb
+    strides: tuple            # [m] horizontal trunk travel of every stride that ended on the climb
+    successful_strides: tuple  # [m] the same, in the episodes that reached the goal
+
+
+@dataclass(frozen=True)
+class LineDemand:
+    lateral: float            # [m] + = left of the centre line (inside the spiral's turn)
+    tread: float              # [m] under that line
+    path: float               # [m] from the start zone's centre to the goal along that line
+    speed_needed: float       # [m/stride] path / the protocol's strides
+
+
+def walked_line(policy, terrain: str, seeds) -> WalkedLine:
+    """The policy's evaluation episodes on `seeds`: where it walked on the climb."""
+    from nermo_policy.evaluate import evaluation_env
+    seeds = list(seeds)
+    env = evaluation_env(policy, terrain, seed=seeds[0] if seeds else 0)
+    t = env.terrain
+    flight = t.flight_up()
+    if flight is None:
+        raise ValueError(f"terrain {terrain!r} has no steps up; walked_line reads stairs and spirals")
+    first, tread, steps = flight
+    offsets, travel, successful = [], [], []
+    for seed in seeds:
+        obs, _ = env.reset(seed=seed)
+        before = env.sim.base_position()[:2].copy()
+        episode = []
+        while True:
+            obs, _, terminated, truncated, info = env.step(policy.act(obs))
+            now = env.sim.base_position()[:2].copy()
+            if first <= t.progress(now) <= first + steps * tread:
+                offsets.append(t.lateral_offset(now))
+                episode.append(float(math.hypot(*(now - before))))
+            before = now
+            if terminated or truncated:
+                break
+        travel += episode
+        if info.get("success"):
+            successful += episode
+    return WalkedLine(len(seeds), tuple(offsets), tuple(travel), tuple(successful))
+
+
+def line_demand(terrain, task, lateral: float) -> LineDemand:
+    """What walking `lateral` metres off the centre line asks on `terrain` (a Terrain) under
+    `task` (its RewardTask): the tread there, and the path to the goal and the speed it needs."""
+    first, _, steps = terrain.flight_up()
+    tread = terrain.tread_at(lateral)
+    path = first + steps * tread if task.goal == "platform" else task.success_progress
+    return LineDemand(float(lateral), float(tread), float(path), float(path / task.max_strides))
+
+
+def report(line: WalkedLine, terrain, task) -> str:
+    if not line.offsets:
+        return f"{line.seeds} episodes: no stride ended on the climb"
+    qs = np.percentile(line.offsets, QUANTILES)
+    rows = [f"{line.seeds} episodes, {len(line.offsets)} stride boundaries on the climb; "
+            f"{'goal: the top platform' if task.goal == 'platform' else f'goal: {task.success_progress:g} m'} "
+            f"within {task.max_strides} strides",
+            "| quantile | lateral offset [m] (+ = left) | tread there [m] | path to the goal there [m] | speed it needs [mm/stride] |",
+            "| --- | --- | --- | --- | --- |"]
+    for q, lat in zip(QUANTILES, qs):
+        d = line_demand(terrain, task, lat)
+        rows.append(f"| {q} % | {lat:+.3f} | {d.tread:.3f} | {d.path:.2f} | {1000 * d.speed_needed:.1f} |")
+    for label, travel in (("all episodes", line.strides), ("the episodes that reached the goal", line.successful_strides)):
+        if travel:
+            rows.append(f"speed on the climb, {label}: {1000 * np.mean(travel):.1f} mm/stride on average over "
+                        f"{len(travel)} strides (median {1000 * np.median(travel):.1f})")
+    return "\n".join(rows)
+
+
+def main(argv=None) -> int:
+    from nermo_sim.terrain import Terrain, TerrainSpecError
+
+    from nermo_policy.policy_io import PolicyFileError, load_policy
+    from nermo_policy.reward import RewardTask
+    p = argparse.ArgumentParser(prog="python -m nermo_policy.walked_line", description=__doc__.split("\n\n")[0])
+    p.add_argument("--policy", required=True, help="run directory, .zip, .npz or 'open-loop'")
+    p.add_argument("--terrain", required=True, help="a stairs or spiral spec, e.g. spiral:step_height=0.015")
+    p.add_argument("--seed", type=int, default=2000, help="first reset seed (default 2000, the validation seeds)")
+    p.add_argument("--episodes", type=int, default=20, help="episodes (default 20)")
+    a = p.parse_args(argv)
+    if a.episodes < 1:
+        p.error("--episodes must be >= 1")
+    try:
+        policy = load_policy(a.policy)
+        line = walked_line(policy, a.terrain, range(a.seed, a.seed + a.episodes))
+    except (PolicyFileError, TerrainSpecError, ValueError) as exc:
+        p.error(str(exc))
+    terrain = Terrain(a.terrain)
+    print(report(line, terrain, RewardTask.for_terrain(terrain.name)))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

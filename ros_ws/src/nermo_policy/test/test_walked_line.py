@@ -1,0 +1,36 @@
+"""walked_line: where on the climb a policy walks and what that line asks of it."""
+import pytest
+
+from nermo_sim.terrain import Terrain
+from nermo_policy.policy_io import load_policy
+from nermo_policy.reward import RewardTask
+from nermo_policy.walked_line import line_demand, main, report, walked_line
+
+
+def test_the_line_decides_the_spiral_tread_and_path_but_not_the_straight_ones():
+    spiral, stairs = Terrain("spiral:step_height=0.015"), Terrain("stairs:step_height=0.015")
+    task_sp, task_st = RewardTask.for_terrain("spiral"), RewardTask.for_terrain("stairs")
+    first, tread, steps = spiral.flight_up()
+    inside = line_demand(spiral, task_sp, 0.1)                      # 0.1 m inside the 0.6 m radius
+    assert inside.tread == pytest.approx(0.10 * 0.5 / 0.6)
+    assert inside.path == pytest.approx(first + 24 * 0.10 * 0.5 / 0.6)
+    assert inside.speed_needed == pytest.approx(inside.path / 60)
+    centre = line_demand(spiral, task_sp, 0.0)
+    assert centre.path == pytest.approx(3.15) and inside.path < centre.path < line_demand(spiral, task_sp, -0.1).path
+    assert line_demand(stairs, task_st, 0.1).path == line_demand(stairs, task_st, -0.1).path == 3.0
+
+
+def test_a_policy_on_its_stairs_is_measured_only_on_the_climb():
+    line = walked_line(load_policy("policies/stairs10"), "stairs:step_height=0.01", range(2000, 2002))
+    assert line.seeds == 2 and len(line.offsets) == len(line.strides) > 5
+    assert all(abs(o) < 0.2 for o in line.offsets)                 # inside the corridor
+    assert 0.005 < sum(line.strides) / len(line.strides) < 0.07     # it climbs, within the gait's 67 mm sweep
+    assert set(line.successful_strides) <= set(line.strides)
+    text = report(line, Terrain("stairs:step_height=0.01"), RewardTask.for_terrain("stairs"))
+    assert "| 50 % |" in text and "speed on the climb, all episodes" in text
+
+
+def test_cli_rejects_a_terrain_without_steps(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["--policy", "policies/ramp5", "--terrain", "ramp:slope_deg=5", "--episodes", "1"])
+    assert exc.value.code == 2 and "has no steps up" in capsys.readouterr().err
