@@ -1,7 +1,11 @@
 """Gymnasium env throughput: strides per second of NermoTerrain-v0 (one process, one core),
-and its ratio to a bare mujoco.mj_step loop over the same simulated time on the same
-model (the floor any env on this model could reach). Also splits one stride's cost into
-physics+IMU (Simulation.step), decoder ticks and perception.
+and its ratio to a bare mujoco.mj_step loop doing the same physics: every stride the env
+walked is replayed from its recorded MuJoCo state with the same controls, tick by tick, and
+the replay is checked to end in the same state bit for bit (the floor any env on this model
+could reach for that work). Each stride is replayed right after the env walked it, so both
+timings see the same machine (this VM's speed moves by 2x within an hour; the ratio does not);
+the env's resets are timed but not replayed, so the ratio is conservative. Also splits one
+stride's cost into physics+IMU (Simulation.step), decoder ticks and perception.
 
     python -m nermo_cli.benchmarks.env [--quick]
     python -m nermo_cli.benchmarks.env --baseline    # open-loop trot: progress and reward per stride
@@ -20,6 +24,7 @@ def bench(terrain: str, strides: int, policy: str) -> dict:
     import mujoco
     from nermo_policy.decoder import OPEN_LOOP_TROT
     from nermo_policy.env import NermoTerrainEnv
+    from nermo_sim.simulation import SUBSTEPS
 
     env = NermoTerrainEnv(terrain=terrain, seed=0, max_strides=60)
     trot = env.bounds.to_normalised(OPEN_LOOP_TROT.as_vector()).astype(np.float32)
@@ -28,33 +33,52 @@ def bench(terrain: str, strides: int, policy: str) -> dict:
     for _ in range(3):                                  # warm-up
         env.step(trot)
     env.reset(seed=1)
+    m, d = env.sim.model, env.sim.data
+    spec = mujoco.mjtState.mjSTATE_INTEGRATION
+    state = np.empty(mujoco.mj_stateSize(m, spec))
+    d2 = mujoco.MjData(m)
+    ticks = []                                          # the controls of the stride being walked
+    step = env.sim.step
+
+    def recording_step(targets=None):                   # timed with the env: slightly pessimistic for it
+        res = step(targets)
+        ticks.append(d.ctrl.copy())
+        return res
+
+    env.sim.step = recording_step
     sim_t0 = env.sim.time
     sim_time = 0.0
     n = 0
-    t0 = time.perf_counter()
+    wall = bare = 0.0
+    same = True
     while n < strides:
         a = trot if policy == "trot" else rng.uniform(-1, 1, 12).astype(np.float32)
+        mujoco.mj_getState(m, d, state, spec)
+        ticks.clear()
+        t0 = time.perf_counter()
         _, _, te, tr, info = env.step(a)
+        wall += time.perf_counter() - t0
+        # at once, so that both see the same machine: the bare loop does the same physics
+        # steps with the same controls from the same state, and nothing else
+        mujoco.mj_setState(m, d2, state, spec)
+        t0 = time.perf_counter()
+        for c in ticks:
+            d2.ctrl[:] = c
+            for _ in range(SUBSTEPS):
+                mujoco.mj_step(m, d2)
+        bare += time.perf_counter() - t0
+        same = same and bool(np.array_equal(d2.qpos, d.qpos))
         n += 1
         if te or tr:
             sim_time += env.sim.time - sim_t0
+            t0 = time.perf_counter()
             env.reset()
+            wall += time.perf_counter() - t0          # the env's resets count against it (not replayed)
             sim_t0 = env.sim.time
     sim_time += env.sim.time - sim_t0
-    wall = time.perf_counter() - t0                     # includes the resets' standing strides
-    # bare mj_step over the same simulated time (resets' settle time is not counted on
-    # either side: the env's wall clock includes it, so the ratio is conservative)
-    m = env.sim.model
-    d = mujoco.MjData(m)
-    d.qpos[:] = env.sim.data.qpos
-    d.ctrl[:] = env.sim.data.ctrl
-    steps = int(round(sim_time / m.opt.timestep))
-    t0 = time.perf_counter()
-    for _ in range(steps):
-        mujoco.mj_step(m, d)
-    bare = time.perf_counter() - t0
+    env.sim.step = step
     return {"terrain": terrain, "policy": policy, "strides": n, "sim_time": sim_time, "wall": wall,
-            "strides_per_s": n / wall, "bare_wall": bare, "ratio": wall / bare,
+            "strides_per_s": n / wall, "bare_wall": bare, "ratio": wall / bare, "same_physics": same,
             "realtime_factor": sim_time / wall}
 
 
@@ -93,12 +117,14 @@ def breakdown(terrain: str = "flat", strides: int = 40) -> dict:
 def run(quick: bool = False) -> int:
     n = 60 if quick else 300
     print(f"Gymnasium env NermoTerrain-v0, one step = one stride ({n} strides per row, one process)")
-    print(f"{'terrain':26s} {'actions':7s} {'strides/s':>10s} {'sim s/wall s':>13s} {'env/bare mj_step':>17s}")
+    print(f"{'terrain':26s} {'actions':7s} {'strides/s':>10s} {'sim s/wall s':>13s} {'env/bare mj_step':>17s} "
+          f"{'replay = env':>13s}")
     rows = []
     for terrain, policy in (("flat", "trot"), ("stairs:step_height=0.01", "trot"), ("ramp:slope_deg=10", "random")):
         r = bench(terrain, n, policy)
         rows.append(r)
-        print(f"{terrain:26s} {policy:7s} {r['strides_per_s']:10.1f} {r['realtime_factor']:13.1f} {r['ratio']:16.2f}x")
+        print(f"{terrain:26s} {policy:7s} {r['strides_per_s']:10.1f} {r['realtime_factor']:13.1f} {r['ratio']:16.2f}x "
+              f"{'yes' if r['same_physics'] else 'NO':>13s}")
     b = breakdown(strides=20 if quick else 60)
     total = b["sim_ms"] + b["decoder_ms"] + b["perception_ms"]
     print(f"per stride (0.8 s, 80 ticks): Simulation.step {b['sim_ms']:.2f} ms, decoder {b['decoder_ms']:.2f} ms, "

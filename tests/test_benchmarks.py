@@ -1,0 +1,11 @@
+"""The benchmarks' baselines are what they claim to be (their timings are not tested)."""
+from nermo_cli.benchmarks.env import bench
+
+
+def test_the_env_benchmark_replays_exactly_the_physics_the_env_did():
+    # its bare mj_step baseline replays each stride from the recorded state with the recorded
+    # controls; if that were not the same physics, the ratio would compare different work
+    for terrain, policy in (("flat", "trot"), ("ramp:slope_deg=10", "random")):
+        r = bench(terrain, 4, policy)
+        assert r["same_physics"] and r["strides"] == 4, r
+        assert r["bare_wall"] > 0 and r["wall"] > 0
