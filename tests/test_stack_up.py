@@ -59,3 +59,23 @@ def test_the_decoder_walks_the_gait_the_policy_was_trained_with(tmp_path):
         assert r.returncode == 0, r.stdout + r.stderr
         log = (tmp_path / logs / "decoder.log").read_text()
         assert f"gait={gait or 'walk'}," in log, log
+
+
+def test_the_episode_end_waits_for_the_last_strides_features():
+    # perception publishes a stride's features just after the boundary that ends the episode:
+    # `nermo up` waits for them (a bag of 8 strides once held only 7 EnvFeatures without this)
+    import threading
+    import time
+    from types import SimpleNamespace
+
+    from nermo_cli.commands.up import await_last_features
+    judge = SimpleNamespace(outcome=SimpleNamespace(records=[SimpleNamespace(index=6), SimpleNamespace(index=7)]))
+    monitor = SimpleNamespace(features=[SimpleNamespace(stride_index=k) for k in range(7)])
+    t0 = time.monotonic()
+    assert not await_last_features(monitor, judge, timeout=0.2)      # stride 7's never came
+    assert time.monotonic() - t0 >= 0.2
+    threading.Timer(0.05, lambda: monitor.features.append(SimpleNamespace(stride_index=7))).start()
+    t0 = time.monotonic()
+    assert await_last_features(monitor, judge, timeout=5.0)          # it comes: no waiting to the limit
+    assert time.monotonic() - t0 < 2.0
+    assert await_last_features(None, judge) and await_last_features(monitor, SimpleNamespace(outcome=SimpleNamespace(records=[])))

@@ -178,6 +178,24 @@ class _NodeDied(Exception):
     pass
 
 
+def await_last_features(monitor, judge, timeout: float = 1.0) -> bool:
+    """Wait (up to `timeout` s of wall time) until the EnvFeatures of the judge's last stride has
+    reached the monitor. perception_node publishes a stride's features just after the boundary
+    that ended it, and that boundary is where the judge may end the episode: stopping the stack
+    at once could lose the last stride's features from the summary and from a recording (the
+    recorder lives in this process too). Returns whether they came."""
+    if monitor is None or judge is None or not judge.outcome.records:
+        return True
+    last = judge.outcome.records[-1].index
+    end = time.monotonic() + timeout
+    while True:
+        if any(int(f.stride_index) >= last for f in monitor.features[-4:]):
+            return True
+        if time.monotonic() >= end:
+            return False
+        time.sleep(0.01)
+
+
 def run_stack(args, quiet: bool = False) -> StackResult:
     """Everything `up` does, returning the result instead of printing only (used by `demo` and tests)."""
     say = (lambda *a: None) if quiet else (lambda *a: print(*a, flush=True))
@@ -281,6 +299,8 @@ def run_stack(args, quiet: bool = False) -> StackResult:
                 raise _NodeDied(r, rc)
             if judge is not None and judge.done:
                 result.stopped_by = "episode"
+                if "perception" in nodes:
+                    await_last_features(monitor, judge)
                 break
             if args.duration and judge is not None and args.via_bridge and judge.last_time >= args.duration:
                 result.stopped_by = "duration"
