@@ -56,7 +56,7 @@ def bench(terrain: str, strides: int, policy: str) -> dict:
         mujoco.mj_getState(m, d, state, spec)
         ticks.clear()
         t0 = time.perf_counter()
-        _, _, te, tr, info = env.step(a)
+        _, _, te, tr, _ = env.step(a)
         wall += time.perf_counter() - t0
         # at once, so that both see the same machine: the bare loop does the same physics
         # steps with the same controls from the same state, and nothing else
