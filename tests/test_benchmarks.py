@@ -9,3 +9,9 @@ def test_the_env_benchmark_replays_exactly_the_physics_the_env_did():
         r = bench(terrain, 4, policy)
         assert r["same_physics"] and r["strides"] == 4, r
         assert r["bare_wall"] > 0 and r["wall"] > 0
+
+
+def test_the_block_speedup_benchmark_compares_the_same_episodes():
+    from nermo_cli.benchmarks.env import block_speedup
+    r = block_speedup("stairs:step_height=0.01", 5)
+    assert r["same"] and r["strides"] == 5 and r["speedup"] > 0, r

@@ -1,8 +1,9 @@
 """Gymnasium env throughput: strides per second of NermoTerrain-v0 (one process, one core),
-and its ratio to a bare mujoco.mj_step loop doing the same physics: every stride the env
-walked is replayed from its recorded MuJoCo state with the same controls, tick by tick, and
-the replay is checked to end in the same state bit for bit (the floor any env on this model
-could reach for that work). Each stride is replayed right after the env walked it, so both
+and its ratio to a bare Python loop of mujoco.mj_step doing the same physics: every stride the
+env walked is replayed from its recorded MuJoCo state with the same controls, tick by tick, and
+the replay is checked to end in the same state bit for bit. (The env steps a stride's physics
+in one mujoco.rollout call, Simulation.step_block, so it can come close to that loop or beat it;
+a second table times it against the same env stepping tick by tick.) Each stride is replayed right after the env walked it, so both
 timings see the same machine (this VM's speed moves by 2x within an hour; the ratio does not);
 the env's resets are timed but not replayed, so the ratio is conservative. Also splits one
 stride's cost into physics+IMU (Simulation.step), decoder ticks and perception.
@@ -38,14 +39,23 @@ def bench(terrain: str, strides: int, policy: str) -> dict:
     state = np.empty(mujoco.mj_stateSize(m, spec))
     d2 = mujoco.MjData(m)
     ticks = []                                          # the controls of the stride being walked
-    step = env.sim.step
+    step, step_block = env.sim.step, env.sim.step_block
+    sim = env.sim
 
     def recording_step(targets=None):                   # timed with the env: slightly pessimistic for it
         res = step(targets)
         ticks.append(d.ctrl.copy())
         return res
 
-    env.sim.step = recording_step
+    def recording_block(targets):                       # the env's path: a stride's ticks in one block
+        res = step_block(targets)
+        rows = np.array(targets, dtype=float)           # clamped as step_block clamps them
+        np.minimum(rows, sim.upper, out=rows)
+        np.maximum(rows, sim.lower, out=rows)
+        ticks.extend(rows[:res.stamps.size + res.diverged])
+        return res
+
+    sim.step, sim.step_block = recording_step, recording_block
     sim_t0 = env.sim.time
     sim_time = 0.0
     n = 0
@@ -76,10 +86,38 @@ def bench(terrain: str, strides: int, policy: str) -> dict:
             wall += time.perf_counter() - t0          # the env's resets count against it (not replayed)
             sim_t0 = env.sim.time
     sim_time += env.sim.time - sim_t0
-    env.sim.step = step
+    sim.step, sim.step_block = step, step_block
     return {"terrain": terrain, "policy": policy, "strides": n, "sim_time": sim_time, "wall": wall,
             "strides_per_s": n / wall, "bare_wall": bare, "ratio": wall / bare, "same_physics": same,
             "realtime_factor": sim_time / wall}
+
+
+def block_speedup(terrain: str, strides: int) -> dict:
+    """The env as it runs (a stride's ticks in one Simulation.step_block) against the same env
+    stepping tick by tick (env.tick_by_tick, the path a hook on sim.step needs): two envs with
+    the same seed and the same random actions, strides interleaved so that both see the same
+    machine, and their observations and rewards compared exactly."""
+    from nermo_policy.env import NermoTerrainEnv
+
+    envs = {mode: NermoTerrainEnv(terrain=terrain, seed=0, max_strides=60) for mode in ("block", "tick")}
+    envs["tick"].tick_by_tick = True
+    wall = dict.fromkeys(envs, 0.0)
+    for env in envs.values():
+        env.reset(seed=1)
+    rng = np.random.default_rng(0)
+    same = True
+    for _ in range(strides):
+        a = rng.uniform(-1, 1, 12).astype(np.float32)
+        out = {}
+        for mode, env in envs.items():
+            t0 = time.perf_counter()
+            out[mode] = env.step(a)
+            if out[mode][2] or out[mode][3]:
+                env.reset()
+            wall[mode] += time.perf_counter() - t0
+        same = same and bool(np.array_equal(out["block"][0], out["tick"][0])) and out["block"][1] == out["tick"][1]
+    return {"terrain": terrain, "strides": strides, "block_strides_per_s": strides / wall["block"],
+            "tick_strides_per_s": strides / wall["tick"], "speedup": wall["tick"] / wall["block"], "same": same}
 
 
 def breakdown(terrain: str = "flat", strides: int = 40) -> dict:
@@ -125,6 +163,12 @@ def run(quick: bool = False) -> int:
         rows.append(r)
         print(f"{terrain:26s} {policy:7s} {r['strides_per_s']:10.1f} {r['realtime_factor']:13.1f} {r['ratio']:16.2f}x "
               f"{'yes' if r['same_physics'] else 'NO':>13s}")
+    print(f"\nthe same env stepping tick by tick (env.tick_by_tick) against one block per stride, random actions, "
+          f"{n // 2} strides each, interleaved")
+    for terrain in ("stairs:step_height=0.01", "spiral:step_height=0.015"):
+        r = block_speedup(terrain, n // 2)
+        print(f"{terrain:26s} tick by tick {r['tick_strides_per_s']:6.1f} strides/s, blocks {r['block_strides_per_s']:6.1f}: "
+              f"{r['speedup']:.2f}x, same observations and rewards: {'yes' if r['same'] else 'NO'}")
     b = breakdown(strides=20 if quick else 60)
     total = b["sim_ms"] + b["decoder_ms"] + b["perception_ms"]
     print(f"per stride (0.8 s, 80 ticks): Simulation.step {b['sim_ms']:.2f} ms, decoder {b['decoder_ms']:.2f} ms, "

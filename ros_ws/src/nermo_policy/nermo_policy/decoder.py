@@ -432,6 +432,13 @@ class Decoder:
         k = self.clock.tick_in_stride
         return self._table[k].copy(), int(self._table_clips[k])
 
+    def ticks_to_boundary(self) -> int:
+        """How many tick() calls will return before the next one starts a stride (0: the next
+        tick is a boundary). A submitted action never moves the boundary: its frequency
+        waits for it (GaitClock). Between boundaries tick() does not read `now`."""
+        c = self.clock
+        return c.ticks_per_stride - c.tick_in_stride - 1 if c.ticks_per_stride else 0
+
     def tick(self, now: float) -> DecoderTick:
         """One control tick at time `now` [s]: apply a pending action, advance the clock,
         return the servo targets (and the StrideInfo when a stride starts)."""

@@ -23,6 +23,8 @@ arriving early forfeits reward (docs/reward.md).
 """
 from __future__ import annotations
 
+import math
+
 import gymnasium as gym
 import numpy as np
 
@@ -77,6 +79,10 @@ class NermoTerrainEnv(gym.Env):
         self._prev_action = self._stand_norm.copy()
         self._ready = False
         self._seeded = False
+        # True: step the simulation one control tick at a time, so that a hook on sim.step sees
+        # every tick (fall_report, open_loop_sweep --trace); False: a stride's ticks in one
+        # Simulation.step_block, bit for bit the same episode, ~20 % faster
+        self.tick_by_tick = False
 
     # ------------------------------------------------------------------ helpers
     def _boundary_state(self):
@@ -97,24 +103,46 @@ class NermoTerrainEnv(gym.Env):
         n = self._n_buf
         max_roll = 0.0
         qvel = sim.data.qvel
-        for _ in range(MAX_TICKS_PER_STRIDE - 2):
+        limit = n + MAX_TICKS_PER_STRIDE - 2
+        while True:
             tick = dec.tick(sim.time)
             if tick.stride is not None and tick.stride.stride_index > self._window_stride:
                 break
-            res = sim.step(tick.targets)
-            if res.diverged:
+            if n >= limit:  # pragma: no cover - the clock guarantees a boundary within 200 ticks
+                raise RuntimeError("no stride boundary within the longest stride")
+            if self.tick_by_tick:
+                res = sim.step(tick.targets)
+                if res.diverged:
+                    return None, None, True
+                imu = res.imu
+                stamps[n] = imu.stamp
+                gyro[n] = imu.gyro
+                accel[n] = imu.accel
+                sat[n] = imu.saturated
+                n += 1
+                w = abs(qvel[3])
+                if w > max_roll:
+                    max_roll = w
+                continue
+            # the rest of the stride in one block: its targets do not depend on the physics
+            # (the decoder reads the time only at a boundary), so the decoder runs ahead and
+            # the simulation steps them all at once, bit for bit as tick by tick
+            rows = [tick.targets]
+            for _ in range(min(dec.ticks_to_boundary(), limit - n - 1)):
+                rows.append(dec.tick(math.nan).targets)
+            blk = sim.step_block(rows)
+            k = blk.stamps.size
+            stamps[n:n + k] = blk.stamps
+            gyro[n:n + k] = blk.imu[:, :3]
+            accel[n:n + k] = blk.imu[:, 3:]
+            sat[n:n + k] = blk.saturated
+            n += k
+            if blk.diverged:
                 return None, None, True
-            imu = res.imu
-            stamps[n] = imu.stamp
-            gyro[n] = imu.gyro
-            accel[n] = imu.accel
-            sat[n] = imu.saturated
-            n += 1
-            w = abs(qvel[3])
-            if w > max_roll:
-                max_roll = w
-        else:  # pragma: no cover - the clock guarantees a boundary within 200 ticks
-            raise RuntimeError("no stride boundary within the longest stride")
+            if k:
+                w = np.abs(blk.roll_rate).max()
+                if w > max_roll:
+                    max_roll = w
         info = tick.stride
         end = self._boundary_state()
         m = n - 1

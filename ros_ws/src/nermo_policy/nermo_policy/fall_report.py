@@ -75,6 +75,7 @@ def fall_events(policy, terrain: str, seeds, lookback: int = 5, task=None, gait:
         return res
 
     sim.step = step_and_look                     # this env's instance only
+    env.tick_by_tick = True                      # so that every tick goes through it
     events = []
     for seed in seeds:
         log.clear()

@@ -132,6 +132,7 @@ def trace_setting(terrain: str, gait: str | Gait, rho_front: float, rho_hind: fl
         return res
 
     sim.step = step_and_look                # this env's instance only
+    env.tick_by_tick = True                 # so that every tick goes through it
     rows = []
     for k in range(max_strides):
         counts.clear()

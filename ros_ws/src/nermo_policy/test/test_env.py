@@ -129,3 +129,45 @@ def test_a_terrain_mix_draws_its_terrains_from_the_seed_and_keeps_one_family():
         NermoTerrainEnv(terrain=["stairs:step_height=0.01", "ramp:slope_deg=5"])
     with pytest.raises(ValueError, match="empty terrain mix"):
         NermoTerrainEnv(terrain=[])
+
+
+def _episode_record(env, seed, strides):
+    """Everything the env hands a learner over `strides` random strides (resets included)."""
+    rng = np.random.default_rng(seed)
+    obs, info = env.reset(seed=seed)
+    out = [(obs, info)]
+    for _ in range(strides):
+        step = env.step(rng.uniform(-1.0, 1.0, 12).astype(np.float32))
+        out.append(step)
+        if step[2] or step[3]:
+            out.append(env.reset())
+    return out
+
+
+def _assert_identical(a, b):
+    if isinstance(a, (tuple, list)):
+        assert len(a) == len(b)
+        for x, y in zip(a, b):
+            _assert_identical(x, y)
+    elif isinstance(a, dict):
+        assert a.keys() == b.keys()
+        for k in a:
+            _assert_identical(a[k], b[k])
+    elif isinstance(a, np.ndarray):
+        assert a.dtype == b.dtype
+        np.testing.assert_array_equal(a, b)
+    else:
+        assert type(a) is type(b) and (a == b or (a != a and b != b)), (a, b)
+
+
+@pytest.mark.parametrize("terrain", ["stairs:step_height=0.015", "spiral:step_height=0.015",
+                                     ["ramp:slope_deg=5", "ramp:slope_deg=10"]])
+def test_strides_stepped_as_one_block_are_the_strides_stepped_tick_by_tick(terrain):
+    # the env steps each stride through Simulation.step_block; tick_by_tick is the path a
+    # hook on sim.step needs: both must be the same episodes, bit for bit and type for type
+    records = []
+    for tick_by_tick in (True, False):
+        env = NermoTerrainEnv(terrain, seed=5)
+        env.tick_by_tick = tick_by_tick
+        records.append(_episode_record(env, 11, 70))
+    _assert_identical(*records)

@@ -3,6 +3,8 @@
     sim = Simulation("stairs:step_height=0.01", seed=0)
     res = sim.step(targets)        # one 10 ms control period = 5 physics steps of 2 ms
     res.imu.gyro, res.imu.accel    # the 100 Hz IMU sample at the end of the period
+    blk = sim.step_block(rows)     # k control periods at once, (k, 13) targets: bit for bit
+                                   # what k step() calls give, ~20 % faster (the Gymnasium env)
 
 Servo targets are clamped to the joint limits and held for the control period (as a
 hobby servo holds its last PWM set-point) by MuJoCo position actuators modelled as a
@@ -17,6 +19,7 @@ import math
 from typing import NamedTuple
 
 import mujoco
+import mujoco.rollout
 import numpy as np
 
 from nermo_sim.imu import Gy521, ImuConfig, ImuSample
@@ -37,11 +40,21 @@ _mj_step = mujoco.mj_step
 _sum = np.add.reduce            # what ndarray.sum() calls, minus its Python wrapper (same result)
 _isfinite = math.isfinite
 _tuple_new = tuple.__new__      # what a NamedTuple's generated __new__ calls, minus its Python frame
+_CTRL = int(mujoco.mjtState.mjSTATE_CTRL)
 
 
 class StepResult(NamedTuple):
     imu: ImuSample
     diverged: bool
+
+
+class BlockResult(NamedTuple):
+    """What step_block() did: one row per control period that ran to its end."""
+    stamps: np.ndarray        # (n,) [s] IMU sample stamps, as ImuSample.stamp
+    imu: np.ndarray           # (n, 6) gyro xyz [rad/s], accel xyz [m/s^2], as ImuSample
+    saturated: np.ndarray     # (n,) bool
+    roll_rate: np.ndarray     # (n,) base angular velocity about x (body frame) at each period's end [rad/s]
+    diverged: bool            # the period after the n rows diverged: the episode was reset, as step() does
 
 
 class Simulation:
@@ -88,6 +101,15 @@ class Simulation:
         self._truth_rows: tuple = ()
         self.divergence_count = 0
         self.last_divergence: str | None = None
+        # step_block(): MuJoCo's rollout runs a block of physics steps in C with one call
+        self._rollout = mujoco.rollout.Rollout(nthread=0)
+        self._models, self._datas = [m], [self.data]
+        self._n_full = mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+        self._n_integration = mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_INTEGRATION)
+        # columns of a FULLPHYSICS state row [time, qpos, qvel, ...]: the trunk height, the
+        # velocities (divergence test) and the roll rate qvel[3]
+        self._col_check = np.r_[1 + 2, 1 + m.nq:1 + m.nq + m.nv]
+        self._col_roll = 1 + m.nq + 3
         self.episode = 0
         self._seed = seed
         self.rng = np.random.default_rng(seed)
@@ -163,6 +185,74 @@ class Simulation:
             return self._diverged(stamp)
         y, sat = imu.process()
         return _tuple_new(StepResult, (_tuple_new(ImuSample, (stamp - TIME_ORIGIN, y[:3], y[3:], sat)), False))
+
+    def step_block(self, targets) -> BlockResult:
+        """k control periods at once, holding row j of targets (k, 13) during period j.
+
+        Bit for bit what k step() calls give (tests/test_step_block.py): the same clamping,
+        the same physics steps from the same state with the same controls (mujoco.rollout,
+        warm start passed in), the same IMU calls on the same samples, the same divergence
+        handling. Only faster, because MuJoCo runs the block's physics without returning to
+        Python in between (the Gymnasium env walks a stride per block). Anything unusual in
+        the block (a non-finite target, a MuJoCo warning or bad state) runs it again from its
+        start state through step(), period by period, so that path decides it exactly.
+        MuJoCo's warning counters are restarted by the rollout (they are information only).
+        """
+        tg = np.array(targets, dtype=float).reshape(-1, self._target.size)
+        k = tg.shape[0]
+        m, d = self.model, self.data
+        if k == 0:
+            return BlockResult(np.zeros(0), np.zeros((0, 6)), np.zeros(0, dtype=bool), np.zeros(0), False)
+        if not np.isfinite(tg).all():          # a bad target: step() raises at the right period
+            return self._block_by_step(tg, None)
+        np.minimum(tg, self.upper, out=tg)
+        np.maximum(tg, self.lower, out=tg)
+        start = np.empty(self._n_integration)
+        mujoco.mj_getState(m, d, start, mujoco.mjtState.mjSTATE_INTEGRATION)
+        n = k * SUBSTEPS
+        state = np.empty((1, n, self._n_full))
+        sensordata = np.empty((1, n, m.nsensordata))
+        t0 = d.time
+        self._rollout.rollout(self._models, self._datas, start[None, :self._n_full].copy(),
+                              np.repeat(tg, SUBSTEPS, axis=0)[None], control_spec=_CTRL, skip_checks=True,
+                              nstep=n, initial_warmstart=d.qacc_warmstart[None].copy(), state=state,
+                              sensordata=sensordata)
+        state, sensordata = state[0], sensordata[0]
+        ends = state[SUBSTEPS - 1::SUBSTEPS]
+        begins = np.concatenate(([t0], ends[:-1, 0]))
+        stamps = begins + CONTROL_DT
+        # MuJoCo's reset on a bad state zeroes the time (and the rollout then stops): a clock
+        # that fell behind, or a huge or non-finite value, sends the block to step()
+        if (ends[:, 0] < stamps - 1e-9).any() or not np.abs(ends[:, self._col_check]).max() < 1e10:
+            return self._block_by_step(tg, start)
+        self._target[:] = tg[-1]
+        imu = self.imu
+        buffer, process = imu.truth_buffer, imu.process
+        out = np.empty((k, 6))
+        sat = np.zeros(k, dtype=bool)
+        for j in range(k):
+            buffer[...] = sensordata[j * SUBSTEPS:(j + 1) * SUBSTEPS]
+            out[j], sat[j] = process()
+        return BlockResult(stamps - TIME_ORIGIN, out, sat, ends[:, self._col_roll].copy(), False)
+
+    def _block_by_step(self, tg: np.ndarray, start: "np.ndarray | None") -> BlockResult:
+        """step_block() period by period through step() (from `start`, the block's state)."""
+        if start is not None:
+            mujoco.mj_setState(self.model, self.data, start, mujoco.mjtState.mjSTATE_INTEGRATION)
+        stamps, out, sat, roll = [], [], [], []
+        for row in tg:
+            res = self.step(row)
+            if res.diverged:
+                break
+            stamps.append(res.imu.stamp)
+            out.append(np.concatenate((res.imu.gyro, res.imu.accel)))
+            sat.append(res.imu.saturated)
+            roll.append(float(self._qvel[3]))
+        else:
+            res = None
+        n = len(stamps)
+        return BlockResult(np.array(stamps, dtype=float), np.array(out, dtype=float).reshape(n, 6),
+                           np.array(sat, dtype=bool), np.array(roll, dtype=float), res is not None)
 
     def _diverged(self, stamp: float) -> StepResult:
         self.divergence_count += 1
