@@ -15,3 +15,9 @@ def test_the_block_speedup_benchmark_compares_the_same_episodes():
     from nermo_cli.benchmarks.env import block_speedup
     r = block_speedup("stairs:step_height=0.01", 5)
     assert r["same"] and r["strides"] == 5 and r["speedup"] > 0, r
+
+
+def test_the_breakdown_times_the_block_path_on_the_same_stream():
+    from nermo_cli.benchmarks.env import breakdown
+    b = breakdown(strides=2)
+    assert b["block_same"] and b["block_ms"] > 0 and b["sim_ms"] > 0, b

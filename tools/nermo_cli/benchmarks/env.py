@@ -6,7 +6,8 @@ in one mujoco.rollout call, Simulation.step_block, so it can come close to that 
 a second table times it against the same env stepping tick by tick.) Each stride is replayed right after the env walked it, so both
 timings see the same machine (this VM's speed moves by 2x within an hour; the ratio does not);
 the env's resets are timed but not replayed, so the ratio is conservative. Also splits one
-stride's cost into physics+IMU (Simulation.step), decoder ticks and perception.
+stride's cost into physics+IMU (Simulation.step, and Simulation.step_block as the env steps it),
+decoder ticks and perception.
 
     python -m nermo_cli.benchmarks.env [--quick]
     python -m nermo_cli.benchmarks.env --baseline    # open-loop trot: progress and reward per stride
@@ -131,6 +132,7 @@ def breakdown(terrain: str = "flat", strides: int = 40) -> dict:
     ticks = int(round(strides / OPEN_LOOP_TROT.stride_frequency / sim.CONTROL_DT))
     t_dec = t_sim = 0.0
     stamps, gyro, accel = np.zeros(ticks), np.zeros((ticks, 3)), np.zeros((ticks, 3))
+    targets = np.zeros((ticks, sim.standing_targets.size))
     for k in range(ticks):
         t0 = time.perf_counter()
         r = dec.tick(sim.time)
@@ -142,14 +144,22 @@ def breakdown(terrain: str = "flat", strides: int = 40) -> dict:
         t_dec += t1 - t0
         t_sim += t2 - t1
         stamps[k], gyro[k], accel[k] = res.imu.stamp, res.imu.gyro, res.imu.accel
+        targets[k] = r.targets
     per = ticks // strides
+    # the same ticks again as the env steps them: one Simulation.step_block per stride
+    twin = Simulation(terrain, seed=0)
+    t0 = time.perf_counter()
+    blocks = [twin.step_block(targets[s:s + per]) for s in range(0, ticks, per)]
+    t_block = time.perf_counter() - t0
+    same = bool(np.array_equal(np.concatenate([b.imu[:, :3] for b in blocks]), gyro))
     t0 = time.perf_counter()
     for s in range(strides):
         sl = slice(s * per, (s + 1) * per)
         stride_features(stamps[sl], gyro[sl], accel[sl], stamps[sl][0], stamps[sl][0] + per * sim.CONTROL_DT,
                         sorted_stamps=True)
     t_perc = time.perf_counter() - t0
-    return {"sim_ms": 1e3 * t_sim / strides, "decoder_ms": 1e3 * t_dec / strides, "perception_ms": 1e3 * t_perc / strides}
+    return {"sim_ms": 1e3 * t_sim / strides, "block_ms": 1e3 * t_block / strides, "block_same": same,
+            "decoder_ms": 1e3 * t_dec / strides, "perception_ms": 1e3 * t_perc / strides}
 
 
 def run(quick: bool = False) -> int:
@@ -170,9 +180,10 @@ def run(quick: bool = False) -> int:
         print(f"{terrain:26s} tick by tick {r['tick_strides_per_s']:6.1f} strides/s, blocks {r['block_strides_per_s']:6.1f}: "
               f"{r['speedup']:.2f}x, same observations and rewards: {'yes' if r['same'] else 'NO'}")
     b = breakdown(strides=20 if quick else 60)
-    total = b["sim_ms"] + b["decoder_ms"] + b["perception_ms"]
-    print(f"per stride (0.8 s, 80 ticks): Simulation.step {b['sim_ms']:.2f} ms, decoder {b['decoder_ms']:.2f} ms, "
-          f"perception {b['perception_ms']:.2f} ms (sum {total:.2f} ms)")
+    total = b["block_ms"] + b["decoder_ms"] + b["perception_ms"]
+    print(f"per stride (0.8 s, 80 ticks): physics + IMU {b['sim_ms']:.2f} ms tick by tick (Simulation.step), "
+          f"{b['block_ms']:.2f} ms in one Simulation.step_block (same stream: {'yes' if b['block_same'] else 'NO'}); "
+          f"decoder {b['decoder_ms']:.2f} ms, perception {b['perception_ms']:.2f} ms (sum with the block {total:.2f} ms)")
     worst = min(r["strides_per_s"] for r in rows)
     print(f"target >= 60 strides/s on one core: {'met' if worst >= 60 else 'NOT met'} (slowest row {worst:.1f})")
     return 0
