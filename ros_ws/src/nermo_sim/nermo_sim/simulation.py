@@ -189,14 +189,16 @@ class Simulation:
     def step_block(self, targets) -> BlockResult:
         """k control periods at once, holding row j of targets (k, 13) during period j.
 
-        Bit for bit what k step() calls give (tests/test_step_block.py): the same clamping,
-        the same physics steps from the same state with the same controls (mujoco.rollout,
-        warm start passed in), the same IMU calls on the same samples, the same divergence
-        handling. Only faster, because MuJoCo runs the block's physics without returning to
-        Python in between (the Gymnasium env walks a stride per block). Anything unusual in
-        the block (a non-finite target, a MuJoCo warning or bad state) runs it again from its
-        start state through step(), period by period, so that path decides it exactly.
-        MuJoCo's warning counters are restarted by the rollout (they are information only).
+        Bit for bit what k step() calls give (nermo_sim/test/test_step_block.py): the same
+        clamping, the same physics steps from the same state with the same controls
+        (mujoco.rollout, warm start passed in), the same IMU calls on the same samples, the
+        same divergence handling. Only faster, because MuJoCo runs the block's physics without
+        returning to Python in between (the Gymnasium env walks a stride per block). Anything
+        unusual in the block runs it again from its start state through step(), period by
+        period, so that path decides it exactly: a non-finite target, or a period whose end
+        state shows MuJoCo's reset (the clock fell behind: a warning stops the rollout, which
+        then repeats its last state) or a huge or non-finite value. MuJoCo's warning counters
+        are restarted by the rollout (they are information only).
         """
         tg = np.array(targets, dtype=float).reshape(-1, self._target.size)
         k = tg.shape[0]
