@@ -50,10 +50,7 @@ def bench(terrain: str, strides: int, policy: str) -> dict:
 
     def recording_block(targets):                       # the env's path: a stride's ticks in one block
         res = step_block(targets)
-        rows = np.array(targets, dtype=float)           # clamped as step_block clamps them
-        np.minimum(rows, sim.upper, out=rows)
-        np.maximum(rows, sim.lower, out=rows)
-        ticks.extend(rows[:res.stamps.size + res.diverged])
+        ticks.extend(sim.clamp_targets(targets)[:res.stamps.size + res.diverged])
         return res
 
     sim.step, sim.step_block = recording_step, recording_block

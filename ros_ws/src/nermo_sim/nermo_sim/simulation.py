@@ -186,6 +186,13 @@ class Simulation:
         y, sat = imu.process()
         return _tuple_new(StepResult, (_tuple_new(ImuSample, (stamp - TIME_ORIGIN, y[:3], y[3:], sat)), False))
 
+    def clamp_targets(self, targets) -> np.ndarray:
+        """(k, 13) servo targets clamped to the joint limits as step_block() holds them (a new array)."""
+        tg = np.array(targets, dtype=float).reshape(-1, self._target.size)
+        np.minimum(tg, self.upper, out=tg)
+        np.maximum(tg, self.lower, out=tg)
+        return tg
+
     def step_block(self, targets) -> BlockResult:
         """k control periods at once, holding row j of targets (k, 13) during period j.
 
@@ -207,15 +214,16 @@ class Simulation:
             return BlockResult(np.zeros(0), np.zeros((0, 6)), np.zeros(0, dtype=bool), np.zeros(0), False)
         if not np.isfinite(tg).all():          # a bad target: step() raises at the right period
             return self._block_by_step(tg, None)
-        np.minimum(tg, self.upper, out=tg)
-        np.maximum(tg, self.lower, out=tg)
-        start = np.empty(self._n_integration)
+        tg = self.clamp_targets(tg)
+        start = np.empty(self._n_integration)           # to re-run the block through step()
         mujoco.mj_getState(m, d, start, mujoco.mjtState.mjSTATE_INTEGRATION)
+        initial = np.empty((1, self._n_full))           # what the rollout starts from
+        mujoco.mj_getState(m, d, initial[0], mujoco.mjtState.mjSTATE_FULLPHYSICS)
         n = k * SUBSTEPS
         state = np.empty((1, n, self._n_full))
         sensordata = np.empty((1, n, m.nsensordata))
         t0 = d.time
-        self._rollout.rollout(self._models, self._datas, start[None, :self._n_full].copy(),
+        self._rollout.rollout(self._models, self._datas, initial,
                               np.repeat(tg, SUBSTEPS, axis=0)[None], control_spec=_CTRL, skip_checks=True,
                               nstep=n, initial_warmstart=d.qacc_warmstart[None].copy(), state=state,
                               sensordata=sensordata)
