@@ -22,6 +22,8 @@ def test_bag_round_trip_and_figures(tmp_path):
     assert np.allclose(t, t2, atol=1e-9) and np.array_equal(g, g2) and np.array_equal(a, a2)
     ev = bagio.read_strides(bag)
     assert ev[1].tolist() == pytest.approx([1, 1.8, 1.0])
+    # every event is written, the one after the last IMU sample too (it ends the last stride)
+    assert len(ev) == 11 and ev[-1].tolist() == pytest.approx([10, 9.0, 8.2]) and t[-1] < 9.0
     out = tmp_path / "fig"
     r = subprocess.run([str(ROOT / "nermo"), "figures", "--bag", str(bag), "--out", str(out), "--stride", "2"],
                        capture_output=True, text=True, timeout=120)
@@ -32,6 +34,12 @@ def test_bag_round_trip_and_figures(tmp_path):
     bad = subprocess.run([str(ROOT / "nermo"), "figures", "--bag", str(bag), "--out", str(out), "--channel", "gyro_q"],
                          capture_output=True, text=True, timeout=120)
     assert bad.returncode == 2 and "gyro_x, gyro_y, gyro_z, accel_x" in bad.stderr and len(bad.stderr.splitlines()) == 1
+    (tmp_path / "empty").mkdir()
+    for not_a_bag in (ROOT / "README.md", tmp_path / "empty", tmp_path / "missing"):
+        r = subprocess.run([str(ROOT / "nermo"), "figures", "--bag", str(not_a_bag), "--out", str(out)],
+                           capture_output=True, text=True, timeout=120)
+        assert r.returncode == 2 and len(r.stderr.splitlines()) == 1, r.stderr
+        assert ("cannot read bag" in r.stderr and "rosbag2 bag directory" in r.stderr) or "no bag at" in r.stderr
 
 
 @pytest.mark.system

@@ -53,6 +53,14 @@ def test_run_unknown_package_names_what_exists():
     assert "no_such_pkg" in lines[0] and "nermo_sim" in lines[0] and "nermo_policy" in lines[0]
 
 
+@pytest.mark.parametrize("args", [(), ("nermo_sim",)])
+def test_run_without_package_and_executable_is_an_error(args):
+    r = nermo("run", *args)
+    assert r.returncode == 2
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and "need PACKAGE and EXECUTABLE" in lines[0] and "nermo_sim" in lines[0], r.stderr
+
+
 def test_run_unknown_executable_names_what_exists():
     r = nermo("run", "nermo_policy", "no_such_node")
     assert r.returncode != 0

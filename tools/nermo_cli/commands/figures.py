@@ -31,9 +31,13 @@ def register(p: argparse.ArgumentParser) -> None:
 
 def windows_of(bag, stride_period):
     """[(stride index, t_start, t_end)] from the bag's StrideEvents, else by a fixed period."""
-    import numpy as np
+    from rosbags.rosbag2 import ReaderError
     from nermo_perception import bagio
-    stamps, gyro, accel = bagio.read_imu(bag)
+    try:
+        stamps, gyro, accel = bagio.read_imu(bag)
+        events = bagio.read_strides(bag) if stride_period is None else None
+    except (ReaderError, OSError) as exc:
+        raise CliError(f"cannot read bag {bag} ({exc}); --bag takes a rosbag2 bag directory (mcap or sqlite3)") from None
     if stamps.size == 0:
         raise CliError(f"bag {bag} has no IMU messages")
     if stride_period is not None:
@@ -42,8 +46,7 @@ def windows_of(bag, stride_period):
         k = int((stamps[-1] - stamps[0]) // stride_period)
         wins = [(i, stamps[0] + i * stride_period, stamps[0] + (i + 1) * stride_period) for i in range(k)]
     else:
-        ev = bagio.read_strides(bag)
-        wins = [(int(r[0]) - 1, float(r[2]), float(r[1])) for r in ev if r[0] >= 1]
+        wins = [(int(r[0]) - 1, float(r[2]), float(r[1])) for r in events if r[0] >= 1]
         if not wins:
             raise CliError(f"bag {bag} has no /gait/stride events: give --stride-period SECONDS")
     return stamps, gyro, accel, wins

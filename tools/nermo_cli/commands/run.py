@@ -18,7 +18,7 @@ def register(p: argparse.ArgumentParser) -> None:
 
 
 def parse(argv: list[str]) -> argparse.Namespace:
-    if not argv or argv[0] in ("-h", "--help"):
+    if argv and argv[0] in ("-h", "--help"):
         print("usage: nermo run PACKAGE EXECUTABLE [arguments ...]\n\n" + HELP)
         raise SystemExit(0)
     if len(argv) < 2:

@@ -15,16 +15,12 @@ from pathlib import Path
 
 import numpy as np
 
-IMU_TOPIC = "/imu/data_raw"      # fallback only: nermo_topics is the source of truth
-STRIDE_TOPIC = "/gait/stride"
+import nermo_topics                 # plain Python (no rclpy), installed by nermo_msgs
+from nermo_topics.stamps import to_msg_parts
 
 
 def _topics():
-    try:
-        import nermo_topics
-        return nermo_topics.IMU, nermo_topics.STRIDE, nermo_topics.IMU_FRAME
-    except ImportError:
-        return IMU_TOPIC, STRIDE_TOPIC, "imu_link"
+    return nermo_topics.IMU, nermo_topics.STRIDE, nermo_topics.IMU_FRAME
 
 
 def nermo_msg_dir() -> Path:
@@ -63,8 +59,8 @@ def _sec(stamp) -> float:
 
 
 def _time(store, t: float):
-    sec = math.floor(t)
-    return store.types["builtin_interfaces/msg/Time"](sec=int(sec), nanosec=int(round((t - sec) * 1e9)) % 1_000_000_000)
+    sec, nanosec = to_msg_parts(t)
+    return store.types["builtin_interfaces/msg/Time"](sec=sec, nanosec=nanosec)
 
 
 def topics_in(path) -> dict:
@@ -121,18 +117,21 @@ def write_imu_bag(path, stamps, gyro, accel, *, strides=None, store=None, frame_
         ci = writer.add_connection(imu_topic, "sensor_msgs/msg/Imu", typestore=store)
         cs = writer.add_connection(stride_topic, "nermo_msgs/msg/StrideEvent", typestore=store) if strides is not None else None
         events = sorted((float(r[1]), r) for r in strides) if strides is not None else []
+
+        def write_event(r):
+            action = T["nermo_msgs/msg/FootPolarAction"](
+                header=T["std_msgs/msg/Header"](stamp=_time(store, float(r[1])), frame_id=""),
+                stride_index=int(r[0]), rho=np.zeros(4), theta=np.zeros(4), frequency=np.zeros(4))
+            ev = T["nermo_msgs/msg/StrideEvent"](
+                header=T["std_msgs/msg/Header"](stamp=_time(store, float(r[1])), frame_id=""),
+                stride_index=int(r[0]), period=float(r[3]) if len(r) > 3 else 0.0,
+                previous_start=float(r[2]), action=action)
+            writer.write(cs, int(round(float(r[1]) * 1e9)), store.serialize_cdr(ev, ev.__msgtype__))
+
         e = 0
         for t, g, a in zip(stamps, gyro, accel):
-            while cs is not None and e < len(events) and events[e][0] <= t:
-                _, r = events[e]
-                action = T["nermo_msgs/msg/FootPolarAction"](
-                    header=T["std_msgs/msg/Header"](stamp=_time(store, float(r[1])), frame_id=""),
-                    stride_index=int(r[0]), rho=np.zeros(4), theta=np.zeros(4), frequency=np.zeros(4))
-                ev = T["nermo_msgs/msg/StrideEvent"](
-                    header=T["std_msgs/msg/Header"](stamp=_time(store, float(r[1])), frame_id=""),
-                    stride_index=int(r[0]), period=float(r[3]) if len(r) > 3 else 0.0,
-                    previous_start=float(r[2]), action=action)
-                writer.write(cs, int(round(float(r[1]) * 1e9)), store.serialize_cdr(ev, ev.__msgtype__))
+            while e < len(events) and events[e][0] <= t:    # in time order with the IMU
+                write_event(events[e][1])
                 e += 1
             cov_o = np.zeros(9)
             cov_o[0] = -1.0
@@ -144,6 +143,8 @@ def write_imu_bag(path, stamps, gyro, accel, *, strides=None, store=None, frame_
                 linear_acceleration=T["geometry_msgs/msg/Vector3"](x=float(a[0]), y=float(a[1]), z=float(a[2])),
                 linear_acceleration_covariance=cov)
             writer.write(ci, int(round(float(t) * 1e9)), store.serialize_cdr(m, m.__msgtype__))
+        for _, r in events[e:]:        # events after the last IMU sample (the last stride's end)
+            write_event(r)
     return path
 
 

@@ -8,20 +8,13 @@ import numpy as np
 
 from nermo_perception.spectral import ENV_FIELDS, ENV_SIZE
 from nermo_perception.stride import CHANNEL_NAMES
-
-
-def _split_stamp(t: float) -> tuple[int, int]:
-    sec = math.floor(t)
-    nsec = int(round((t - sec) * 1e9))
-    if nsec >= 1_000_000_000:
-        sec, nsec = sec + 1, nsec - 1_000_000_000
-    return int(sec), nsec
+from nermo_topics.stamps import to_msg_parts
 
 
 def fill_env_features(msg, features, stride_index: int, frame_id: str = ""):
     """Fill a nermo_msgs/msg/EnvFeatures from a StrideFeatures; header.stamp = window end.
     Returns msg."""
-    sec, nsec = _split_stamp(max(features.t_end, 0.0) if math.isfinite(features.t_end) else 0.0)
+    sec, nsec = to_msg_parts(max(features.t_end, 0.0) if math.isfinite(features.t_end) else 0.0)
     msg.header.stamp.sec = sec
     msg.header.stamp.nanosec = nsec
     msg.header.frame_id = frame_id

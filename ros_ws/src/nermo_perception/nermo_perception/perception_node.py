@@ -19,12 +19,15 @@ from __future__ import annotations
 
 import math
 import statistics
+import sys
 import time
 from collections import Counter, deque
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
+from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, qos_profile_sensor_data
@@ -52,6 +55,34 @@ PARAMETERS = {
 }
 
 
+# numbers are declared with dynamic typing so that `-p rate_hz:=100` works as well as `100.0`;
+# _read_parameters checks the type itself and says what was wrong
+_NUM = ParameterDescriptor(dynamic_typing=True)
+_POSITIVE = ("rate_hz", "buffer_seconds", "diagnostics_period")
+
+
+def _read_parameters(node) -> dict:
+    p = {}
+    for name, default in PARAMETERS.items():
+        value = node.get_parameter(name).value
+        if isinstance(default, bool):
+            if not isinstance(value, bool):
+                raise ValueError(f"parameter {name} must be true or false, got {value!r}")
+        elif isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            raise ValueError(f"parameter {name} must be a finite number, got {value!r}")
+        elif isinstance(default, int) and value != int(value):
+            raise ValueError(f"parameter {name} must be a whole number, got {value!r}")
+        else:
+            value = int(value) if isinstance(default, int) else float(value)
+        p[name] = value
+    for name in _POSITIVE:
+        if not p[name] > 0:
+            raise ValueError(f"parameter {name} must be > 0, got {p[name]!r}")
+    if p["pending_timeout"] < 0:
+        raise ValueError(f"parameter pending_timeout must be >= 0 s, got {p['pending_timeout']!r}")
+    return p
+
+
 def stamp_to_sec(stamp) -> float:
     return stamp.sec + stamp.nanosec * 1e-9
 
@@ -60,18 +91,17 @@ class PerceptionNode(Node):
     def __init__(self, **kwargs):
         super().__init__("perception_node", **kwargs)
         for name, default in PARAMETERS.items():
-            self.declare_parameter(name, default)
-        p = {name: self.get_parameter(name).value for name in PARAMETERS}
-        self.config = FeatureConfig(rate_hz=float(p["rate_hz"]), band=(float(p["band_low_hz"]), float(p["band_high_hz"])),
-                                    min_samples=int(p["min_samples"]), max_gap_s=float(p["max_gap_s"]),
-                                    gyro_full_scale=float(p["gyro_full_scale"]),
-                                    accel_full_scale=float(p["accel_full_scale"]),
-                                    saturation_tolerance=float(p["saturation_tolerance"]), refine=bool(p["refine"]))
-        self.fixed_period = float(p["fixed_stride_period"])
-        if not (math.isfinite(self.fixed_period) and self.fixed_period >= 0):
+            self.declare_parameter(name, default, None if isinstance(default, bool) else _NUM)
+        p = _read_parameters(self)
+        self.config = FeatureConfig(rate_hz=p["rate_hz"], band=(p["band_low_hz"], p["band_high_hz"]),
+                                    min_samples=p["min_samples"], max_gap_s=p["max_gap_s"],
+                                    gyro_full_scale=p["gyro_full_scale"], accel_full_scale=p["accel_full_scale"],
+                                    saturation_tolerance=p["saturation_tolerance"], refine=p["refine"])
+        self.fixed_period = p["fixed_stride_period"]
+        if not self.fixed_period >= 0:
             raise ValueError(f"fixed_stride_period must be >= 0 s (0 = use {nermo_topics.STRIDE}); got {self.fixed_period}")
         self.pending_timeout = float(p["pending_timeout"])
-        capacity = max(64, int(float(p["buffer_seconds"]) * self.config.rate_hz))
+        capacity = max(64, int(p["buffer_seconds"] * self.config.rate_hz))
         self.windower = StrideWindower(capacity=capacity, config=self.config)
         self.frame_id = nermo_topics.IMU_FRAME
         self.counts = Counter()
@@ -93,7 +123,7 @@ class PerceptionNode(Node):
         self.create_subscription(StrideEvent, nermo_topics.STRIDE, self.on_stride, 10)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(0.01, self._guard(self._process_pending, "timer"), clock=steady)
-        self.create_timer(float(p["diagnostics_period"]), self._guard(self.publish_diagnostics, "diagnostics"),
+        self.create_timer(p["diagnostics_period"], self._guard(self.publish_diagnostics, "diagnostics"),
                           clock=steady)
         mode = (f"fixed stride period {self.fixed_period} s" if self.fixed_period > 0
                 else f"windows from {nermo_topics.STRIDE}")
@@ -232,8 +262,8 @@ def main(args=None) -> int:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except ValueError as exc:   # bad parameters: one line, not a traceback
-        print(f"perception_node: error: {exc}")
+    except (ValueError, ParameterException) as exc:   # bad parameters: one line, not a traceback
+        print(f"perception_node: error: {exc}", file=sys.stderr)
         return 2
     finally:
         if node is not None:

@@ -23,7 +23,7 @@ sample, or from the last sample to the last grid point -- exceeds max_gap_s
 (default 0.035 s: up to 2 consecutive dropped samples at 100 Hz are filled, 3 are not).
 
 Validity, in the order checked (the first failing reason is reported):
-'bad_window' (t_end <= t_start or not finite), 'too_short' (M < min_samples),
+'bad_window' (t_end <= t_start, a stamp not finite, or a span too long to count), 'too_short' (M < min_samples),
 'no_samples', 'gap', 'non_finite' (NaN/Inf in a used channel), 'saturated'
 (|value| >= full scale * (1 - saturation_tolerance) on a used channel: gyro_x/y/z,
 accel_x; the unused accel_y/z may clip on impacts without invalidating the state).
@@ -151,9 +151,10 @@ def stride_features(stamps, gyro, accel, t_start: float, t_end: float, rate_hz: 
         raise ValueError(f"need stamps (N,), gyro (N, 3), accel (N, 3); got {stamps.shape}, {gyro.shape}, {accel.shape}")
     t_start = float(t_start)
     t_end = float(t_end)
-    if not (math.isfinite(t_start) and math.isfinite(t_end) and t_end > t_start):
+    span = (t_end - t_start) * rate          # grid points; inf for absurd stamps, NaN for NaN ones
+    if not (math.isfinite(span) and span > 0):
         return _invalid("bad_window", 0, t_start, t_end)
-    m = int(math.ceil((t_end - t_start) * rate - 1e-6))
+    m = int(math.ceil(span - 1e-6))
     if m < cfg.min_samples:
         return _invalid("too_short", 0, t_start, t_end, m)
     if not sorted_stamps and n > 1 and np.any(np.diff(stamps) < 0):
@@ -309,7 +310,10 @@ class StrideWindower:
     def ready(self, t_start: float, t_end: float) -> bool:
         """True once a sample near (or after) the last grid point of [t_start, t_end) has arrived."""
         period = 1.0 / self.config.rate_hz
-        m = max(1, int(math.ceil((t_end - t_start) * self.config.rate_hz - 1e-6)))
+        span = (float(t_end) - float(t_start)) * self.config.rate_hz   # Python floats: inf, no warning
+        if not (math.isfinite(span) and span > 0):
+            return True   # nothing to wait for: window() flags it 'bad_window' (a NaN must not block the queue)
+        m = max(1, int(math.ceil(span - 1e-6)))
         return self.latest_stamp >= t_start + (m - 1) * period - 0.5 * period
 
     def window(self, t_start: float, t_end: float) -> StrideFeatures:

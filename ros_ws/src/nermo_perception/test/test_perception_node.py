@@ -138,6 +138,26 @@ def test_bad_input_is_flagged_counted_and_survived(ros_context):
         h.close()
 
 
+def test_non_finite_stride_times_do_not_block_later_windows(ros_context):
+    # a NaN or absurd previous_start is published at once as 'bad_window'; it must not stay at
+    # the head of the queue and hold back every stride after it
+    h = Harness(ros_context)
+    try:
+        t, g, a = signals(330)
+        for i in range(330):
+            h.imu(t[i], g[i], a[i])
+        h.stride(1, t[100], math.nan)
+        h.stride(2, t[150], -1.7e308)                 # a finite stamp, a span that overflows
+        h.stride(3, t[200], t[100])
+        h.stride(4, t[300], t[200])
+        assert h.spin_until(lambda: len(h.features) == 4)
+        got = [(m.stride_index, m.valid, m.invalid_reason) for m in h.features]
+        assert got == [(0, False, "bad_window"), (1, False, "bad_window"), (2, True, ""), (3, True, "")]
+        assert not any(k.startswith("rejected_") for k in h.node.counts)
+    finally:
+        h.close()
+
+
 def test_fixed_stride_period_without_decoder(ros_context):
     h = Harness(ros_context, overrides=[("fixed_stride_period", 0.5)])
     try:
@@ -150,3 +170,28 @@ def test_fixed_stride_period_without_decoder(ros_context):
         assert h.features[1].header.stamp.sec + h.features[1].header.stamp.nanosec * 1e-9 == pytest.approx(t[0] + 1.0)
     finally:
         h.close()
+
+
+def test_parameters_accept_integers_and_refuse_bad_values(ros_context):
+    # `-p rate_hz:=100` arrives as an integer; it must work like 100.0
+    h = Harness(ros_context, overrides=[("rate_hz", 100), ("fixed_stride_period", 1), ("min_samples", 20.0)])
+    try:
+        assert h.node.config.rate_hz == 100.0 and h.node.fixed_period == 1.0 and h.node.config.min_samples == 20
+    finally:
+        h.close()
+    from rclpy.parameter import Parameter
+    from nermo_perception.perception_node import PerceptionNode
+    for name, value, says in [("diagnostics_period", -1.0, "diagnostics_period must be > 0"),
+                              ("rate_hz", "fast", "rate_hz must be a finite number"),
+                              ("min_samples", 20.5, "min_samples must be a whole number"),
+                              ("pending_timeout", -0.1, "pending_timeout must be >= 0")]:
+        with pytest.raises(ValueError, match=says):
+            PerceptionNode(context=ros_context, parameter_overrides=[Parameter(name, value=value)])
+
+
+def test_main_reports_a_bad_parameter_in_one_line(capsys):
+    from nermo_perception.perception_node import main
+    assert main(["perception_node", "--ros-args", "-p", "refine:=3"]) == 2       # a bool given an integer
+    assert main(["perception_node", "--ros-args", "-p", "buffer_seconds:=0"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 2 and all(line.startswith("perception_node: error:") for line in err), err

@@ -90,6 +90,8 @@ def test_invalid_windows_are_flagged_never_raised():
     cases = {}
     cases["too_short"] = stride_features(t, g, a, 102.0, 102.1)
     cases["bad_window"] = stride_features(t, g, a, 103.0, 102.0)
+    cases["bad_window_nan"] = stride_features(t, g, a, math.nan, 102.0)
+    cases["bad_window_overflow"] = stride_features(t, g, a, -1.7e308, 102.0)   # span * rate = inf
     cases["no_samples"] = stride_features(t, g, a, 500.0, 501.0)
     keep = (t < 102.3) | (t > 102.34)                       # 4 consecutive samples missing
     cases["gap"] = stride_features(t[keep], g[keep], a[keep], 102.0, 103.0)
@@ -103,7 +105,7 @@ def test_invalid_windows_are_flagged_never_raised():
     cases["saturated_accel"] = stride_features(t, g, a3, 102.0, 103.0)
     for name, f in cases.items():
         assert not f.valid, name
-        assert f.reason == name.replace("_inf", "").replace("_accel", ""), (name, f.reason)
+        assert f.reason == name.replace("_inf", "").replace("_accel", "").replace("_nan", "").replace("_overflow", ""), (name, f.reason)
         assert not f.vector.any() and f.vector.shape == (28,)
     # a clipped vertical accelerometer (not in the state) does not invalidate it
     a4 = a.copy(); a4[270, 2] = ACCEL_FULL_SCALE
@@ -134,6 +136,8 @@ def test_windower_is_bounded_handles_duplicates_and_resets():
     w.push(t[-5], g[-5] * 0 + 1.0, a[-5])          # same stamp again: replaces
     assert w.counts["duplicate"] == 1 and len(w) == 300 and w.arrays()[1][-5, 0] == 1.0
     assert w.ready(t[-100], t[-1] + 0.01) and not w.ready(t[-1], t[-1] + 1.0)
+    # a window that cannot be cut is ready at once (flagged bad_window), never an exception
+    assert w.ready(math.nan, t[-1]) and w.ready(-1.7e308, t[-1]) and w.ready(t[-1], math.inf)
     w.push(t[0], g[0], a[0])                        # 10 s back: a sim reset
     assert w.counts["resets"] == 1 and len(w) == 1
     w.push(5.0, (0, 0, GYRO_FULL_SCALE), (0, 0, 9.8))
