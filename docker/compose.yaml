@@ -23,4 +23,4 @@ services:
   policy:
     <<: *nermo
     command: [run, nermo_policy, policy_node, --ros-args, -p, use_sim_time:=true,
-              -p, "policy:=/opt/nermo/policies/ramp_10deg/model.zip"]
+              -p, "policy:=/opt/nermo/policies/ramp10"]
