@@ -68,6 +68,11 @@ def test_replayed_imu_and_strides_give_bit_identical_env_features(tmp_path, ros_
         msg = deserialize_message(m.data, EnvFeatures)
         recorded[msg.stride_index] = msg
     assert len(recorded) >= 8, f"only {len(recorded)} EnvFeatures recorded"
+    # the comparison below means something only if the live run's features are real ones
+    # (all-invalid windows are all zeros and would match trivially)
+    valid = [i for i, m in recorded.items() if m.valid]
+    assert len(valid) >= len(recorded) - 1, f"live run: strides {sorted(set(recorded) - set(valid))} invalid"
+    assert all(recorded[i].gyro_y.amplitude_1 > 0 for i in valid)
 
     node = ros_context and __import__("rclpy").create_node("replay_test", context=ros_context)
     got = {}

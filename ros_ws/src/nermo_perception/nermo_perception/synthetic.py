@@ -2,8 +2,9 @@
 
 Not a physics model: harmonics of the stride frequency per channel, white noise, an
 out-of-band 23 Hz vibration, and a terrain change at `transition_s` (flat -> a ramp
-down `slope_deg`, smoothed over one stride): the forward specific force gains
-g*sin(slope) of DC, the pitch rate's harmonics grow and shift, the roll rate grows.
+up `slope_deg`, smoothed over one stride): the forward specific force gains
++g*sin(slope) of DC (nose up, as the sim's accelerometer reads an up-ramp), the pitch
+rate's harmonics grow and shift, the roll rate grows.
 Axes are the project's (REP 103, x forward); gravity appears as +9.81 on accel z at rest.
 """
 from __future__ import annotations
