@@ -49,11 +49,25 @@ def test_launch_parameters_are_declared_by_the_nodes():
                "perception_node": src / "nermo_perception/nermo_perception/perception_node.py"}
     for _, exe, params in _nodes(ast.parse(LAUNCH.read_text())):
         text = sources[exe].read_text()
-        declared = set(re.findall(r'declare_parameter\(\s*"([a-z_]+)"', text)) | {"use_sim_time"}
+        # declare_parameter("name", ...) or nermo_policy.params.param(self, "name", ...)
+        declared = set(re.findall(r'(?:declare_parameter\(|param\(self,)\s*"([a-z_]+)"', text)) | {"use_sim_time"}
         if exe == "perception_node":
             declared |= set(re.findall(r'^\s+"([a-z_]+)":', text, re.M))      # its PARAMETERS table
         unknown = params - declared
         assert not unknown, f"launch file sets {sorted(unknown)} on {exe}, which declares {sorted(declared)}"
+
+
+def test_the_decoder_gets_the_policy_so_it_runs_the_policys_gait():
+    """policies/stairs15 was trained with gait walk_step, the stairs task walks 'walk': with the
+    default gait:='' the decoder must take the policy's (as ./nermo up does), so it needs the policy."""
+    nodes = {exe: params for _, exe, params in _nodes(ast.parse(LAUNCH.read_text()))}
+    assert {"gait", "policy", "terrain"} <= nodes["decoder_node"]
+    tree = ast.parse(LAUNCH.read_text())
+    decoder = next(c for c in ast.walk(tree) if isinstance(c, ast.Call) and getattr(c.func, "id", None) == "Node"
+                   and any(k.arg == "executable" and k.value.value == "decoder_node" for k in c.keywords))
+    given = {k.value: ast.unparse(v) for d in ast.walk(decoder) if isinstance(d, ast.Dict) for k, v in zip(d.keys, d.values)
+             if isinstance(k, ast.Constant)}
+    assert given["policy"] == "arg('policy')" and given["gait"] == "arg('gait')"
 
 
 def test_launch_file_is_installed_by_setup_py():

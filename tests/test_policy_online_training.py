@@ -32,6 +32,7 @@ class FakeStack:
         import queue
         self.env, self.period, self.speed, self.drift = env, period, speed, drift
         self.answer = answer
+        self.valid = True                  # False: the strides' windows are invalid (e.g. saturated)
         self.t, self.x, self.y, self.index = 3.0, 0.0, 0.0, 10
         self.actions, self.resets = [], []
         self.jobs = queue.Queue()
@@ -55,7 +56,8 @@ class FakeStack:
             self.y += self.drift / n
             self._odom(round(t0 + 0.01 * k, 6))
         self.t = round(t0 + 0.01 * n, 6)
-        self.env.on_features(self.index, self.t, self.period, np.full(28, 0.1 * self.index), True, "")
+        self.env.on_features(self.index, self.t, self.period, np.full(28, 0.1 * self.index), self.valid,
+                             "" if self.valid else "saturated")
         self.index += 1
 
     def publish_action(self, physical, stride_index):
@@ -112,6 +114,21 @@ def test_reward_and_protocol_are_the_in_process_envs_functions():
     # the action went out for the stride after the observed one, in physical units
     phys, idx = stack.actions[-1]
     assert idx == info["stride_index"] and np.allclose(phys, env.bounds.to_physical(np.zeros(12)))
+
+
+def test_an_invalid_window_is_observed_as_zeros_as_in_the_in_process_env():
+    """What is trained is what runs: an invalid window enters the observation as zeros (what
+    NermoTerrainEnv sees of it), even if the message carries numbers; the action rides along."""
+    env = _env(max_strides=3)
+    stack = FakeStack(env)
+    obs, info = env.reset()
+    assert info["features_valid"] and np.allclose(obs[:28], 0.1 * info["stride_index"])
+    stack.valid = False
+    a = np.linspace(-0.5, 0.5, 12)
+    obs, r, term, trunc, info = env.step(a)
+    assert not info["features_valid"] and info["features_reason"] == "saturated"
+    assert np.array_equal(obs[:28], np.zeros(28)) and np.allclose(obs[28:], a)
+    assert env.counts["invalid_features"] == 1
 
 
 def test_resets_draw_seeded_starts_in_the_start_zone():

@@ -27,8 +27,8 @@ def generate_launch_description():
         DeclareLaunchArgument("real_time_factor", default_value="1.0", description="1 real time, 0 as fast as possible"),
         DeclareLaunchArgument("policy", default_value="open-loop", description="run dir, .zip, .npz or open-loop"),
         DeclareLaunchArgument("gait", default_value="",
-                              description="decoder footfall pattern; '' = the terrain task's. Give the policy's "
-                                          "config.yaml 'gait' for a policy trained with --gait"),
+                              description="decoder footfall pattern; '' = the one the policy was trained with "
+                                          "(its config.yaml 'gait', as ./nermo up), else the terrain task's"),
         DeclareLaunchArgument("via_bridge", default_value="false", description="serial_bridge instead of sim_node"),
         DeclareLaunchArgument("port", default_value="/dev/ttyUSB0", description="serial port of the robot"),
         DeclareLaunchArgument("baud", default_value="460800", description="serial baud rate"),
@@ -41,7 +41,9 @@ def generate_launch_description():
         Node(package="nermo_policy", executable="policy_node", name="policy_node", output="screen",
              parameters=[sim_time, {"policy": arg("policy"), "deterministic": True}]),
         Node(package="nermo_policy", executable="decoder_node", name="decoder_node", output="screen",
-             parameters=[sim_time, {"start_mode": "stand", "terrain": arg("terrain"), "gait": arg("gait")}]),
+             # the policy too, so that gait '' resolves to the policy's training gait (decoder_node.resolve_gait)
+             parameters=[sim_time, {"start_mode": "stand", "terrain": arg("terrain"), "gait": arg("gait"),
+                                    "policy": arg("policy")}]),
         Node(package="nermo_sim", executable="sim_node", name="sim_node", output="screen",
              condition=UnlessCondition(arg("via_bridge")),
              parameters=[{"terrain": arg("terrain"), "seed": arg("seed"), "real_time_factor": arg("real_time_factor"),

@@ -316,8 +316,9 @@ class DecoderCounters:
 
 
 class Decoder:
-    """Gait clock + footfall pattern (GAITS; default: action_bounds.yaml 'gait', the
-    baseline uses BASELINE_GAIT) + foot trajectories + IK. One instance per robot.
+    """Gait clock + footfall pattern (`gait`: a name of GAITS or a Gait; default BASELINE_GAIT,
+    the baseline's; the env and decoder_node pass the task's or the policy's training gait)
+    + foot trajectories + IK. One instance per robot.
 
     submit() hands in a new action; it takes effect at the next tick() (the real robot's
     one-tick delay): rho and theta from that tick on, the frequency at the next stride

@@ -5,7 +5,12 @@
                 nermo_topics.STRIDE          nermo_msgs/StrideEvent at every stride boundary
                 nermo_topics.DIAGNOSTICS     diagnostic_msgs/DiagnosticArray, 1 Hz
     parameters  start_mode: 'stand' (stand until the first action) | 'open_loop' (walk
-                OPEN_LOOP_TROT until actions come); use_sim_time (ticks follow /clock).
+                OPEN_LOOP_TROT until actions come); use_sim_time (ticks follow /clock);
+                gait: a name of decoder.GAITS, '' (default) = the gait `policy` was trained
+                with, else that of `terrain`'s task file (resolve_gait); policy: the run
+                directory / .zip / .npz policy_node runs ('' or 'open-loop': none); terrain.
+                A gait given that differs from the policy's training gait is warned about.
+                A wrong parameter type or value: one line, exit 2.
 
 The 100 Hz tick runs on the node's clock (ROS time; sim time with use_sim_time). A new
 action takes effect at the next tick. No action for 2 strides: keeps walking on the last
@@ -18,19 +23,22 @@ import sys
 
 import numpy as np
 import rclpy
+from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from nermo_msgs.msg import FootPolarAction, StrideEvent
+from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 import nermo_topics
+from nermo_topics.stamps import to_msg_parts
 from nermo_policy.decoder import CONTROL_DT, Decoder, PolarAction, StrideInfo
+from nermo_policy.params import param
 
 
-def _stamp(t: float):
-    from builtin_interfaces.msg import Time
-    sec = int(np.floor(t))
-    return Time(sec=sec, nanosec=int(round((t - sec) * 1e9)) % 1_000_000_000)
+def _stamp(t: float) -> Time:
+    sec, nanosec = to_msg_parts(t)          # floors and carries into sec (2.99999999999998 s is 3 s)
+    return Time(sec=sec, nanosec=nanosec)
 
 
 def fill_action(msg: FootPolarAction, action: PolarAction, stride_index: int = 0) -> FootPolarAction:
@@ -46,24 +54,36 @@ def action_vector(msg: FootPolarAction) -> np.ndarray:
 
 
 def gait_for_terrain(spec: str) -> str:
-    """The footfall pattern of a terrain's task family (what the policy was trained with)."""
+    """The footfall pattern of a terrain's task family (what a run without a 'gait' trains with)."""
     from nermo_policy.reward import RewardTask
     from nermo_sim.terrain import parse_terrain
     return RewardTask.for_terrain(parse_terrain(spec).name).gait
 
 
+def resolve_gait(gait: str, terrain: str, policy: str = "") -> tuple[str, str | None]:
+    """(the decoder's gait, the gait `policy` was trained with or None): `gait` if given, else the
+    policy's training gait (policy_io.trained_gait, as evaluate and `./nermo up` use), else the
+    terrain task's."""
+    from nermo_policy.policy_io import trained_gait
+    trained = trained_gait(policy) if policy not in ("", "open-loop") else None
+    return gait or trained or gait_for_terrain(terrain), trained
+
+
 class DecoderNode(Node):
     def __init__(self, **kwargs):
         super().__init__("decoder_node", **kwargs)
-        self.declare_parameter("start_mode", "stand")
-        mode = self.get_parameter("start_mode").value
+        mode = param(self, "start_mode", "stand")
         if mode not in Decoder.START_MODES:
             raise ValueError(f"parameter start_mode must be one of {', '.join(Decoder.START_MODES)}, got {mode!r}")
-        # gait: a name of decoder.GAITS; '' = the footfall pattern of the terrain's task file
-        self.declare_parameter("gait", "")
-        self.declare_parameter("terrain", "flat")
-        gait = self.get_parameter("gait").value or gait_for_terrain(self.get_parameter("terrain").value)
-        self.decoder = Decoder(start_mode=mode, gait=gait)
+        given = param(self, "gait", "")
+        terrain = param(self, "terrain", "flat")
+        policy = param(self, "policy", "")
+        gait, trained = resolve_gait(given, terrain, policy)
+        self.decoder = Decoder(start_mode=mode, gait=gait)      # ValueError naming the gaits for an unknown one
+        self.gait, self.trained_gait = gait, trained
+        if trained is not None and gait != trained:
+            self.get_logger().warn(f"gait {gait} differs from the gait {trained} policy {policy} was trained with "
+                                   "(its config.yaml): the policy runs a gait it never learned; leave gait '' to use its own")
         self.joint_names = list(self.decoder.joint_names)
         self.pub_servo = self.create_publisher(JointState, nermo_topics.SERVO_COMMANDS, 10)
         self.pub_stride = self.create_publisher(StrideEvent, nermo_topics.STRIDE, 10)
@@ -72,7 +92,8 @@ class DecoderNode(Node):
         self.timer = self.create_timer(CONTROL_DT, self._tick)
         self.diag_timer = self.create_timer(1.0, self._diagnostics)
         self._warned = set()
-        self.get_logger().info(f"decoder_node: start_mode={mode}, gait={gait}, {1 / CONTROL_DT:.0f} Hz, "
+        why = "given" if given else ("the policy's training gait" if trained else f"the {terrain} task's")
+        self.get_logger().info(f"decoder_node: start_mode={mode}, gait={gait} ({why}), {1 / CONTROL_DT:.0f} Hz, "
                                f"action on {nermo_topics.ACTION}, commands on {nermo_topics.SERVO_COMMANDS}")
 
     def _once(self, key: str, text: str, level: str = "warn") -> None:
@@ -147,7 +168,7 @@ def main(args=None) -> int:
     rclpy.init(args=args)
     try:
         node = DecoderNode()
-    except ValueError as exc:
+    except (ValueError, ParameterException) as exc:      # bad parameters: one line, not a traceback
         print(f"decoder_node: error: {exc}", file=sys.stderr)
         rclpy.try_shutdown()
         return 2

@@ -4,7 +4,8 @@ It runs, in-process and without ROS, exactly the code the nodes run: nermo_sim.S
 (the physics and the GY-521 model), nermo_policy.decoder.Decoder (gait clock + IK, the
 one-tick action delay of the real robot) and nermo_perception.stride_features (the
 28-number Env state of a stride). Observation = [Env(gyro_x), Env(gyro_y), Env(gyro_z),
-Env(accel_x)] of the stride that just ended + the previous normalised action (40 float32).
+Env(accel_x)] of the stride that just ended (zeros for an invalid window) + the previous
+normalised action (40 float32; protocol.observation, which policy_node uses too).
 Action = the normalised foot-polar action in [-1, 1]^12 (decoder.ActionBounds).
 
 terrain may be a list of specs of one family (a training terrain mix, `terrain_mix` in a run's
@@ -31,12 +32,11 @@ import numpy as np
 from nermo_perception import stride_features
 from nermo_sim import Simulation
 from nermo_policy.decoder import ACTION_SIZE, CONTROL_DT, STAND, ActionBounds, Decoder, Gait
-from nermo_policy.protocol import boundary_state, judge_stride, policy_action, stride_signals
+from nermo_policy.protocol import (FEATURE_SIZE, OBS_SIZE, boundary_state, judge_stride,  # noqa: F401 (re-exported)
+                                   observation, policy_action, stride_signals)
 from nermo_policy.reward import RewardTask
 
 ENV_ID = "NermoTerrain-v0"
-FEATURE_SIZE = 28
-OBS_SIZE = FEATURE_SIZE + ACTION_SIZE
 MAX_TICKS_PER_STRIDE = 256        # > 1 / (0.5 Hz * 0.01 s) = 200
 
 
@@ -166,8 +166,7 @@ class NermoTerrainEnv(gym.Env):
         return feats, signals, False
 
     def _obs(self, feats) -> np.ndarray:
-        v = np.nan_to_num(np.asarray(feats.vector, dtype=np.float64), nan=0.0, posinf=0.0, neginf=0.0)
-        return np.concatenate([v, self._prev_action]).astype(np.float32)
+        return observation(feats.vector, self._prev_action, feats.valid)
 
     # ------------------------------------------------------------------ gym API
     def reset(self, *, seed: int | None = None, options: dict | None = None):

@@ -77,8 +77,9 @@ def evaluation_env(policy, terrain: str, seed: int = 0, max_strides: int | None 
     (its config.yaml; the task file's if it has none); task: None = the terrain's task file,
     never the run's `task` section (docs/training.md); cfg: the policy's config if already read."""
     from nermo_policy.env import NermoTerrainEnv
+    from nermo_policy.policy_io import config_gait
     if gait is None:
-        gait = _text(_policy_config(policy) if cfg is None else cfg, "gait")
+        gait = config_gait(_policy_config(policy) if cfg is None else cfg)
     return NermoTerrainEnv(terrain, seed=seed, max_strides=max_strides, gait=gait, task=task)
 
 
@@ -88,6 +89,7 @@ def evaluate(policy, terrain: str, episodes: int = 100, seed: int = 0, progress:
     trained with (its config.yaml), else the task's footfall pattern."""
     if episodes < 1:
         raise ValueError(f"episodes must be >= 1, got {episodes}")
+    from nermo_policy.train import git_commit
     cfg = _policy_config(policy)                # read once: the gait and the terrain it was trained on
     env = evaluation_env(policy, terrain, seed=seed, max_strides=max_strides, gait=gait, cfg=cfg)
     it = range(episodes)
@@ -109,6 +111,7 @@ def evaluate(policy, terrain: str, episodes: int = 100, seed: int = 0, progress:
         "progress_m": _stats([e["progress_m"] for e in eps if math.isfinite(e["progress_m"])]),
         "failures": fails,
         "episodes": eps,
+        "git_commit": git_commit(),          # the code that produced these numbers (as a run's config.yaml meta)
     }
 
 

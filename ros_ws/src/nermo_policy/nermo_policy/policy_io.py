@@ -22,7 +22,8 @@ paths you named yourself; nothing here searches for or downloads policies. The .
 export is loaded with numpy.load(allow_pickle=False).
 
 Every problem raises PolicyFileError with one line naming the file and what was expected.
-This module imports numpy only; SB3/torch are imported when an SB3 file is loaded.
+This module imports numpy (and the project's numpy-only modules); SB3/torch are imported when an
+SB3 file is loaded.
 """
 from __future__ import annotations
 
@@ -35,9 +36,8 @@ from pathlib import Path
 import numpy as np
 
 from nermo_policy.decoder import ACTION_SIZE, OPEN_LOOP_TROT, ActionBounds
+from nermo_policy.protocol import FEATURE_SIZE, OBS_SIZE  # noqa: F401  (the env's observation; re-exported)
 
-FEATURE_SIZE = 28
-OBS_SIZE = FEATURE_SIZE + ACTION_SIZE        # the env's observation (env.OBS_SIZE, checked by a test)
 MODEL_FILE = "model.zip"
 VECNORM_FILE = "vecnormalize.pkl"
 NPZ_FILE = "policy.npz"
@@ -173,9 +173,7 @@ def load_obs_norm(path) -> ObsNorm:
             return None
     except Exception as exc:
         raise PolicyFileError(f"{path}: not a readable VecNormalize statistics file ({type(exc).__name__}: {exc})") from None
-    if norm.mean.shape != (OBS_SIZE,):
-        raise PolicyFileError(f"{path}: normalisation statistics are for {norm.mean.size} observations; "
-                              f"NermoTerrain-v0 has {OBS_SIZE}")
+    _check_obs_norm(path, norm)
     return norm
 
 
@@ -205,6 +203,18 @@ def training_config(source) -> dict:
         return {}
     p = Path(source)
     return run_config(p if p.is_dir() else p.parent) or {}
+
+
+def config_gait(cfg: dict) -> str | None:
+    """The footfall pattern a training config.yaml records ('gait'), None if it names none."""
+    gait = (cfg or {}).get("gait")
+    return gait if isinstance(gait, str) and gait else None
+
+
+def trained_gait(source) -> str | None:
+    """The gait a policy was trained with (the config.yaml beside it; None: open-loop or unknown).
+    The decoder must run this gait: what evaluate, `./nermo up` and decoder_node give it."""
+    return config_gait(training_config(source))
 
 
 def _normalises_obs(run_dir: Path) -> bool:
@@ -270,24 +280,64 @@ def load_npz(path) -> NumpyMlpPolicy:
     if fmt != NPZ_FORMAT:
         raise PolicyFileError(f"{path}: not a {NPZ_FORMAT} file (format {fmt or 'missing'}); make one with ./nermo export")
     try:
-        n = int(arrays["n_layers"])
-        weights = [arrays[f"w{i}"] for i in range(n)]
-        biases = [arrays[f"b{i}"] for i in range(n)]
+        n = arrays["n_layers"]
+        if n.shape != () or not np.issubdtype(n.dtype, np.integer) or int(n) < 1:
+            raise PolicyFileError(f"{path}: n_layers must be an integer >= 1 (hidden layers + the output layer), "
+                                  f"got {n.tolist()!r}")
+        n = int(n)
+        weights = [_numbers(path, f"w{i}", arrays[f"w{i}"], 2) for i in range(n)]
+        biases = [_numbers(path, f"b{i}", arrays[f"b{i}"], 1) for i in range(n)]
         activation = str(arrays["activation"])
         norm = None
         if bool(arrays["norm_obs"]):
-            norm = ObsNorm(arrays["obs_mean"].astype(np.float64), arrays["obs_var"].astype(np.float64),
+            norm = ObsNorm(_numbers(path, "obs_mean", arrays["obs_mean"], 1),
+                           _numbers(path, "obs_var", arrays["obs_var"], 1),
                            float(arrays["clip_obs"]), float(arrays["epsilon"]))
     except KeyError as exc:
         raise PolicyFileError(f"{path}: {NPZ_FORMAT} file lacks array {exc}") from None
-    for i in range(1, n):
-        if weights[i].shape[1] != weights[i - 1].shape[0]:
-            raise PolicyFileError(f"{path}: layer {i} shape {weights[i].shape} does not follow {weights[i - 1].shape}")
+    except PolicyFileError:
+        raise
+    except (TypeError, ValueError) as exc:     # e.g. an array where a scalar belongs
+        raise PolicyFileError(f"{path}: malformed {NPZ_FORMAT} file ({type(exc).__name__}: {exc})") from None
+    for i in range(n):
+        if i and weights[i].shape[1] != weights[i - 1].shape[0]:
+            raise PolicyFileError(f"{path}: layer {i} shape {weights[i].shape} does not follow {weights[i - 1].shape} "
+                                  f"(w{i} must have {weights[i - 1].shape[0]} columns)")
+        if biases[i].shape != (weights[i].shape[0],):
+            raise PolicyFileError(f"{path}: b{i} has shape {biases[i].shape}; w{i} {weights[i].shape} needs "
+                                  f"({weights[i].shape[0]},)")
     pol = NumpyMlpPolicy(weights, biases, activation, norm, str(path))
     _check_sizes(path, pol.obs_size, pol.action_size)
-    if norm is not None and norm.mean.shape != (pol.obs_size,):
-        raise PolicyFileError(f"{path}: normalisation statistics for {norm.mean.size} observations, MLP takes {pol.obs_size}")
+    if norm is not None:
+        _check_obs_norm(path, norm)
     return pol
+
+
+def _numbers(path, name: str, a, ndim: int) -> np.ndarray:
+    """An npz array that must be `ndim`-D, numeric and finite (NaN weights would act as 0 actions)."""
+    if a.ndim != ndim or not (np.issubdtype(a.dtype, np.floating) or np.issubdtype(a.dtype, np.integer)):
+        raise PolicyFileError(f"{path}: {name} must be a {ndim}-D array of numbers, got {a.dtype} of shape {a.shape}")
+    if not np.isfinite(a).all():
+        raise PolicyFileError(f"{path}: {name} holds {np.count_nonzero(~np.isfinite(a))} non-finite value(s); "
+                              "all must be finite")
+    return a.astype(np.float64)
+
+
+def _check_obs_norm(path, norm: ObsNorm) -> None:
+    """Observation statistics that fit the env: OBS_SIZE finite means, finite variances >= 0,
+    clip > 0 and epsilon >= 0 (else the normalised observation is NaN and the policy acts on it)."""
+    mean, var = np.asarray(norm.mean, dtype=np.float64), np.asarray(norm.var, dtype=np.float64)
+    if mean.shape != (OBS_SIZE,) or var.shape != (OBS_SIZE,):
+        raise PolicyFileError(f"{path}: normalisation statistics for {mean.size} observations (var {var.size}); "
+                              f"NermoTerrain-v0 has {OBS_SIZE}")
+    if not (np.isfinite(mean).all() and np.isfinite(var).all()):
+        raise PolicyFileError(f"{path}: normalisation mean/var hold non-finite values; all must be finite")
+    if (var < 0).any():
+        i = int(np.argmax(var < 0))
+        raise PolicyFileError(f"{path}: normalisation variance obs_var[{i}] = {var[i]:g} < 0; variances must be >= 0")
+    if not norm.clip > 0 or not (norm.epsilon >= 0 and np.isfinite(norm.epsilon)):
+        raise PolicyFileError(f"{path}: normalisation clip_obs {norm.clip!r} / epsilon {norm.epsilon!r}; need clip_obs > 0 "
+                              "and a finite epsilon >= 0")
 
 
 def load_policy(path) -> Policy:

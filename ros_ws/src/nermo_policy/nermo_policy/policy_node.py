@@ -3,7 +3,8 @@
     subscribes  nermo_topics.ENV_FEATURES  nermo_msgs/EnvFeatures (one per stride)
     publishes   nermo_topics.ACTION        nermo_msgs/FootPolarAction, physical units, for stride_index + 1
                 nermo_topics.DIAGNOSTICS   diagnostic_msgs/DiagnosticArray, 1 Hz
-    parameters  policy: run directory | model .zip | exported .npz | 'open-loop' (default)
+    parameters  (a wrong type or value, a bad policy file: one line, exit 2)
+                policy: run directory | model .zip | exported .npz | 'open-loop' (default)
                 deterministic: true (the only mode of the loaded policies: the Gaussian's mean;
                                 false is refused with a clear error rather than ignored)
                 mode: 'run' (default) | 'train' (online PPO through the topics, below)
@@ -13,11 +14,13 @@
                 config's/task's), features_timeout [s], policy (a run directory or SB3 .zip to
                 continue from; 'open-loop' = start from scratch)
 
-Observation = the 28-number Env vector of the message (nermo_perception.features_from_msg,
-the same channel/field order the env uses, non-finite values -> 0 as in the env) + the
-previous normalised action (standing before the first one, as after env.reset()), i.e.
-exactly NermoTerrainEnv's observation. An invalid features message (valid=false, wrong
-or non-finite numbers) is counted and answered with the previous action again.
+Observation and action go through the env's own functions (nermo_policy.protocol.observation
+and policy_action), so what is trained is what runs: the 28-number Env vector of the message
+(nermo_perception.features_from_msg, the env's channel/field order) + the previous
+normalised action (standing before the first one, as after env.reset()). An invalid
+features message (valid=false, e.g. a saturated window; or malformed or non-finite numbers)
+is counted and, as in the env, observed as 28 zeros: the policy acts on it and its action
+becomes the previous action. Only a policy that fails re-sends the last action.
 
 mode:=train runs SB3 PPO (nermo_policy.train's config resolution, model and run directory)
 in a background thread on nermo_policy.topic_env.TopicEnv: every step publishes the action,
@@ -41,13 +44,15 @@ import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from nermo_msgs.msg import EnvFeatures, FootPolarAction
+from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 
 import nermo_topics
 from nermo_perception import features_from_msg
-from nermo_policy.decoder import STAND, ActionBounds, PolarAction
-from nermo_policy.policy_io import FEATURE_SIZE, PolicyFileError, load_policy
-from nermo_policy.topic_env import observation  # noqa: F401  (the env's observation; re-exported)
+from nermo_policy.decoder import ACTION_SIZE, STAND, ActionBounds, PolarAction
+from nermo_policy.params import param
+from nermo_policy.policy_io import PolicyFileError, load_policy, trained_gait
+from nermo_policy.protocol import FEATURE_SIZE, features_usable, observation, policy_action
 
 MODES = ("run", "train")
 TRAIN_PARAMETERS = {"terrain": "flat", "steps": 0, "out": "", "seed": 0, "config": "", "max_strides": 0,
@@ -55,7 +60,8 @@ TRAIN_PARAMETERS = {"terrain": "flat", "steps": 0, "out": "", "seed": 0, "config
 
 
 class PolicyCore:
-    """ROS-free: features message -> (physical action vector, normalised action, was_valid)."""
+    """ROS-free: features message -> (physical action vector, features were usable); prev_action = the
+    normalised action of the last answer (the next observation's tail)."""
 
     def __init__(self, policy, bounds: ActionBounds | None = None):
         self.policy = policy
@@ -63,29 +69,30 @@ class PolicyCore:
         self.prev_action = self.bounds.to_normalised(STAND.as_vector()).astype(np.float32)
         self.last_physical = self.bounds.to_physical(self.prev_action)
         self.have_action = False
+        self.last_error = ""
         self.counts = {"features_received": 0, "features_invalid": 0, "actions_published": 0, "policy_errors": 0}
 
     def step(self, msg) -> tuple[np.ndarray, bool]:
+        """(physical action, features were usable). As NermoTerrainEnv.step: unusable features are
+        observed as zeros and still answered by the policy, whose action becomes the previous one."""
         self.counts["features_received"] += 1
         try:
-            feats = np.asarray(features_from_msg(msg), dtype=np.float64)
-            ok = bool(msg.valid) and feats.shape == (FEATURE_SIZE,) and bool(np.all(np.isfinite(feats)))
-        except Exception:
-            ok = False
+            feats, valid = np.asarray(features_from_msg(msg), dtype=np.float64), bool(msg.valid)
+        except Exception:            # malformed: an invalid window
+            feats, valid = np.zeros(FEATURE_SIZE), False
+        ok = features_usable(feats, valid)
         if not ok:
             self.counts["features_invalid"] += 1
-            return self.last_physical, False
         try:
-            a = np.clip(np.asarray(self.policy.act(observation(feats, self.prev_action)), dtype=np.float32), -1, 1)
-            if a.shape != (12,) or not np.all(np.isfinite(a)):
-                raise ValueError(f"policy returned {a!r}")
-        except Exception:
+            a = policy_action(self.policy.act(observation(feats, self.prev_action, valid)), ACTION_SIZE)
+        except Exception as exc:     # the policy failed (no action the env could have taken): the last one again
             self.counts["policy_errors"] += 1
-            return self.last_physical, False
-        self.prev_action = a
+            self.last_error = f"{type(exc).__name__}: {exc}"
+            return self.last_physical, ok
+        self.prev_action = a.astype(np.float32)
         self.last_physical = self.bounds.to_physical(a)
         self.have_action = True
-        return self.last_physical, True
+        return self.last_physical, ok
 
 
 def _continue_paths(path: str):
@@ -221,12 +228,10 @@ class OnlineTrainer:
 class PolicyNode(Node):
     def __init__(self, **kwargs):
         super().__init__("policy_node", **kwargs)
-        self.declare_parameter("policy", "open-loop")
-        self.declare_parameter("deterministic", True)
-        self.declare_parameter("mode", "run")
-        for name, default in TRAIN_PARAMETERS.items():
-            self.declare_parameter(name, default)
-        mode = str(self.get_parameter("mode").value)
+        self.policy_path = param(self, "policy", "open-loop")
+        deterministic = param(self, "deterministic", True)
+        mode = param(self, "mode", "run")
+        self.train_parameters = {name: param(self, name, default) for name, default in TRAIN_PARAMETERS.items()}
         if mode not in MODES:
             raise ValueError(f"parameter mode must be one of {', '.join(MODES)}, got {mode!r}")
         self.mode = mode
@@ -237,17 +242,19 @@ class PolicyNode(Node):
             self._setup_training()
             self.create_timer(1.0, self._diagnostics)
             return
-        if not bool(self.get_parameter("deterministic").value):
+        if not deterministic:
             raise ValueError("deterministic:=false is not supported: loaded policies act with the Gaussian's mean")
-        path = str(self.get_parameter("policy").value)
-        self.core = PolicyCore(load_policy(path))           # PolicyFileError (a ValueError) on a bad file
+        self.core = PolicyCore(load_policy(self.policy_path))   # PolicyFileError (a ValueError) on a bad file
         self.pub = self.create_publisher(FootPolarAction, nermo_topics.ACTION, 10)
         self.create_subscription(EnvFeatures, nermo_topics.ENV_FEATURES, self._on_features, 10)
         self.create_timer(1.0, self._diagnostics)
         self._latency = []
         self._max_latency = 0.0
-        self.get_logger().info(f"policy_node: {self.core.policy.describe()}; features on {nermo_topics.ENV_FEATURES}, "
-                               f"actions on {nermo_topics.ACTION}")
+        # the decoder must walk the gait the policy learned in (decoder_node warns when given another)
+        gait = trained_gait(self.policy_path) if self.core.policy.kind != "open-loop" else None
+        self.get_logger().info(f"policy_node: {self.core.policy.describe()}"
+                               + (f" (trained with gait {gait}: decoder_node must run it)" if gait else "")
+                               + f"; features on {nermo_topics.ENV_FEATURES}, actions on {nermo_topics.ACTION}")
 
     def _setup_training(self) -> None:
         """mode:=train: resolve the config (train.resolve: family YAML < config < parameters), build the
@@ -255,16 +262,12 @@ class PolicyNode(Node):
         from nermo_sim.terrain import TerrainSpecError
         from nermo_policy import train as T
         from nermo_policy.topic_env import RosTopicLink, TopicEnv
-        p = {k: self.get_parameter(k).value for k in TRAIN_PARAMETERS}
-        for k in ("steps", "seed", "max_strides"):
-            if not isinstance(p[k], int) or isinstance(p[k], bool):
-                raise ValueError(f"parameter {k} must be an integer, got {p[k]!r}")
+        p = self.train_parameters              # types checked by params.param
         if p["steps"] < 0 or p["max_strides"] < 0:
             raise ValueError("parameters steps and max_strides must be >= 0 (0: the config's)")
-        try:
-            timeout = float(p["features_timeout"])
-        except (TypeError, ValueError):
-            raise ValueError(f"parameter features_timeout must be a number of seconds, got {p['features_timeout']!r}") from None
+        timeout = p["features_timeout"]
+        if not timeout > 0:
+            raise ValueError(f"parameter features_timeout must be > 0 s, got {timeout!r}")
         try:
             cfg = T.resolve(str(p["terrain"]), p["config"] or None, seed=int(p["seed"]),
                             total_timesteps=p["steps"] or None, max_strides=p["max_strides"] or None, n_envs=1)
@@ -273,7 +276,7 @@ class PolicyNode(Node):
         if cfg["terrain_mix"] is not None:
             raise ValueError("the config's terrain_mix is for ./nermo train (in-process envs); online training "
                              "learns on the one terrain the sim node runs: set terrain_mix: null")
-        policy = str(self.get_parameter("policy").value)
+        policy = self.policy_path
         continue_from = None if policy in ("", "open-loop") else policy
         slug = "".join(c if c.isalnum() or c in "._-" else "_" for c in cfg["terrain"])
         out = Path(p["out"]) if p["out"] else Path("runs") / f"online_{slug}_s{cfg['seed']}_{time.strftime('%Y%m%d-%H%M%S')}"
@@ -299,11 +302,15 @@ class PolicyNode(Node):
     def _on_features(self, msg: EnvFeatures) -> None:
         t0 = time.perf_counter()
         try:
+            errors = self.core.counts["policy_errors"]
             physical, ok = self.core.step(msg)
-            if not ok:
+            if self.core.counts["policy_errors"] > errors:
+                self._once("policy", f"the policy failed ({self.core.last_error}): re-sent the last action "
+                           "(counted; further ones silently)")
+            elif not ok:
                 self._once("invalid", f"invalid features for stride {getattr(msg, 'stride_index', '?')} "
-                           f"({getattr(msg, 'invalid_reason', '') or 'non-finite/malformed'}): re-sent the previous "
-                           "action (counted; further ones silently)")
+                           f"({getattr(msg, 'invalid_reason', '') or 'non-finite/malformed'}): the policy acted on "
+                           "zero features, as in training (counted; further ones silently)")
             out = FootPolarAction()
             out.header.stamp = self.get_clock().now().to_msg()
             out.stride_index = (int(msg.stride_index) + 1) & 0xFFFFFFFF
@@ -345,7 +352,8 @@ class PolicyNode(Node):
         else:
             c = self.core.counts
             if c["features_invalid"] or c["policy_errors"]:
-                st.level, st.message = DiagnosticStatus.WARN, "invalid features or policy errors seen (previous action re-sent)"
+                st.level = DiagnosticStatus.WARN
+                st.message = "invalid features (acted on zeros, as in training) or policy errors (last action re-sent) seen"
             elif not c["features_received"]:
                 st.level, st.message = DiagnosticStatus.OK, "waiting for the first features"
             else:
@@ -397,7 +405,7 @@ def main(args=None) -> int:
     rclpy.init(args=args)
     try:
         node = PolicyNode()
-    except (ValueError, PolicyFileError) as exc:
+    except (ValueError, ParameterException) as exc:      # bad parameters or policy file: one line, not a traceback
         print(f"policy_node: error: {exc}", file=sys.stderr)
         rclpy.try_shutdown()
         return 2

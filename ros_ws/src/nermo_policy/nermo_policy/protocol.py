@@ -2,8 +2,11 @@
 
 Used by every consumer that judges a stride: the in-process env (nermo_policy.env), the
 online env over the topics (nermo_policy.topic_env) and `./nermo up`'s episode monitor
-(tools/nermo_cli/episode.py):
+(tools/nermo_cli/episode.py); the observation and action rules also by policy_node, so that
+what is trained is what runs:
 
+    observation(features, prev_action, valid)   the policy's 40-number input (FEATURE_SIZE + ACTION_SIZE)
+    policy_action(action, size)                 the policy's output as the decoder gets it
     boundary_state(terrain, position, yaw, t)   the ground truth at a stride boundary
     stride_signals(start, end, max_roll, tilt)  -> reward.StrideSignals, rates per stride
     judge_stride(task, terrain, signals, ...)   -> StrideVerdict: success / fall / off the
@@ -12,7 +15,7 @@ online env over the topics (nermo_policy.topic_env) and `./nermo up`'s episode m
 terminated: a fall (task.fell: |roll rate| > omega_f or tipped over) or |lateral offset| >
 the task's max; truncated: success (progress >= success_progress, or on the spiral's top
 platform; only with stop_on_success) or max_strides strides. Success is a truncation
-(docs/reward.md). numpy only, no ROS, no MuJoCo.
+(docs/reward.md). numpy only (and nermo_perception's numpy core), no ROS, no MuJoCo.
 """
 from __future__ import annotations
 
@@ -21,7 +24,30 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from nermo_perception import STATE_SIZE
+from nermo_policy.decoder import ACTION_SIZE
 from nermo_policy.reward import RewardTask, StrideSignals
+
+FEATURE_SIZE = STATE_SIZE                     # 4 IMU channels x the 7-number Env vector
+OBS_SIZE = FEATURE_SIZE + ACTION_SIZE         # + the previous normalised action
+
+
+def features_usable(features, valid: bool = True) -> bool:
+    """Whether a stride's features enter the observation: a valid window of FEATURE_SIZE finite numbers."""
+    v = np.asarray(features, dtype=np.float64)
+    return bool(valid) and v.shape == (FEATURE_SIZE,) and bool(np.isfinite(v).all())
+
+
+def observation(features, prev_action, valid: bool = True) -> np.ndarray:
+    """The policy's observation: the stride's Env features + the previous normalised action (float32).
+
+    An unusable window (valid=False: saturated, a gap, ...; or not FEATURE_SIZE finite numbers)
+    enters as zeros, which is what nermo_perception.stride_features returns for an invalid window,
+    so the in-process env (training, evaluation), the online env and policy_node agree."""
+    v = np.asarray(features, dtype=np.float64)
+    if not features_usable(v, valid):
+        v = np.zeros(FEATURE_SIZE)
+    return np.concatenate([v, prev_action]).astype(np.float32)
 
 
 def policy_action(action, size: int) -> np.ndarray:

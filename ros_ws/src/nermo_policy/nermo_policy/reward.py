@@ -234,6 +234,18 @@ class RewardTask:
                          ("episode.max_strides", episode["max_strides"])):
             if not v > 0:
                 raise TaskFileError(f"{p}: key '{where}' must be > 0, got {v}")
+        # signs: a penalty or loss of the wrong sign rewards what it should punish; a negative
+        # delta makes (|l_x| + delta)^alpha complex near the line (float() fails mid-training)
+        signs = [("fall.penalty", fall["penalty"], "< 0 (a fall costs reward)", fall["penalty"] < 0),
+                 ("heading.loss", heading["loss"], "<= 0 (a loss)", heading["loss"] <= 0),
+                 ("drift.k", drift["k"], ">= 0 (L1 = -k (|l_x| + delta)^alpha + beta is a loss)", drift["k"] >= 0),
+                 ("drift.delta", drift["delta"], ">= 0 (|l_x| + delta is raised to the power alpha)", drift["delta"] >= 0),
+                 ("drift.alpha", drift["alpha"], "> 0 (the loss grows with the offset)", drift["alpha"] > 0)]
+        if rocking is not None:
+            signs.append(("rocking.k", rocking["k"], ">= 0 (L2 is a loss)", rocking["k"] >= 0))
+        for where, v, allowed, ok in signs:
+            if not ok:
+                raise TaskFileError(f"{p}: key '{where}' must be {allowed}, got {v}")
         return RewardTask(
             name=name, sub_rewards=subs,
             fall_roll_rate=fall["roll_rate"], fall_tilt=fall["tilt"], fall_penalty=fall["penalty"],

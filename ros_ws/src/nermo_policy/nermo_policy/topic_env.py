@@ -10,8 +10,9 @@ or one day the real one), for online training by policy_node mode:=train.
               after the reset (standing), as NermoTerrainEnv.reset() does
 
 Observation, reward and episode are the in-process env's (nermo_policy.env): the same
-observation (28 Env features, non-finite -> 0, + the previous normalised action), the same
-per-stride signals (nermo_policy.protocol.boundary_state / stride_signals on the terrain),
+observation (protocol.observation: 28 Env features, zeros for an invalid window, + the
+previous normalised action), the same per-stride signals (nermo_policy.protocol.boundary_state /
+stride_signals on the terrain),
 the same reward (nermo_policy.reward.RewardTask.compute) and the same protocol
 (nermo_policy.protocol.judge_stride). The terrain must be the sim's.
 
@@ -46,11 +47,10 @@ import gymnasium as gym
 import numpy as np
 
 from nermo_policy.decoder import ACTION_SIZE, CONTROL_DT, STAND, ActionBounds
-from nermo_policy.protocol import boundary_state, judge_stride, policy_action, rpy_of, stride_signals
+from nermo_policy.protocol import (FEATURE_SIZE, OBS_SIZE, boundary_state, features_usable, judge_stride,  # noqa: F401
+                                   observation, policy_action, rpy_of, stride_signals)
 from nermo_policy.reward import RewardTask
 
-FEATURE_SIZE = 28
-OBS_SIZE = FEATURE_SIZE + ACTION_SIZE
 STAMP_TOLERANCE = 0.006          # [s] odometry sample "at" a boundary: within this of its stamp (100 Hz)
 RESET_MIN_TIME = 0.2             # [s] of sim time before a reset (so that the clock's jump back is visible)
 
@@ -61,13 +61,6 @@ class TopicEnvError(RuntimeError):
 
 class TopicEnvStopped(RuntimeError):
     """request_stop() was called while the env waited."""
-
-
-def observation(features, prev_action) -> np.ndarray:
-    """The env's observation from a 28-vector and the previous normalised action
-    (as NermoTerrainEnv._obs: non-finite features -> 0)."""
-    v = np.nan_to_num(np.asarray(features, dtype=np.float64), nan=0.0, posinf=0.0, neginf=0.0)
-    return np.concatenate([v, prev_action]).astype(np.float32)
 
 
 @dataclass
@@ -222,6 +215,9 @@ class TopicEnv(gym.Env):
         got = self._wait(ready, timeout)
         return got[0] if got else None
 
+    def _obs(self, rec: FeaturesRecord) -> np.ndarray:
+        return observation(rec.vector, self._prev_action, rec.valid)
+
     # ------------------------------------------------------------------ gym API
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         if seed is None and not self._ready and self._init_seed is not None and self.counts["resets"] == 0:
@@ -278,7 +274,7 @@ class TopicEnv(gym.Env):
         info = {"start": start, "progress": 0.0, "lateral_offset": float(self._origin["lateral"]),
                 "features_valid": rec.valid, "features_reason": rec.reason, "sim_time": rec.stamp,
                 "stride_index": rec.index, "reset_seed": sim_seed}
-        return observation(rec.vector, self._prev_action), info
+        return self._obs(rec), info
 
     def step(self, action):
         if not self._ready:
@@ -301,7 +297,7 @@ class TopicEnv(gym.Env):
                     rec, win = None, None              # somebody else reset the sim: end this episode
         except TopicEnvStopped:
             self._ready = False
-            return observation(self._obs_record.vector, self._prev_action), 0.0, False, True, {
+            return self._obs(self._obs_record), 0.0, False, True, {
                 "stopped": True, "strides": self._strides, "timeout": False}
         if rec is None or not win:
             self.counts["timeouts"] += 1
@@ -311,7 +307,7 @@ class TopicEnv(gym.Env):
                 raise TopicEnvError(f"{self._consecutive_timeouts} strides in a row without EnvFeatures on "
                                     f"/perception/env_features (and odometry for them) within {self.features_timeout:g} s; "
                                     "is the stack (sim_node, perception_node, decoder_node) running?")
-            return observation(self._obs_record.vector, self._prev_action), 0.0, False, True, {
+            return self._obs(self._obs_record), 0.0, False, True, {
                 "timeout": True, "strides": self._strides, "success": False, "fell": False, "off_line": False,
                 "progress": float("nan"), "episode_time": float("nan")}
         self._consecutive_timeouts = 0
@@ -341,7 +337,7 @@ class TopicEnv(gym.Env):
         self._obs_record = rec
         if v.done:
             self._ready = False
-        return observation(rec.vector, self._prev_action), float(terms.total), v.terminated, v.truncated, info
+        return self._obs(rec), float(terms.total), v.terminated, v.truncated, info
 
 
 class RosTopicLink:
@@ -380,7 +376,7 @@ class RosTopicLink:
         from nermo_perception import features_from_msg
         try:
             vec = np.asarray(features_from_msg(m), dtype=np.float64)
-            ok = bool(m.valid) and vec.shape == (FEATURE_SIZE,) and bool(np.all(np.isfinite(vec)))
+            ok = features_usable(vec, m.valid)
             if vec.shape != (FEATURE_SIZE,):
                 vec = np.zeros(FEATURE_SIZE)
             s = m.header.stamp

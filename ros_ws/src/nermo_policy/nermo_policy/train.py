@@ -53,7 +53,9 @@ SCHEMA = {
     "meta": dict,            # written by train (git commit, command line, ...); ignored on input
 }
 POSITIVE = {"n_envs", "total_timesteps", "checkpoint_every", "ppo.n_steps", "ppo.batch_size", "ppo.n_epochs",
-            "ppo.learning_rate", "normalize.clip_obs", "normalize.clip_reward", "max_strides"}
+            "ppo.learning_rate", "normalize.clip_obs", "normalize.clip_reward", "max_strides", "ppo.clip_range",
+            "ppo.max_grad_norm", "ppo.target_kl"}
+NON_NEGATIVE = {"ppo.ent_coef", "ppo.vf_coef"}      # a negative coefficient would reward entropy loss / value error
 UNIT = {"ppo.gamma", "ppo.gae_lambda"}
 ACTIVATIONS = ("tanh", "relu")
 
@@ -95,8 +97,12 @@ def validate(cfg: dict, source: str = "config", schema: dict = SCHEMA, prefix: s
             continue
         if not _type_ok(value, kind):
             raise ConfigError(f"{source}: '{name}' must be {_kind_name(kind)}, got {value!r}")
+        if isinstance(value, float) and not np.isfinite(value):     # NaN passes no comparison below
+            raise ConfigError(f"{source}: '{name}' must be a finite number, got {value!r}")
         if name in POSITIVE and value is not None and not value > 0:
             raise ConfigError(f"{source}: '{name}' must be > 0, got {value!r}")
+        if name in NON_NEGATIVE and not value >= 0:
+            raise ConfigError(f"{source}: '{name}' must be >= 0, got {value!r}")
         if name in UNIT and not 0 < value <= 1:
             raise ConfigError(f"{source}: '{name}' must be in (0, 1], got {value!r}")
         if name == "terrain_mix" and value is not None and not (value and all(isinstance(v, str) for v in value)):
@@ -107,8 +113,10 @@ def validate(cfg: dict, source: str = "config", schema: dict = SCHEMA, prefix: s
                 raise ConfigError(f"{source}: 'gait' must be one of {', '.join(sorted(GAITS))} or null, got {value!r}")
         if name == "policy.activation" and value not in ACTIVATIONS:
             raise ConfigError(f"{source}: 'policy.activation' must be one of {', '.join(ACTIVATIONS)}, got {value!r}")
-        if name == "policy.net_arch" and not all(isinstance(v, int) and v > 0 for v in value):
-            raise ConfigError(f"{source}: 'policy.net_arch' must be a list of positive ints, got {value!r}")
+        if name == "policy.net_arch" and not (value and all(isinstance(v, int) and not isinstance(v, bool) and v > 0
+                                                           for v in value)):
+            raise ConfigError(f"{source}: 'policy.net_arch' must be a non-empty list of positive ints "
+                              f"(hidden layer sizes), got {value!r}")
 
 
 def read_yaml(path) -> dict:

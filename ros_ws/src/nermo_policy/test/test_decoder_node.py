@@ -90,3 +90,70 @@ def test_bad_start_mode_is_one_clear_error(ros_context):
     from rclpy.parameter import Parameter
     with pytest.raises(ValueError, match="start_mode must be one of stand, open_loop"):
         DecoderNode(context=ros_context, parameter_overrides=[Parameter("start_mode", value="dance")])
+
+
+ROOT = __import__("pathlib").Path(__file__).resolve().parents[4]
+
+
+def test_stamps_carry_into_the_second():
+    from nermo_policy.decoder_node import _stamp
+    s = _stamp(2.99999999999998)                        # rounds up to a whole second
+    assert (s.sec, s.nanosec) == (3, 0)
+    s = _stamp(1.25)
+    assert (s.sec, s.nanosec) == (1, 250_000_000)
+
+
+def test_gait_comes_from_the_policy_as_nermo_up_gives_it(ros_context, monkeypatch):
+    """policies/stairs15 was trained with walk_step, the stairs task walks 'walk': with gait ''
+    and the policy given (the launch file passes it), the decoder runs the policy's gait, the
+    one `./nermo up` gives it; a gait given that differs from it is warned about."""
+    from types import SimpleNamespace
+    from rclpy.impl.rcutils_logger import RcutilsLogger
+    from rclpy.parameter import Parameter
+    from nermo_cli.commands import up
+    policy, terrain = str(ROOT / "policies" / "stairs15"), "stairs:step_height=0.015"
+    args = SimpleNamespace(terrain=terrain, start_mode="center", seed=0, record=False)
+    consumers, _ = up.build_specs(args, ["perception", "policy", "decoder"], policy, "")
+    up_gait = next(c for c in consumers if c.name == "decoder").params["gait"]
+    warnings = []
+    monkeypatch.setattr(RcutilsLogger, "warning", lambda self, msg, **kw: warnings.append(msg))
+    common = [Parameter("terrain", value=terrain), Parameter("policy", value=policy)]
+    node = DecoderNode(context=ros_context, parameter_overrides=common)
+    try:
+        assert node.gait == node.decoder.gait.name == up_gait == "walk_step" and not warnings
+    finally:
+        node.destroy_node()
+    node = DecoderNode(context=ros_context, parameter_overrides=common + [Parameter("gait", value="walk")])
+    try:
+        assert node.gait == "walk" and node.trained_gait == "walk_step"
+        assert len(warnings) == 1 and "gait walk differs from the gait walk_step" in warnings[0]
+    finally:
+        node.destroy_node()
+    node = DecoderNode(context=ros_context, parameter_overrides=[Parameter("terrain", value=terrain),
+                                                                 Parameter("policy", value="open-loop")])
+    try:
+        assert node.gait == "walk" and node.trained_gait is None      # the baseline: the task's gait
+    finally:
+        node.destroy_node()
+
+
+@pytest.mark.parametrize("name, value, match", [
+    ("gait", 1, "parameter gait must be a string, got 1"),
+    ("policy", 1, "parameter policy must be a string, got 1"),
+    ("terrain", 5, "parameter terrain must be a string, got 5"),
+    ("start_mode", True, "parameter start_mode must be a string, got True"),
+])
+def test_a_parameter_of_the_wrong_type_is_one_clear_error(ros_context, name, value, match):
+    from rclpy.parameter import Parameter
+    with pytest.raises(ValueError, match=match):
+        DecoderNode(context=ros_context, parameter_overrides=[Parameter(name, value=value)])
+
+
+def test_main_reports_a_bad_parameter_in_one_line_and_exits_2(capsys):
+    from nermo_policy.decoder_node import main
+    assert main(["decoder_node", "--ros-args", "-p", "gait:=1"]) == 2
+    assert main(["decoder_node", "--ros-args", "-p", "gait:=gallop"]) == 2
+    assert main(["decoder_node", "--ros-args", "-p", "use_sim_time:=5"]) == 2     # rclpy's own check
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 3 and all(line.startswith("decoder_node: error:") for line in err), err
+    assert "parameter gait must be a string, got 1" in err[0] and "gallop" in err[1]

@@ -171,3 +171,22 @@ def test_strides_stepped_as_one_block_are_the_strides_stepped_tick_by_tick(terra
         env.tick_by_tick = tick_by_tick
         records.append(_episode_record(env, 11, 70))
     _assert_identical(*records)
+
+
+def test_one_observation_rule_and_one_size_for_every_consumer(monkeypatch):
+    """The observation is built by protocol.observation everywhere (env, online env, policy_node) and
+    its sizes are defined once, from nermo_perception's state and the decoder's action."""
+    from nermo_perception import STATE_SIZE
+    from nermo_policy import env as nenv, policy_io, protocol, topic_env
+    from nermo_policy.decoder import ACTION_SIZE
+    assert protocol.FEATURE_SIZE == STATE_SIZE and protocol.OBS_SIZE == STATE_SIZE + ACTION_SIZE == 40
+    for m in (nenv, policy_io, topic_env):
+        assert (m.FEATURE_SIZE, m.OBS_SIZE) == (protocol.FEATURE_SIZE, protocol.OBS_SIZE)
+    assert topic_env.observation is protocol.observation
+    calls = []
+    monkeypatch.setattr(nenv, "observation", lambda *a: calls.append(a) or protocol.observation(*a))
+    env = NermoTerrainEnv(terrain="flat", seed=0, max_strides=2)
+    obs, info = env.reset(seed=0)
+    obs2, *_ = env.step(TROT)
+    assert len(calls) == 2 and calls[0][2] is info["features_valid"] is True
+    assert np.array_equal(obs2[28:], TROT)

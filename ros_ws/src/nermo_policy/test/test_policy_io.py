@@ -138,3 +138,72 @@ def test_shipped_train_states_are_the_shipped_policies():
             assert np.array_equal(w_state.astype(np.float64), w_pol), ts
         assert np.array_equal(state.params["action_net.bias"].astype(np.float64), pol.biases[-1]), ts
         assert np.array_equal(state.obs_mean, pol.obs_norm.mean) and np.array_equal(state.obs_var, pol.obs_norm.var), ts
+
+
+def _shipped_arrays():
+    from pathlib import Path
+    with np.load(Path(__file__).resolve().parents[4] / "policies" / "stairs15" / io.NPZ_FILE) as z:
+        return {k: z[k] for k in z.files}
+
+
+def _set(key, value):
+    return lambda a: a.__setitem__(key, value)
+
+
+def _nan_in(key):
+    def mutate(a):
+        a[key] = a[key].astype(np.float64)
+        a[key].flat[3] = np.nan
+    return mutate
+
+
+# a file that loads without complaint until it acts (NaN -> 0 actions, a NaN-normalised
+# observation, a traceback on the first act) must be refused on load, naming what is wrong
+BAD_NPZ = [
+    ("NaN weight", _nan_in("w1"), "w1 holds 1 non-finite value"),
+    ("inf bias", _set("b0", np.full(64, np.inf)), "b0 holds 64 non-finite value"),
+    ("NaN obs mean", _nan_in("obs_mean"), "obs_mean holds 1 non-finite value"),
+    ("negative variance", lambda a: a["obs_var"].__setitem__(5, -0.5), r"obs_var\[5\] = -0.5 < 0; variances must be >= 0"),
+    ("no layers", _set("n_layers", np.array(0)), "n_layers must be an integer >= 1"),
+    ("fractional layers", _set("n_layers", np.array(2.5)), "n_layers must be an integer >= 1"),
+    ("layers not arrays", _set("n_layers", np.array([3, 3])), "n_layers must be an integer >= 1"),
+    ("bias of the wrong shape", _set("b1", np.zeros(7)), r"b1 has shape \(7,\); w1 \(64, 64\) needs \(64,\)"),
+    ("2-D bias", _set("b2", np.zeros((12, 1))), "b2 must be a 1-D array of numbers"),
+    ("1-D weights", _set("w0", np.zeros(40)), "w0 must be a 2-D array of numbers"),
+    ("text weights", _set("w0", np.full((64, 40), "x")), "w0 must be a 2-D array of numbers"),
+    ("shapes that do not chain", _set("w1", np.zeros((64, 32))), r"layer 1 shape \(64, 32\) does not follow \(64, 40\)"),
+    ("statistics of another size", _set("obs_var", np.ones(39)), "normalisation statistics for 40 observations"),
+    ("NaN clip", _set("clip_obs", np.array(np.nan)), "need clip_obs > 0"),
+    ("clip as an array", _set("clip_obs", np.ones(3)), "malformed nermo-policy-mlp-v1 file"),
+    ("unknown activation", _set("activation", np.array("gelu")), "unknown activation 'gelu'"),
+]
+
+
+def test_the_shipped_export_is_what_the_bad_cases_start_from(tmp_path):
+    a = _shipped_arrays()
+    assert int(a["n_layers"]) == 3 and a["w0"].shape == (64, 40) and a["w2"].shape == (12, 64)
+    assert io.load_npz(_write(a, tmp_path / "ok.npz")).act(np.zeros(40)).shape == (12,)
+
+
+def _write(arrays, path):
+    np.savez(path, **arrays)
+    return path
+
+
+@pytest.mark.parametrize("case, mutate, needle", BAD_NPZ, ids=[c[0] for c in BAD_NPZ])
+def test_a_bad_npz_is_refused_on_load(case, mutate, needle, tmp_path):
+    a = _shipped_arrays()
+    mutate(a)
+    with pytest.raises(io.PolicyFileError, match=needle) as err:
+        io.load_policy(_write(a, tmp_path / "bad.npz"))
+    assert "\n" not in str(err.value) and str(tmp_path / "bad.npz") in str(err.value)
+
+
+def test_eval_cli_refuses_a_nan_policy_in_one_line(tmp_path, capsys):
+    from nermo_cli.__main__ import main
+    a = _shipped_arrays()
+    _nan_in("w0")(a)
+    bad = _write(a, tmp_path / "nan.npz")
+    rc = main(["eval", "--policy", str(bad), "--terrain", "flat", "--episodes", "1", "--no-progress"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1 and "w0 holds 1 non-finite value" in err[0]

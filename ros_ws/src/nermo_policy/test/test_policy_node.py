@@ -1,5 +1,6 @@
 """policy_node over DDS: an EnvFeatures in -> a FootPolarAction out (physical units, next stride);
-invalid features -> the previous action again, counted; the core matches the env's observation."""
+invalid features -> observed as zeros and answered, as in the env, counted; the core matches the
+env's observation and action rules."""
 import time
 
 import numpy as np
@@ -57,9 +58,60 @@ def test_core_builds_the_env_observation_and_keeps_previous_action():
     assert np.allclose(rec.seen[1][28:], a1)           # the previous action rides along
     bad = v.copy(); bad[3] = np.nan
     phys2, ok2 = core.step(_msg(bad))
-    assert not ok2 and np.allclose(phys2, phys) and core.counts["features_invalid"] == 1
+    assert not ok2 and core.counts["features_invalid"] == 1
+    assert np.array_equal(rec.seen[2][:28], np.zeros(28))         # observed as zeros, still answered
     phys3, ok3 = core.step(_msg(v, valid=False))
-    assert not ok3 and core.counts["features_invalid"] == 2 and len(rec.seen) == 2
+    assert not ok3 and core.counts["features_invalid"] == 2 and len(rec.seen) == 4
+    assert np.array_equal(rec.seen[3][:28], np.zeros(28))
+
+
+class Linear:
+    """A policy whose action depends on the whole observation (so a wrong one shows)."""
+    kind = "linear"
+
+    def __init__(self):
+        self.w = np.random.default_rng(3).normal(0.0, 0.3, (12, 40))
+        self.seen = []
+
+    def act(self, obs):
+        self.seen.append(np.array(obs))
+        return np.tanh(self.w @ np.asarray(obs, dtype=np.float64)).astype(np.float32)
+
+    def describe(self):
+        return "linear"
+
+
+def test_an_invalid_window_is_answered_as_the_env_answers_it():
+    """What is trained is what runs: NermoTerrainEnv observes an invalid (here saturated)
+    window as zeros, lets the policy act on it and keeps that action as the previous one;
+    PolicyCore must give the same action and the same next observation."""
+    from types import SimpleNamespace
+    from nermo_policy.env import NermoTerrainEnv
+    from nermo_policy.protocol import policy_action
+    bounds = ActionBounds.load()
+    t = np.arange(0, 0.8, 0.01)
+    gyro = np.stack([np.sin(2 * np.pi * 1.25 * t), 0.5 * np.cos(2 * np.pi * 2.5 * t), 0.1 * t], 1)
+    accel = np.stack([0.3 * np.sin(2 * np.pi * 1.25 * t + 1), 0 * t, 9.8 + 0 * t], 1)
+    good = stride_features(t, gyro, accel, 0.0, 0.8)
+    gyro[20, 0] = 6.0                                     # > 250 deg/s: the window is saturated
+    sat = stride_features(t, gyro, accel, 0.0, 0.8)
+    assert good.valid and not sat.valid and sat.reason == "saturated"
+    robot_says = _msg(good.vector, valid=False)            # an invalid message that still carries numbers
+    strides = [(good, fill_env_features(EnvFeatures(), good, 1)), (sat, fill_env_features(EnvFeatures(), sat, 2)),
+               (good, fill_env_features(EnvFeatures(), good, 3)), (sat, robot_says), (good, _msg(good.vector))]
+    pol = Linear()
+    core = PolicyCore(pol, bounds)
+    prev = bounds.to_normalised(STAND.as_vector()).astype(np.float32)     # as after env.reset()
+    for k, (feats, msg) in enumerate(strides):
+        env_obs = NermoTerrainEnv._obs(SimpleNamespace(_prev_action=prev), feats)    # the env's rule
+        env_action = policy_action(pol.act(env_obs), 12)
+        physical, ok = core.step(msg)
+        assert ok == feats.valid
+        assert np.array_equal(pol.seen[-1], env_obs), f"stride {k}: the node's observation is not the env's"
+        assert np.allclose(physical, bounds.to_physical(env_action), atol=1e-12), f"stride {k}: not the env's action"
+        prev = env_action.astype(np.float32)                                   # what env.step keeps
+        assert np.array_equal(core.prev_action, prev), f"stride {k}: the next observation differs from the env's"
+    assert core.counts["features_invalid"] == 2 and core.counts["policy_errors"] == 0
 
 
 def test_message_order_equals_the_env_vector():
@@ -71,7 +123,7 @@ def test_message_order_equals_the_env_vector():
     m = fill_env_features(EnvFeatures(), f, 3)
     rec = Recorder(np.zeros(12))
     PolicyCore(rec).step(m)
-    assert np.allclose(rec.seen[0][:28], observation(f.vector, np.zeros(12))[:28])
+    assert np.allclose(rec.seen[0][:28], observation(f.vector, np.zeros(12), f.valid)[:28])
 
 
 def test_node_answers_features_with_an_action_over_dds(ros_context):
@@ -121,3 +173,32 @@ def test_online_training_refuses_a_terrain_mix(ros_context, tmp_path):
             Parameter("mode", value="train"), Parameter("terrain", value="stairs:step_height=0.01"),
             Parameter("config", value=str(cfg)), Parameter("out", value=str(tmp_path / "run"))])
     assert not (tmp_path / "run").exists()
+
+
+@pytest.mark.parametrize("name, value, match", [
+    ("policy", 1, "parameter policy must be a string, got 1"),
+    ("deterministic", 1, "parameter deterministic must be true or false, got 1"),
+    ("features_timeout", "soon", "parameter features_timeout must be a finite number, got 'soon'"),
+    ("steps", 2.5, "parameter steps must be a whole number, got 2.5"),
+])
+def test_a_parameter_of_the_wrong_type_is_one_clear_error(ros_context, name, value, match):
+    with pytest.raises(ValueError, match=match):
+        PolicyNode(context=ros_context, parameter_overrides=[Parameter(name, value=value)])
+
+
+def test_an_integer_is_a_float_parameter(ros_context, tmp_path):
+    """-p features_timeout:=5 is 5.0 s (rclpy alone refuses an integer for a float parameter)."""
+    node = PolicyNode(context=ros_context, parameter_overrides=[Parameter("features_timeout", value=5)])
+    try:
+        assert node.train_parameters["features_timeout"] == 5.0
+    finally:
+        node.destroy_node()
+
+
+def test_main_reports_a_bad_parameter_in_one_line_and_exits_2(capsys):
+    from nermo_policy.policy_node import main
+    assert main(["policy_node", "--ros-args", "-p", "policy:=1"]) == 2
+    assert main(["policy_node", "--ros-args", "-p", "features_timeout:=never"]) == 2
+    assert main(["policy_node", "--ros-args", "-p", "use_sim_time:=5"]) == 2      # rclpy's own check
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 3 and all(line.startswith("policy_node: error:") for line in err), err

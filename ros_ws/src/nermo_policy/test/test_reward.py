@@ -149,3 +149,33 @@ def test_rocking_section_errors(tmp_path):
     p = write_task(tmp_path, lambda r: r.update(rocking=3))
     with pytest.raises(TaskFileError, match=r"section 'rocking' must be a mapping with keys onset, k, got 3"):
         RewardTask.load(p)
+
+
+def _set(section, **kw):
+    return lambda r: r.setdefault(section, {}).update(kw)
+
+
+# constants of the wrong sign that loaded before: a fall that pays, a heading "loss" that rewards,
+# drift that pays, (|l_x| + delta)^1.5 of a negative number (complex: float() fails mid-training)
+SIGN_ERRORS = [
+    (_set("fall", penalty=10.0), r"task\.yaml: key 'fall\.penalty' must be < 0 \(a fall costs reward\), got 10\.0"),
+    (_set("fall", penalty=0), r"key 'fall\.penalty' must be < 0"),
+    (_set("heading", loss=1.0), r"key 'heading\.loss' must be <= 0 \(a loss\), got 1\.0"),
+    (_set("drift", delta=-0.05, alpha=1.5), r"key 'drift\.delta' must be >= 0 .*, got -0\.05"),
+    (_set("drift", k=-5.0), r"key 'drift\.k' must be >= 0 .*, got -5\.0"),
+    (_set("drift", alpha=-1.0), r"key 'drift\.alpha' must be > 0 .*, got -1\.0"),
+    (_set("rocking", onset=4.0, k=-0.5), r"key 'rocking\.k' must be >= 0 \(L2 is a loss\), got -0\.5"),
+    (_set("fall", penalty=float("nan")), r"key 'fall\.penalty' must be float, got nan"),
+]
+
+
+@pytest.mark.parametrize("mutate, match", SIGN_ERRORS, ids=["fall_pays", "fall_free", "heading_pays", "delta_negative",
+                                                             "drift_pays", "alpha_negative", "rocking_pays", "nan"])
+def test_constants_of_the_wrong_sign_are_refused(tmp_path, mutate, match):
+    with pytest.raises(TaskFileError, match=match):
+        RewardTask.load(write_task(tmp_path, mutate))
+
+
+def test_a_zero_heading_loss_and_drift_delta_are_allowed(tmp_path):
+    t = RewardTask.load(write_task(tmp_path, lambda r: (r["heading"].update(loss=0.0), r["drift"].update(delta=0.0))))
+    assert t.heading_loss == 0.0 and t.drift.delta == 0.0

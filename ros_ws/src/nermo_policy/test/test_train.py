@@ -88,6 +88,27 @@ def test_config_errors_are_one_line(tmp_path):
                    "spiral": "spiral"}[fam])
 
 
+@pytest.mark.parametrize("text, match", [
+    ("ppo: {clip_range: -0.2}\n", r"'ppo\.clip_range' must be > 0, got -0\.2"),
+    ("ppo: {ent_coef: -1}\n", r"'ppo\.ent_coef' must be >= 0, got -1"),
+    ("ppo: {vf_coef: -0.5}\n", r"'ppo\.vf_coef' must be >= 0, got -0\.5"),
+    ("ppo: {max_grad_norm: 0}\n", r"'ppo\.max_grad_norm' must be > 0, got 0"),
+    ("ppo: {target_kl: -0.01}\n", r"'ppo\.target_kl' must be > 0, got -0\.01"),
+    ("ppo: {learning_rate: .inf}\n", r"'ppo\.learning_rate' must be a finite number, got inf"),
+    ("policy: {log_std_init: .nan}\n", r"'policy\.log_std_init' must be a finite number, got nan"),
+    ("policy: {net_arch: []}\n", r"'policy\.net_arch' must be a non-empty list of positive ints \(hidden layer sizes\), got \[\]"),
+    ("policy: {net_arch: [64, true]}\n", r"'policy\.net_arch' must be a non-empty list of positive ints"),
+    ("normalize: {clip_obs: .nan}\n", r"'normalize\.clip_obs' must be a finite number, got nan"),
+    ("task: {fall: {penalty: 10}}\n", r"section 'task': key 'fall\.penalty' must be < 0 \(a fall costs reward\), got 10"),
+], ids=lambda v: v.split(":")[0] + "." + v.split("{")[1].split(":")[0] if "{" in v else None)
+def test_out_of_range_hyper_parameters_are_one_line_errors(tmp_path, text, match):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(text)
+    with pytest.raises(T.ConfigError, match=match) as err:
+        T.resolve("flat", str(bad))
+    assert "\n" not in str(err.value)
+
+
 def test_cli_bad_key_and_terrain_exit_nonzero(tmp_path):
     bad = tmp_path / "bad.yaml"
     bad.write_text("ppo:\n  lerning_rate: 0.001\n")
