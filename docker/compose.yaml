@@ -19,7 +19,9 @@ services:
     command: [run, nermo_perception, perception_node, --ros-args, -p, use_sim_time:=true]
   decoder:
     <<: *nermo
-    command: [run, nermo_policy, decoder_node, --ros-args, -p, use_sim_time:=true]
+    # the policy is named here too so that the decoder walks the gait it was trained with
+    command: [run, nermo_policy, decoder_node, --ros-args, -p, use_sim_time:=true,
+              -p, "terrain:=ramp:slope_deg=10", -p, "policy:=/opt/nermo/policies/ramp10"]
   policy:
     <<: *nermo
     command: [run, nermo_policy, policy_node, --ros-args, -p, use_sim_time:=true,

@@ -58,7 +58,7 @@ def test_the_decoder_walks_the_gait_the_policy_was_trained_with(tmp_path):
                            timeout=180)
         assert r.returncode == 0, r.stdout + r.stderr
         log = (tmp_path / logs / "decoder.log").read_text()
-        assert f"gait={gait or 'walk'}," in log, log
+        assert f"gait={gait or 'walk'} (" in log, log
 
 
 def test_the_episode_end_waits_for_the_last_strides_features():

@@ -124,10 +124,10 @@ def build_specs(args, nodes: list[str], policy: "str | None", link: str) -> tupl
         mode = "stand" if "policy" in nodes else "open_loop"
         # the footfall pattern the policy was trained with (its config.yaml 'gait'); without one
         # the decoder takes the terrain's task gait, as in training
-        from nermo_policy.policy_io import training_config
-        gait = training_config(policy).get("gait") if policy else None
+        from nermo_policy.policy_io import trained_gait
+        gait = trained_gait(policy) if policy else None
         params = {"use_sim_time": True, "start_mode": mode, "terrain": args.terrain}
-        if isinstance(gait, str) and gait:      # (an empty '-p gait:=' is not a valid ROS argument)
+        if gait:      # (an empty '-p gait:=' is not a valid ROS argument)
             params["gait"] = gait
         consumers.append(NodeSpec("decoder", "nermo_policy", "decoder_node", params))
     sources = []
