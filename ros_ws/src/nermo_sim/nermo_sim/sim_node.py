@@ -44,6 +44,7 @@ from nermo_sim.terrain import TerrainSpecError, parse_terrain
 
 _NUM = ParameterDescriptor(dynamic_typing=True)   # accept 0 as well as 0.0 on the command line
 START_MODES = ("center", "random", "fixed")
+DIAG_STEPS = int(round(1.0 / Simulation.CONTROL_DT))      # /diagnostics at 1 Hz of sim time
 
 
 def stamp_of(t: float) -> Time:
@@ -86,6 +87,13 @@ class SimNode(Node):
         self.wait_all_topics = bool(p("wait_for_subscribers").value)
         self.wait_enabled = self.wait_all_topics or bool(self.wait_for_nodes)
         seed = int(p("seed").value)
+        if seed < 0:        # (only /sim/reset gives seed < 0 a meaning: continue the sequence)
+            raise SystemExit(f"sim_node: parameter seed must be >= 0 (it seeds the IMU errors and the random start), got {seed}")
+        if self.start_mode == "fixed":
+            try:
+                self._fixed_start()
+            except ValueError as exc:
+                raise SystemExit(f"sim_node: {exc}")
         self.imu_config = ImuConfig.ideal() if p("imu_ideal").value else ImuConfig()
         self.lock = threading.Lock()
         self.sim = Simulation(terrain, seed=seed, imu=self.imu_config)
@@ -124,13 +132,28 @@ class SimNode(Node):
             self._logged.add(kind)
             self.get_logger().warning(text + " (logged once; see /diagnostics for counts)")
 
+    def _fixed_start(self) -> tuple[float, float, float]:
+        """(start_x, start_y, start_yaw) as the parameters say now; ValueError names a bad one."""
+        out = []
+        for name, unit in (("start_x", "m"), ("start_y", "m"), ("start_yaw", "rad")):
+            value = self.get_parameter(name).value
+            try:
+                v = float(value)
+            except (TypeError, ValueError):
+                v = math.nan
+            if not math.isfinite(v):
+                raise ValueError(f"parameter {name} must be a finite number [{unit}], got {value!r}")
+            out.append(v)
+        return tuple(out)
+
     def _reset_episode(self, seed=None, start=None):
         if start is None:
             if self.start_mode == "random":
+                # default_rng(seed) here is the stream Simulation.reset(seed) draws the IMU errors
+                # from: a known coupling, kept (docs/simulation.md, "Seeds and start poses")
                 start = self.sim.terrain.sample_start(np.random.default_rng(seed) if seed is not None else self.sim.rng)
             elif self.start_mode == "fixed":
-                p = self.get_parameter
-                start = (p("start_x").value, p("start_y").value, p("start_yaw").value)
+                start = self._fixed_start()
         self.sim.reset(start=start, seed=seed)
 
     def _make_imu_msg(self) -> Imu:
@@ -180,11 +203,20 @@ class SimNode(Node):
         if start is not None and not all(math.isfinite(v) for v in start):
             res.success, res.message = False, "start pose must be finite numbers"
             return res
+        if start is None and self.start_mode == "fixed":
+            try:
+                start = self._fixed_start()         # checked here: a refused reset changes nothing
+            except ValueError as exc:
+                res.success, res.message = False, str(exc)
+                return res
         with self.lock:
+            seed = req.seed if req.seed >= 0 else None
             if req.terrain and req.terrain != str(self.sim.terrain.spec):
-                self.sim = Simulation(req.terrain, seed=req.seed if req.seed >= 0 else None, imu=self.imu_config)
+                # seed < 0 continues the sequence: the new simulation's seed is the old generator's next draw
+                new_seed = seed if seed is not None else int(self.sim.rng.integers(2 ** 31 - 1))
+                self.sim = Simulation(req.terrain, seed=new_seed, imu=self.imu_config)
                 self._imu_msg = self._make_imu_msg()
-            self._reset_episode(seed=req.seed if req.seed >= 0 else None, start=start)
+            self._reset_episode(seed=seed, start=start)
             self._pending_targets = None
             self.counts["resets"] += 1
             res.success = True
@@ -224,7 +256,8 @@ class SimNode(Node):
 
     def publish_diagnostics(self) -> None:
         s = DiagnosticStatus(name="nermo_sim: sim_node", hardware_id="mujoco")
-        bad = self.counts["divergences"] or self.counts["rejected_unknown_name"] or self.counts["rejected_nonfinite"]
+        c = self.counts
+        bad = c["divergences"] or c["rejected_unknown_name"] or c["rejected_nonfinite"] or c["rejected_malformed"]
         s.level = DiagnosticStatus.WARN if bad else DiagnosticStatus.OK
         s.message = self.sim.last_divergence or ("commands rejected" if bad else "running")
         vals = dict(self.counts, sim_time=f"{self.sim.time:.3f}", steps=self.steps, terrain=str(self.sim.terrain.spec),
@@ -251,7 +284,9 @@ class SimNode(Node):
         dt = Simulation.CONTROL_DT
         wall0, sim0 = time.monotonic(), 0.0
         elapsed_sim = 0.0
-        next_diag = 0.0
+        # diagnostics every DIAG_STEPS control periods, counted across resets (a reset sets sim
+        # time back; pacing on it would silence /diagnostics until the new episode caught up)
+        next_diag = self.steps + 1
         rate_wall, rate_sim = time.monotonic(), 0.0
         while not stop.is_set():
             with self.lock:
@@ -266,13 +301,13 @@ class SimNode(Node):
                 self.steps += 1
                 self.publish_state(res.imu)
             elapsed_sim += dt
-            if self.sim.time >= next_diag:
+            if self.steps >= next_diag:
                 now = time.monotonic()
                 if now > rate_wall:
                     self.achieved_rtf = (elapsed_sim - rate_sim) / (now - rate_wall)
                 rate_wall, rate_sim = now, elapsed_sim
                 self.publish_diagnostics()
-                next_diag = self.sim.time + 1.0
+                next_diag = self.steps + DIAG_STEPS
             if self.duration > 0 and elapsed_sim >= self.duration - 1e-9:
                 break
             if self.rtf > 0:

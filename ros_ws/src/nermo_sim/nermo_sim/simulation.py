@@ -121,16 +121,20 @@ class Simulation:
         """Start a new episode: robot standing at start (x, y, yaw) or the start zone centre.
 
         seed reseeds everything stochastic (IMU noise, bias, device errors); without it
-        the episode continues the generator's sequence.
+        the episode continues the generator's sequence. A non-finite start raises ValueError
+        before anything changes (MuJoCo would reset the NaN state itself while settling and
+        leave a wrong episode behind).
         """
-        if seed is not None:
-            self.rng = np.random.default_rng(seed)
-        m, d = self.model, self.data
-        mujoco.mj_resetData(m, d)
         if start is None:
             (cx, cy) = self.terrain.start_zone["center"]
             start = (cx, cy, self.terrain.track_heading)
         x, y, yaw = (float(v) for v in start)
+        if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(yaw)):
+            raise ValueError(f"start pose must be finite numbers (x [m], y [m], yaw [rad]), got ({x}, {y}, {yaw})")
+        if seed is not None:
+            self.rng = np.random.default_rng(seed)
+        m, d = self.model, self.data
+        mujoco.mj_resetData(m, d)
         self._start = (x, y, yaw)
         z = self.terrain.height_at(x, y) + self.stand_height + 0.002
         d.qpos[0:3] = (x, y, z)
@@ -147,15 +151,27 @@ class Simulation:
 
     # ------------------------------------------------------------------ stepping
     def set_targets(self, targets) -> None:
-        """Servo targets: (13,) in joint order or {name: rad} (others keep their target). Clamped to limits."""
+        """Servo targets: (13,) in joint order or {name: rad} (others keep their target). Clamped to limits.
+
+        A bad name or length raises before any target is written.
+        """
         tgt = self._target
         if isinstance(targets, dict):
+            index = self._index
+            unknown = [n for n in targets if n not in index]
+            if unknown:
+                raise KeyError(f"unknown joint{'s' * (len(unknown) > 1)} {', '.join(map(repr, unknown))}; "
+                               f"joints are {', '.join(self.joint_names)}")
             for name, value in targets.items():
-                i = self._index.get(name)
-                if i is None:
-                    raise KeyError(f"unknown joint {name!r}; joints are {', '.join(self.joint_names)}")
-                tgt[i] = value
+                tgt[index[name]] = value
         else:
+            try:
+                n = len(targets)
+            except TypeError:           # a scalar would set every joint
+                n = None
+            if n != tgt.size:
+                raise ValueError(f"servo targets need {tgt.size} values in joint order ({', '.join(self.joint_names)}) "
+                                 f"or a {{name: rad}} dict, got {'a scalar' if n is None else f'{n} values'}")
             tgt[:] = targets
         # fast path: a finite Python-float sum means every target is finite (Python floats never
         # warn); only a non-finite sum (a bad target, or an overflow) pays for the exact test
@@ -177,6 +193,9 @@ class Simulation:
         m, d, sd = self.model, self.data, self._sd
         stamp = d.time + CONTROL_DT
         self._ctrl[:] = self._target
+        # sensordata after mj_step is the state at the step's start: the 5 samples are the states
+        # at stamp - 10 .. stamp - 2 ms, so the sample is 2 ms older than its stamp (kept: every
+        # result was made so; docs/simulation.md, "IMU timing")
         for row in self._truth_rows:
             _mj_step(m, d)
             row[...] = sd

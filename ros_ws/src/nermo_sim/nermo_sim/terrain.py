@@ -60,6 +60,7 @@ INTEGER_KEYS = {"steps", "walls"}
 START_ZONE_SIZE = (0.5, 0.2)     # along x, across y [m] (Section V-C)
 WALL_THICKNESS = 0.01
 WALL_HEIGHT = 0.10               # above the highest point of the track [m]
+PLATFORM_MARGIN = 0.1            # the spiral's top platform is this much wider than the stairs on each side [m]
 
 
 @dataclass(frozen=True)
@@ -128,7 +129,61 @@ def parse_terrain(spec: "str | TerrainSpec") -> TerrainSpec:
                 raise TerrainSpecError(f"terrain {name!r} needs {key} in [{lo:g}, {hi:g}] ({meaning}), "
                                        f"e.g. '{name}:{key}={(lo + hi) / 2:g}'")
             values[key] = default
+    if name == "spiral":
+        _check_spiral(values)
     return TerrainSpec(name, values)
+
+
+def _check_spiral(p: dict) -> None:
+    """Keys that are each in range can still make a spiral that overlaps itself, and then
+    height_at() and progress() no longer describe the built boxes: refuse those, naming the limit.
+
+    Seen from the helix centre the steps turn through steps * tread / radius and the top
+    platform (a straight box along the last tangent) on to the angle of its far inner corner;
+    all of it must end before the angle at which the outer edge of the stairs (with its wall)
+    would come back into the approach corridor: less than one turn. The top platform must not
+    reach into the corridor either, nor across its line behind the start zone.
+    """
+    R, T, n, W, Lp = p["radius"], p["tread"], p["steps"], p["width"], p["platform_length"]
+    if not W / 2 + WALL_THICKNESS < R:
+        raise TerrainSpecError(f"terrain 'spiral': width={W:g} is too wide for radius={R:g}: the inner edge of the "
+                               f"stairs and its wall must stay outside the helix centre (width < "
+                               f"{2 * (R - WALL_THICKNESS):g} for this radius)")
+    c = W / 2 + WALL_THICKNESS                      # half-width of the approach corridor, walls included
+    limit = 2 * math.pi - math.acos((R - c) / (R + c))
+    inner = R - W / 2 - PLATFORM_MARGIN             # the platform's inner edge, from the helix centre
+    helix = n * T / R
+    platform_turn = math.atan2(Lp, inner) if inner > 0 else math.pi
+    if not helix + platform_turn < limit:
+        most = math.ceil((limit - platform_turn) / (T / R)) - 1          # the most steps that fit
+        raise TerrainSpecError(f"terrain 'spiral': steps={n}, tread={T:g}, radius={R:g} and platform_length={Lp:g} "
+                               f"turn through {math.degrees(helix + platform_turn):.0f} deg (steps "
+                               f"{math.degrees(helix):.0f} deg, then the top platform) around the helix centre; with "
+                               f"width={W:g} the limit is {math.degrees(limit):.0f} deg, where the spiral would come back "
+                               f"over its own approach ({f'at most {most} steps' if most >= 2 else 'not even 2 steps fit'} with "
+                               "this tread and platform): fewer steps, a shorter tread or platform, or a larger radius")
+    x0 = START_ZONE_SIZE[0] / 2 + p["approach"]     # the first riser; the helix centre is (x0, R)
+    tx, ty = math.cos(helix), math.sin(helix)
+    ex, ey = x0 + R * ty, R - R * tx
+    hw = W / 2 + PLATFORM_MARGIN
+    platform = [(ex + tx * a - ty * b, ey + ty * a + tx * b) for a, b in ((0, -hw), (Lp, -hw), (Lp, hw), (0, hw))]
+    corridor = [(-1e6, -c), (x0, -c), (x0, c), (-1e6, c)]          # the approach line, all the way back
+    if _rectangles_overlap(platform, corridor):
+        raise TerrainSpecError(f"terrain 'spiral': the top platform (platform_length={Lp:g}) reaches back into the "
+                               f"approach corridor (x < {x0:g}, |y| < {c:g}); use a shorter platform, fewer steps or "
+                               "a shorter tread")
+
+
+def _rectangles_overlap(a, b) -> bool:
+    """Two rectangles given by their corners in order overlap (separating axis test)."""
+    for poly in (a, b):
+        for (x1, y1), (x2, y2) in zip(poly[:2], poly[1:3]):
+            nx, ny = y1 - y2, x2 - x1                     # normal of an edge (two edges suffice per rectangle)
+            pa = [x * nx + y * ny for x, y in a]
+            pb = [x * nx + y * ny for x, y in b]
+            if max(pa) <= min(pb) or max(pb) <= min(pa):
+                return False
+    return True
 
 
 @dataclass(frozen=True)
@@ -250,7 +305,7 @@ class Terrain:
         ex, ey = x0 + R * math.sin(phi_end), R - R * math.cos(phi_end)
         self._platform = (ex, ey, tx, ty)
         self.boxes.append(Box("platform", (ex + tx * Lp / 2, ey + ty * Lp / 2, top / 2),
-                              (Lp / 2, W / 2 + 0.1, top / 2), yaw=phi_end))
+                              (Lp / 2, W / 2 + PLATFORM_MARGIN, top / 2), yaw=phi_end))
         self.max_height = top
         self.length = x0 + R * phi_end + Lp
         if p["walls"]:
@@ -290,7 +345,7 @@ class Terrain:
             i = int(s_feat // T)
             if i < n:
                 return (i + 1) * H
-            if s_feat <= n * T + Lp and abs(lat) <= W / 2 + 0.1:
+            if s_feat <= n * T + Lp and abs(lat) <= W / 2 + PLATFORM_MARGIN:
                 return (n + 1) * H
             return 0.0
         return 0.0
@@ -363,7 +418,7 @@ class Terrain:
             x0, R, T, n, W, Lp, H = self._spiral
             s, lat = self._spiral_path(float(position[0]), float(position[1]))
             s0 = (x0 - self.start_x) + n * T
-            return s0 <= s <= s0 + Lp and abs(lat) <= W / 2 + 0.1
+            return s0 <= s <= s0 + Lp and abs(lat) <= W / 2 + PLATFORM_MARGIN
         return self.progress(position) >= 3.0
 
     def sample_start(self, rng: np.random.Generator) -> tuple[float, float, float]:

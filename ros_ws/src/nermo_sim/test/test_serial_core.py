@@ -66,6 +66,41 @@ def test_sensor_clock_wrap_and_restart():
     assert c.restarts == 1 and s4 == pytest.approx(60.0)
 
 
+def test_a_restart_after_more_than_2_31_us_of_uptime_is_a_restart_not_a_wrap():
+    """Only a step from the last WRAP_MARGIN_US before 2^32 to the first after 0 is a wrap: a
+    robot up for 50 min (past 2^31 us = 35.8 min) that reboots starts its time again from 0."""
+    c = SensorClock()
+    c.stamp(3_000_000_000, 3000.0)                          # up 50 min
+    s1 = c.stamp(10_000, 3001.0)                            # rebooted
+    s2 = c.stamp(20_000, 3001.01)
+    assert c.restarts == 1 and s1 == pytest.approx(3001.0) and s2 - s1 == pytest.approx(0.01, abs=1e-6)
+    assert c.sensor_time(30_000) == pytest.approx(0.03)     # not 4295 s: no wrap was counted
+    # the margin: just inside it is a wrap, just outside a restart
+    from nermo_sim.serial.bridge_core import WRAP_MARGIN_US
+    c = SensorClock()
+    c.sensor_time(2 ** 32 - WRAP_MARGIN_US)
+    assert c.sensor_time(WRAP_MARGIN_US - 1) == pytest.approx((2 ** 32 + WRAP_MARGIN_US - 1) * 1e-6) and c.restarts == 0
+    c = SensorClock()
+    c.sensor_time(2 ** 32 - WRAP_MARGIN_US - 1)
+    assert c.sensor_time(1000) == pytest.approx(0.001) and c.restarts == 1
+    # a small step back (< restart_s) is neither: the time is what the counter says
+    c = SensorClock()
+    c.sensor_time(5_000_000)
+    assert c.sensor_time(4_500_000) == pytest.approx(4.5) and c.restarts == 0
+
+
+def test_clock_time_is_new_again_after_a_restart_and_after_a_reset():
+    """publish_clock: /clock is published for each later sensor time; after a robot restart or
+    a reconnect (reset) the time starts again from ~0 and must be published again."""
+    c = SensorClock()
+    assert c.clock_time(10_000) == (pytest.approx(0.01), True)
+    assert c.clock_time(10_000)[1] is False                  # the joint frame of the same step
+    assert c.clock_time(3_000_000_000)[1] is True
+    assert c.clock_time(20_000) == (pytest.approx(0.02), True) and c.restarts == 1
+    c.reset()                                               # the bridge reconnected
+    assert c.clock_time(10_000) == (pytest.approx(0.01), True)
+
+
 def test_fault_injector_rates_and_seed():
     frames = [P.FrameWriter().frame(P.IMU, P.ImuSample(k, (1, 2, 3), (4, 5, 6))) for k in range(1)] * 20000
     inj = FaultInjector(corrupt_rate=0.05, truncate_rate=0.02, garbage_rate=0.03, seed=4)
@@ -114,6 +149,24 @@ def test_emulator_replies_hello_and_follows_commands():
     # the host goes silent: after the timeout the robot stands
     emu.check_host_timeout(10.0)
     assert emu.targets == emu.standing and emu.standing_fallbacks == 1
+
+
+def test_emulator_counts_a_servo_command_with_appended_bytes_as_bad():
+    """SERVO_COMMAND cannot be extended within a major version (docs/serial-protocol.md,
+    "Versioning"): appended bytes read as a 14th joint, and the robot drops the frame."""
+    emu = RobotEmulator(StaticBackend())
+    before = list(emu.targets)
+    payload = P.encode_payload(P.SERVO_COMMAND, P.ServoCommand(tuple([0] * len(NAMES)))) + b"\x01\x00"
+    emu.receive(P.encode_frame(P.SERVO_COMMAND, 0, payload, version=0x11), 0.0)
+    assert emu.bad_commands == 1 and emu.commands == 0 and emu.targets == before
+
+
+def test_emulator_refuses_a_non_finite_start_in_one_line(capsys):
+    pytest.importorskip("mujoco")
+    from nermo_sim.serial.emulator import main
+    assert main(["--start", "nan", "0", "0", "--duration", "1"]) == 2     # (without the check: runs 1 s, exits 0)
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("robot_emulator: start pose must be finite") and "nan" in err and "\n" not in err
 
 
 def test_lockstep_emulation_is_deterministic():

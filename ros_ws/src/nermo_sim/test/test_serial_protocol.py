@@ -199,6 +199,20 @@ def test_minor_version_may_append_fields():
     assert got[0].payload == P.ImuSample(5, (1, 2, 3), (4, 5, 6))
 
 
+def test_joint_frames_cannot_be_extended_within_a_major_version():
+    """JOINT_POSITIONS and SERVO_COMMAND: the length is the joint count, so bytes a newer minor
+    version appended read as more joints (which the bridge and the robot then drop and count);
+    docs/serial-protocol.md says so and keeps minor extensions to the fixed-size types."""
+    pos = tuple(range(NJ))
+    jp = P.encode_payload(P.JOINT_POSITIONS, P.JointPositions(7, pos)) + b"\x05\x00"
+    sc = P.encode_payload(P.SERVO_COMMAND, P.ServoCommand(pos)) + b"\x05\x00"
+    got = P.StreamDecoder().feed(P.encode_frame(P.JOINT_POSITIONS, 0, jp, version=0x11)
+                                 + P.encode_frame(P.SERVO_COMMAND, 1, sc, version=0x11))
+    assert [len(f.payload.positions if f.type == P.JOINT_POSITIONS else f.payload.targets) for f in got] == [NJ + 1] * 2
+    dec = P.StreamDecoder()
+    assert dec.feed(P.encode_frame(P.JOINT_POSITIONS, 0, jp + b"\x05")) == [] and dec.stats.bad_length == 1
+
+
 def test_encode_rejects_out_of_range():
     with pytest.raises(P.ProtocolError, match="int16"):
         P.encode_payload(P.SERVO_COMMAND, P.ServoCommand((40000,)))

@@ -132,3 +132,56 @@ def test_reset_to_a_start_pose_and_on_stairs():
     p = sim.base_position()
     assert p[:2] == pytest.approx([0.1, -0.05], abs=0.01) and sim.base_yaw() == pytest.approx(0.3, abs=0.02)
     assert sim.time == 0.0
+
+
+def test_bad_targets_raise_before_any_target_is_written():
+    sim = Simulation("flat")
+    before = sim.joint_targets()
+    with pytest.raises(KeyError, match=r"unknown joint 'lf_elbow'; joints are lf_hip, lf_knee, .*tail_yaw"):
+        sim.set_targets({"lf_hip": 0.3, "lf_knee": 99.0, "lf_elbow": 0.1})
+    assert np.array_equal(sim.joint_targets(), before)          # lf_hip and lf_knee untouched
+    with pytest.raises(KeyError, match="unknown joints 'a', 'b'"):
+        sim.step({"a": 0.0, "b": 0.0})
+    for bad, got in (([0.1], "1 values"), (np.zeros(12), "12 values"), (0.5, "a scalar")):
+        with pytest.raises(ValueError, match=f"servo targets need 13 values in joint order .*got {got}"):
+            sim.set_targets(bad)
+        assert np.array_equal(sim.joint_targets(), before)
+    sim.set_targets(list(before + 0.01))                        # 13 values in joint order still work
+    assert np.allclose(sim.joint_targets(), np.clip(before + 0.01, sim.lower, sim.upper))
+
+
+@pytest.mark.parametrize("start", [(float("nan"), 0.0, 0.0), (0.0, float("inf"), 0.0), (0.0, 0.0, float("-inf"))])
+def test_a_non_finite_start_is_refused_and_changes_nothing(start):
+    sim = Simulation("flat", seed=0)
+    for _ in range(20):
+        sim.step()
+    t, pos, episode = sim.time, sim.base_position(), sim.episode
+    with pytest.raises(ValueError, match=r"start pose must be finite numbers \(x \[m\], y \[m\], yaw \[rad\]\), got .*(nan|inf)"):
+        sim.reset(start=start, seed=1)
+    assert sim.time == t and np.array_equal(sim.base_position(), pos) and sim.episode == episode
+
+
+def test_imu_sample_is_the_state_one_physics_step_before_its_stamp():
+    """Documented, kept (docs/simulation.md, "IMU timing"): sensordata after mj_step describes
+    the state at the step's start, so the sample stamped t is the reading at t - 2 ms."""
+    import mujoco
+    from nermo_sim.imu import ImuConfig
+    sim = Simulation("flat", seed=0, imu=ImuConfig.ideal())   # no DLPF, noise or errors: the raw reading
+    hip = sim.standing_targets.copy()
+    hip[0] += 0.6                                              # a moving, accelerating body
+    for _ in range(3):
+        sim.step(hip)
+    probe = mujoco.MjData(sim.model)
+    mujoco.mj_copyData(probe, sim.model, sim.data)
+    probe.ctrl[:] = sim.clamp_targets(hip)[0]
+    for _ in range(Simulation.SUBSTEPS - 1):
+        mujoco.mj_step(sim.model, probe)
+    mujoco.mj_forward(sim.model, probe)
+    at_t_minus_2ms = probe.sensordata.copy()
+    res = sim.step(hip)
+    assert res.imu.stamp == pytest.approx(probe.time + Simulation.PHYSICS_DT - 1000.0)
+    mujoco.mj_forward(sim.model, sim.data)
+    at_t = sim.data.sensordata.copy()
+    y = np.concatenate([res.imu.gyro, res.imu.accel])
+    assert np.allclose(y, at_t_minus_2ms, rtol=1e-12, atol=1e-12)
+    assert not np.allclose(y, at_t, rtol=1e-3, atol=1e-3)

@@ -170,3 +170,53 @@ def test_flat_progress_and_start_zone():
     starts = np.array([t.sample_start(rng) for _ in range(500)])
     assert np.all(np.abs(starts[:, 0]) <= 0.25) and np.all(np.abs(starts[:, 1]) <= 0.1)
     assert starts[:, 0].std() > 0.1
+
+
+@pytest.mark.parametrize("spec, words", [
+    ("spiral:steps=60", ["turn through 628 deg", "limit is 305 deg", "at most 26 steps"]),
+    ("spiral:radius=0.3", ["turn through 543 deg", "limit is 288 deg", "at most 10 steps"]),
+    ("spiral:steps=27", ["turn through 313 deg", "limit is 305 deg"]),
+    ("spiral:radius=0.3,width=1.0", ["width=1 is too wide for radius=0.3", "width < 0.58"]),
+    ("spiral:radius=0.3,width=0.59,steps=2", ["too wide"]),
+    ("spiral:platform_length=2,steps=23", ["top platform (platform_length=2) reaches back into the approach corridor"]),
+    ("spiral:platform_length=2,steps=22", ["reaches back into the approach corridor"]),   # behind the start zone
+])
+def test_spiral_specs_that_overlap_themselves_are_refused_naming_the_limit(spec, words):
+    """Each key in range, but together more than one turn (or the platform back over the approach),
+    or the inner edge past the helix centre: height_at() would not describe the built boxes."""
+    with pytest.raises(TerrainSpecError) as e:
+        parse_terrain(spec)
+    msg = str(e.value)
+    assert "\n" not in msg
+    for w in words:
+        assert w in msg, msg
+
+
+def test_every_spiral_spec_in_the_repository_still_parses():
+    import re
+    from pathlib import Path
+    root = Path(__file__).resolve().parents[4]
+    specs = {"spiral", "spiral:steps=26", "spiral:platform_length=2,steps=21"}   # the limits themselves
+    for folder in ("docs", "ros_ws/src", "tools", "tests", "policies", "results"):
+        for path in (root / folder).rglob("*"):
+            # (this file also holds the refused specs above)
+            if path.suffix in (".py", ".md", ".yaml") and path.is_file() and path.name != Path(__file__).name:
+                specs |= set(re.findall(r"spiral:[a-z_]+=[0-9.]+(?:,[a-z_]+=[0-9.]+)*", path.read_text(errors="ignore")))
+    assert len(specs) > 5
+    for spec in sorted(specs):
+        t = Terrain(spec)                                       # parses and builds
+        assert t._phi_end < 2 * math.pi
+
+
+def test_an_allowed_spiral_near_the_limit_does_not_overlap_its_approach():
+    """At the most steps the limit allows, no step or platform corner lies over the approach corridor."""
+    for spec in ("spiral:steps=26", "spiral:platform_length=2,steps=21", "spiral:radius=0.3,width=0.4,steps=4"):
+        t = Terrain(spec)
+        x0, W = t.feature_x, t.spec["width"]
+        for b in t.boxes:
+            if b.name.startswith(("spiral_step", "platform")):
+                c, s = math.cos(b.yaw), math.sin(b.yaw)
+                for sx, sy in ((1, 1), (1, -1), (-1, 1), (-1, -1)):
+                    x = b.center[0] + c * sx * b.half[0] - s * sy * b.half[1]
+                    y = b.center[1] + s * sx * b.half[0] + c * sy * b.half[1]
+                    assert not (x < x0 - 1e-9 and abs(y) < W / 2), (spec, b.name, x, y)

@@ -68,6 +68,14 @@ class CommandFilter:
         return P.ServoCommand(tuple(P.rad_to_centideg(q) for q in (targets or self.targets)))
 
 
+# A backward step of the u32 microsecond counter is a wrap only from its last WRAP_MARGIN_US
+# before 2^32 to its first WRAP_MARGIN_US after 0 (frames come every 10 ms: 5 s covers any
+# ordinary pause of a connected robot); any other step back of more than restart_s is a
+# restart. A reboot whose last frame fell in those 5 s before the wrap (1 in ~860 reboots at
+# random) is read as a wrap: its time then runs on.
+WRAP_MARGIN_US = 5_000_000
+
+
 class SensorClock:
     """Host stamps for samples carrying the robot's u32 microsecond timestamp.
 
@@ -77,7 +85,8 @@ class SensorClock:
     UART, the OS and the reader thread. Spacing between stamps is therefore the sensor's
     own (no reception jitter), while the sliding window follows clock drift between the
     robot's crystal and the host. Stamps never go backwards. A sensor time that jumps back
-    by more than `restart_s` (a robot reboot) or a reset() (reconnect) starts afresh.
+    by more than `restart_s` and is not a wrap (WRAP_MARGIN_US: a robot reboot, whatever
+    its uptime) or a reset() (reconnect) starts afresh.
     """
 
     def __init__(self, window: int = 100, restart_s: float = 1.0):
@@ -92,20 +101,32 @@ class SensorClock:
         self._offsets: deque = deque()      # monotonic deque of (index, offset) for the sliding minimum
         self._k = 0
         self._last_stamp = -math.inf
+        self._latest = -math.inf            # the latest sensor time since the last (re)start
 
     def sensor_time(self, ts_us: int) -> float:
-        if self._last_raw is not None:
-            if ts_us < self._last_raw and self._last_raw - ts_us > 0x80000000:
+        """The unwrapped sensor time [s]; a restart (see the class) resets the clock first."""
+        last = self._last_raw
+        if last is not None and ts_us < last:
+            if last >= 2 ** 32 - WRAP_MARGIN_US and ts_us < WRAP_MARGIN_US:
                 self._wraps += 1                       # u32 wrap after 71.6 min
+            elif (last - ts_us) * 1e-6 > self.restart_s:
+                self.restarts += 1
+                self.reset()
         self._last_raw = ts_us
         return (self._wraps * 2 ** 32 + ts_us) * 1e-6
 
+    def clock_time(self, ts_us: int) -> tuple[float, bool]:
+        """(sensor time [s], whether it is later than every one before it since the last
+        (re)start): with publish_clock the bridge publishes /clock on True (the IMU and joint
+        frames of a step share one timestamp), and again from ~0 after a robot restart."""
+        t = self.sensor_time(ts_us)
+        if t > self._latest:
+            self._latest = t
+            return t, True
+        return t, False
+
     def stamp(self, ts_us: int, host_time: float) -> float:
         t = self.sensor_time(ts_us)
-        if self._offsets and t + self._offsets[0][1] < self._last_stamp - self.restart_s:
-            self.restarts += 1
-            self.reset()
-            t = self.sensor_time(ts_us)
         off = host_time - t
         q = self._offsets
         while q and q[-1][1] >= off:

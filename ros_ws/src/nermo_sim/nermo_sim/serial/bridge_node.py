@@ -45,7 +45,6 @@ class SerialBridge(Node):
         # publish_clock: the robot's sensor clock is the stack's clock (/clock from the frame
         # timestamps, stamps = sensor time); how `./nermo up --via-bridge` drives time
         self.publish_clock = bool(self.declare_parameter("publish_clock", False).value)
-        self._clock_t = -1.0
         # wait_for_nodes: send no standing pose until these nodes subscribe to our outputs and every
         # listed subscription is matched. A lockstep robot (robot_emulator --lockstep) steps only on
         # command frames, so this holds the stack's clock until everyone listens (as sim_node does);
@@ -246,9 +245,9 @@ class SerialBridge(Node):
     def _stamp(self, ts_us: int, now: float) -> float:
         if not self.publish_clock:
             return self.clock_est.stamp(ts_us, now)
-        t = self.clock_est.sensor_time(ts_us)
-        if t > self._clock_t:                   # IMU and joint frames of a step share one timestamp
-            self._clock_t = t
+        # the latest time restarts with the sensor clock: on a (re)connect and a robot restart
+        t, later = self.clock_est.clock_time(ts_us)
+        if later:                               # IMU and joint frames of a step share one timestamp
             self.clock_pub.publish(self._Clock(clock=_to_time(t)))
         return t
 

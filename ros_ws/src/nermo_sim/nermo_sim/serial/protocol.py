@@ -12,7 +12,9 @@ version = major << 4 | minor. The CRC is CRC-16/CCITT-FALSE (poly 0x1021, init 0
 no reflection, no final xor) over version .. payload, i.e. every byte but sync and crc.
 The envelope (sync, version, type, seq, len, crc) is frozen for every protocol version;
 only payloads may change with a new major version, so a decoder can always skip a frame
-of a version it does not know, and counts it.
+of a version it does not know, and counts it. A minor version may append fields to the
+fixed-size payloads (HELLO, IMU) only: the length of JOINT_POSITIONS and SERVO_COMMAND is
+their joint count.
 """
 from __future__ import annotations
 
@@ -156,6 +158,8 @@ def decode_payload(ftype: int, data: bytes):
             raise ProtocolError(f"imu payload is {n} bytes, needs {_IMU.size}")
         ts, gx, gy, gz, ax, ay, az, flags = _IMU.unpack_from(data)
         return ImuSample(ts, (gx, gy, gz), (ax, ay, az), flags)
+    # JOINT_POSITIONS and SERVO_COMMAND: the length is the joint count, so a minor version
+    # cannot append fields to them (docs/serial-protocol.md, "Versioning")
     if ftype == JOINT_POSITIONS:
         if n < 4 or (n - 4) % 2:
             raise ProtocolError(f"joint_positions payload is {n} bytes, needs 4 + 2 per joint")

@@ -66,7 +66,8 @@ joints:
   - {name: lh_knee,    leg: LH, kind: knee, range: [0.0, 2.6]}
   - {name: rh_hip,     leg: RH, kind: hip,  range: [-2.15, 0.95]}
   - {name: rh_knee,    leg: RH, kind: knee, range: [0.0, 2.6]}
-  - {name: spine_flex, kind: spine, range: [-0.5, 0.5]}    # lateral flexion, + bends left
+  - {name: spine_flex, kind: spine, range: [-0.5, 0.5]}    # lateral flexion about z, + bends right: the rear segment
+                                                           # yaws +, so the front points right of it, the tail root to -y
   - {name: spine_tilt, kind: spine, range: [-0.3, 0.3]}    # second spine servo (tendon pre-tension / pitch), held at 0
   - {name: head_yaw,   kind: head,  range: [-0.8, 0.8]}
   - {name: head_pitch, kind: head,  range: [-0.5, 0.5]}

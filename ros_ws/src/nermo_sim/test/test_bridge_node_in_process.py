@@ -1,0 +1,72 @@
+"""serial_bridge in this process on a pseudo-terminal: with publish_clock, /clock follows the
+robot's sensor clock through a reconnect, a robot restart after > 36 min and a u32 wrap."""
+import os
+import time
+import tty
+
+import pytest
+
+pytest.importorskip("rclpy")
+pytest.importorskip("serial")
+from rclpy.parameter import Parameter  # noqa: E402
+
+from nermo_sim.robot import load_description  # noqa: E402
+from nermo_sim.serial import protocol as P  # noqa: E402
+from nermo_sim.serial.bridge_node import SerialBridge  # noqa: E402
+
+NJ = len(load_description().joint_names)
+
+
+def _wait(cond, timeout=10.0):
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if cond():
+            return True
+        time.sleep(0.01)
+    return False
+
+
+@pytest.fixture
+def robot_pty():
+    master, slave = os.openpty()
+    tty.setraw(slave)
+    yield master, os.ttyname(slave)
+    os.close(master)
+    os.close(slave)
+
+
+def test_clock_restarts_with_the_robot_after_a_reconnect_and_a_reboot(ros_context, robot_pty):
+    master, port = robot_pty
+    node = SerialBridge(context=ros_context, parameter_overrides=[Parameter("port", value=port),
+                                                                  Parameter("publish_clock", value=True)])
+    clock = []
+    node.clock_pub.publish = lambda m: clock.append(m.clock.sec + m.clock.nanosec * 1e-9)
+    w = P.FrameWriter()
+
+    def send(*ts_us):
+        os.write(master, b"".join(w.frame(P.IMU, P.ImuSample(t & 0xFFFFFFFF, (0, 0, 0), (0, 0, 16384)))
+                                  for t in ts_us))
+
+    def last_is(t):
+        return lambda: bool(clock) and abs(clock[-1] - t) < 1e-9
+    try:
+        assert _wait(lambda: node.connected)
+        send(10_000, 20_000, 1_000_000)
+        assert _wait(last_is(1.0)), clock
+        node._drop_link("test: the cable is pulled")          # the reader thread opens the port again
+        assert _wait(lambda: node.connects == 2 and node.connected)
+        send(10_000, 20_000)                                  # the robot's time starts again
+        assert _wait(last_is(0.02)), clock
+        send(3_000_000_000)                                   # up for 50 min (past 2^31 us)
+        assert _wait(last_is(3000.0)), clock
+        send(10_000)                                          # rebooted without the link dropping
+        assert _wait(last_is(0.01)), clock                    # not 4295 s: a restart, not a wrap
+        assert node.clock_est.restarts == 1
+        send(2 ** 32 - 10_000, 2 ** 32 + 10_000)              # a real wrap still runs on
+        assert _wait(last_is((2 ** 32 + 10_000) * 1e-6)), clock
+        # a JOINT_POSITIONS frame with bytes appended (not allowed within a major version) is dropped
+        jp = P.encode_payload(P.JOINT_POSITIONS, P.JointPositions(30_000, (0,) * NJ)) + b"\x01\x00"
+        os.write(master, P.encode_frame(P.JOINT_POSITIONS, w.seq, jp, version=0x11))
+        assert _wait(lambda: node.joint_count_mismatch == 1) and node.joints_published == 0
+    finally:
+        node.destroy_node()

@@ -1,0 +1,95 @@
+"""sim_node in this process (no DDS peers needed): parameter checks, /sim/reset seeds,
+/diagnostics pacing across resets and its WARN level."""
+import threading
+
+import numpy as np
+import pytest
+
+pytest.importorskip("rclpy")
+from diagnostic_msgs.msg import DiagnosticStatus  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+
+from nermo_msgs.srv import ResetSimulation  # noqa: E402
+from nermo_sim.sim_node import SimNode  # noqa: E402
+
+
+def _node(ctx, **params):
+    return SimNode(context=ctx, parameter_overrides=[Parameter(k, value=v) for k, v in params.items()])
+
+
+@pytest.mark.parametrize("params, words", [
+    ({"seed": -1}, "sim_node: parameter seed must be >= 0"),
+    ({"start_mode": "fixed", "start_x": float("nan")}, "sim_node: parameter start_x must be a finite number [m], got nan"),
+    ({"start_mode": "fixed", "start_yaw": float("inf")}, "sim_node: parameter start_yaw must be a finite number [rad], got inf"),
+])
+def test_bad_parameters_are_one_line_errors(ros_context, params, words):
+    with pytest.raises(SystemExit) as e:
+        _node(ros_context, **params)
+    assert str(e.value).startswith(words) and "\n" not in str(e.value)
+
+
+def test_reset_to_a_new_terrain_with_seed_below_0_continues_the_sequence(ros_context):
+    """seed < 0 continues the sequence: the same node seed replays the same episodes after a
+    terrain change (it used to seed the new simulation from OS entropy)."""
+    runs = []
+    for _ in range(2):
+        node = _node(ros_context, seed=3, start_mode="random")
+        try:
+            res = node.on_reset(ResetSimulation.Request(terrain="stairs:step_height=0.01", seed=-1),
+                                ResetSimulation.Response())
+            assert res.success, res.message
+            sim = node.sim
+            runs.append((sim.imu.M.copy(), sim.imu.bias.copy(), sim.base_position(),
+                         np.concatenate([sim.step().imu.gyro for _ in range(5)])))
+        finally:
+            node.destroy_node()
+    for a, b in zip(*runs):
+        assert np.array_equal(a, b)
+
+
+def test_a_fixed_start_changed_to_nan_refuses_the_reset(ros_context):
+    node = _node(ros_context, start_mode="fixed", start_x=0.1)
+    try:
+        node.set_parameters([Parameter("start_x", value=float("nan"))])
+        episode = node.sim.episode
+        res = node.on_reset(ResetSimulation.Request(seed=-1), ResetSimulation.Response())
+        assert not res.success and "start_x must be a finite number" in res.message and node.sim.episode == episode
+    finally:
+        node.destroy_node()
+
+
+def test_diagnostics_keep_their_1_hz_across_resets(ros_context):
+    """Paced on control periods counted across resets, not on sim time (which a reset sets back)."""
+    node = _node(ros_context, real_time_factor=0.0, duration=2.5)
+    try:
+        published = []
+        node.publish_diagnostics = lambda: published.append(node.steps)
+        step = node.sim.step
+
+        def step_and_reset_at_150(targets=None):
+            res = step(targets)
+            if node.steps == 149:               # (steps counts this period after the call)
+                node.sim.reset()                # what /sim/reset and a divergence do to sim time
+            return res
+        node.sim.step = step_and_reset_at_150
+        node.run(threading.Event())
+        assert published == [1, 101, 201]
+    finally:
+        node.destroy_node()
+
+
+def test_malformed_commands_make_the_diagnostics_warn(ros_context):
+    node = _node(ros_context)
+    try:
+        sent = []
+        node.pub_diag.publish = sent.append
+        node.publish_diagnostics()
+        node.on_command(JointState(name=["lf_hip"], position=[]))
+        node.publish_diagnostics()
+        (ok,), (warn,) = sent[0].status, sent[1].status
+        assert ok.level == DiagnosticStatus.OK
+        assert warn.level == DiagnosticStatus.WARN and warn.message == "commands rejected"
+        assert {kv.key: kv.value for kv in warn.values}["rejected_malformed"] == "1"
+    finally:
+        node.destroy_node()
