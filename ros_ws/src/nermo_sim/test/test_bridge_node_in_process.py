@@ -70,3 +70,27 @@ def test_clock_restarts_with_the_robot_after_a_reconnect_and_a_reboot(ros_contex
         assert _wait(lambda: node.joint_count_mismatch == 1) and node.joints_published == 0
     finally:
         node.destroy_node()
+
+
+def test_numbers_may_be_integers_and_bad_ones_are_one_line_errors(ros_context, robot_pty, capsys):
+    _, port = robot_pty
+    node = SerialBridge(context=ros_context, parameter_overrides=[Parameter("port", value=port),
+                                                                  Parameter("imu_stale_s", value=1),
+                                                                  Parameter("reconnect_max_s", value=3)])
+    try:
+        assert node.stale_s == 1.0 and node.backoff_max == 3.0
+        import nermo_topics
+        assert node.frame_id == nermo_topics.IMU_FRAME
+    finally:
+        node.destroy_node()
+    for name, value, says in [("imu_stale_s", -0.1, "imu_stale_s must be a number > 0"),
+                              ("standing_repeat_hz", "fast", "standing_repeat_hz must be a number > 0"),
+                              ("baud", 9600.5, "baud must be a whole number > 0"),
+                              ("reconnect_min_s", 5.0, r"reconnect_max_s \(2.0\) must be >= reconnect_min_s")]:
+        with pytest.raises(SystemExit, match=says):
+            SerialBridge(context=ros_context, parameter_overrides=[Parameter("port", value=port),
+                                                                   Parameter(name, value=value)])
+    from nermo_sim.serial.bridge_node import main
+    assert main(["serial_bridge", "--ros-args", "-p", f"port:={port}", "-p", "publish_clock:=3"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("serial_bridge:"), err

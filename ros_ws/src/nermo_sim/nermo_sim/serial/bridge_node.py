@@ -14,6 +14,7 @@ exponential back-off); the executor runs the command subscription, a 20 Hz link 
 """
 from __future__ import annotations
 
+import math
 import sys
 import threading
 import time
@@ -22,6 +23,7 @@ import rclpy
 import serial
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from sensor_msgs.msg import Imu, JointState
@@ -37,11 +39,14 @@ class SerialBridge(Node):
     def __init__(self, **kwargs):
         super().__init__("serial_bridge", **kwargs)
         self.port_name = self.declare_parameter("port", "/tmp/nermo_robot").value
-        self.baud = int(self.declare_parameter("baud", 460800).value)
-        self.backoff_min = float(self.declare_parameter("reconnect_min_s", 0.1).value)
-        self.backoff_max = float(self.declare_parameter("reconnect_max_s", 2.0).value)
-        self.stale_s = float(self.declare_parameter("imu_stale_s", 0.1).value)
-        self.standing_hz = float(self.declare_parameter("standing_repeat_hz", 20.0).value)
+        self.baud = int(self._positive("baud", 460800, whole=True))
+        self.backoff_min = self._positive("reconnect_min_s", 0.1)
+        self.backoff_max = self._positive("reconnect_max_s", 2.0)
+        if self.backoff_max < self.backoff_min:
+            raise SystemExit(f"serial_bridge: reconnect_max_s ({self.backoff_max}) must be >= reconnect_min_s "
+                             f"({self.backoff_min})")
+        self.stale_s = self._positive("imu_stale_s", 0.1)
+        self.standing_hz = self._positive("standing_repeat_hz", 20.0)
         # publish_clock: the robot's sensor clock is the stack's clock (/clock from the frame
         # timestamps, stamps = sensor time); how `./nermo up --via-bridge` drives time
         self.publish_clock = bool(self.declare_parameter("publish_clock", False).value)
@@ -58,7 +63,7 @@ class SerialBridge(Node):
         d = load_description()
         self.names = list(d.joint_names)
         self.names_crc = P.joint_names_crc(self.names)
-        self.frame_id = d.raw["imu"]["frame_id"]
+        self.frame_id = nermo_topics.IMU_FRAME      # the frame sim_node stamps too
         self.gyro_var, self.accel_var = imu_covariances()
         self.commands = CommandFilter(d)
         self.decoder = P.StreamDecoder()
@@ -115,6 +120,15 @@ class SerialBridge(Node):
         self.get_logger().info(f"serial bridge on {self.port_name} at {self.baud} baud, protocol "
                                f"v{P.VERSION_MAJOR}.{P.VERSION_MINOR}, {len(self.names)} joints")
 
+
+    def _positive(self, name, default, whole=False):
+        """A number > 0 (an integer is taken where a float is declared: `-p imu_stale_s:=1`)."""
+        value = self.declare_parameter(name, default, ParameterDescriptor(dynamic_typing=True)).value
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0 \
+                or (whole and value != int(value)):
+            raise SystemExit(f"serial_bridge: parameter {name} must be a {'whole ' if whole else ''}number > 0, "
+                             f"got {value!r}")
+        return float(value)
     def _log_once(self, key: str, msg: str, level: str = "warn") -> None:
         if key not in self._logged:
             self._logged.add(key)
@@ -382,8 +396,8 @@ def main(argv=None) -> int:
     rclpy.init(args=argv if argv is not None else sys.argv)
     try:
         node = SerialBridge()
-    except SystemExit as exc:                   # a bad parameter: one line, exit code 2
-        print(exc, file=sys.stderr)
+    except (SystemExit, ParameterException) as exc:     # a bad parameter: one line, exit code 2
+        print(exc if isinstance(exc, SystemExit) else f"serial_bridge: {exc}", file=sys.stderr)
         rclpy.try_shutdown()
         return 2
     try:

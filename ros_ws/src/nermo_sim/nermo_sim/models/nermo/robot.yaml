@@ -91,4 +91,4 @@ imu:
   # GY-521 board on the trunk's top plate, axes aligned with the body frame.
   site: imu
   position: [0.010, 0.0, 0.016]
-  frame_id: imu_link
+  # its frame name (imu_link) is nermo_topics.IMU_FRAME, with the other names of the stack
