@@ -36,6 +36,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 
 import nermo_topics as topics
+from nermo_topics.stamps import to_msg_parts
 from nermo_msgs.srv import ResetSimulation
 from nermo_sim.imu import ImuConfig
 from nermo_sim.simulation import Simulation
@@ -48,8 +49,8 @@ DIAG_STEPS = int(round(1.0 / Simulation.CONTROL_DT))      # /diagnostics at 1 Hz
 
 
 def stamp_of(t: float) -> Time:
-    sec = int(math.floor(t))
-    return Time(sec=sec, nanosec=min(999_999_999, int(round((t - sec) * 1e9))))
+    sec, nanosec = to_msg_parts(t)
+    return Time(sec=sec, nanosec=nanosec)
 
 
 class SimNode(Node):
