@@ -1,13 +1,16 @@
 # nermo train: the resolved config of this run (family defaults < --config < CLI flags).
 # Reproduce: ./nermo train --config THIS_FILE --out NEW_DIR   ('meta' is recorded, not read)
-seed: 13
+seed: 33
 n_envs: 2
-total_timesteps: 60000
+total_timesteps: 100000
 checkpoint_every: 25000
 max_strides: null
+terrain_mix:
+- spiral:step_height=0.015,radius=0.72,tread=0.12,steps=12
+- spiral:step_height=0.015,radius=0.66,tread=0.11,steps=18
+- spiral:step_height=0.015
 gait: walk_step
-# init_from edited by hand: the parent (policies/stairs15 when this ran, candidate 7) moved to results/unshipped/stairs15_step_rocking_more when candidate 10 was shipped in its place.
-init_from: results/unshipped/stairs15_step_rocking_more
+init_from: policies/stairs15
 task:
   name: spiral
   gait: walk
@@ -30,7 +33,7 @@ task:
   fall:
     roll_rate: 6.0
     tilt: 1.0
-    penalty: -30.0
+    penalty: -100.0
   heading:
     threshold: 0.3
     loss: -1.0
@@ -53,7 +56,7 @@ normalize:
   clip_obs: 10.0
   clip_reward: 10.0
 ppo:
-  learning_rate: 0.0003
+  learning_rate: 0.0001
   n_steps: 256
   batch_size: 64
   n_epochs: 10
@@ -71,19 +74,19 @@ policy:
   activation: tanh
   log_std_init: -0.5
   ortho_init: true
-  reset_log_std: -1.0
-terrain: spiral:step_height=0.01
+  reset_log_std: -1.5
+terrain: spiral:step_height=0.015
 meta:
   family: spiral
   family_file: /work/main/ros_ws/src/nermo_policy/config/ppo/spiral.yaml
-  config_file: runs/spiral10_explore.yaml
+  config_file: runs/spiral15_mix_fall100.yaml
   task_file: /work/main/ros_ws/src/nermo_policy/config/tasks/spiral.yaml
-  git_commit: 2af336d0fb3827734f7ec1573b5a08a35322e1c5
-  command: ./nermo train --terrain spiral:step_height=0.01 --steps 60000 --seed 13
-    --envs 2 --init-from policies/stairs15 --config runs/spiral10_explore.yaml --out
-    runs/spiral10_explore --no-progress
-  created: '2026-12-15T15:40:54+00:00'
-  reproduce: ./nermo train --config runs/spiral10_explore/config.yaml --out NEW_DIR
+  git_commit: ce05faa145e9e47a0a0675440696acc18a2f4f77
+  command: ./nermo train --terrain spiral:step_height=0.015 --steps 100000 --seed
+    33 --envs 2 --init-from policies/stairs15 --config runs/spiral15_mix_fall100.yaml
+    --out runs/spiral15_mix_fall100 --no-progress
+  created: '2026-12-17T04:54:50+00:00'
+  reproduce: ./nermo train --config runs/spiral15_mix_fall100/config.yaml --out NEW_DIR
   versions:
     stable_baselines3: 2.9.2
     torch: 2.13.0+cpu
