@@ -113,3 +113,58 @@ def test_sqlite3_storage_round_trip(tmp_path, ros_context):
     assert list((tmp_path / "sq").glob("*.db3"))
     bag = BagReader(tmp_path / "sq")
     assert [m.topic for m in bag.messages()] == ["/chatter_sql"] * 10 and not bag.problems
+
+
+# ---- `./nermo replay`: --wait that ends without subscribers, Ctrl-C, bad numbers ---------------
+
+def _sparse_bag(d):
+    """/chatter_sparse at 0 s, 1 s and 120 s of bag time."""
+    from rosbags.rosbag2 import Writer
+    from rosbags.typesys import Stores, get_typestore
+    store = get_typestore(Stores.ROS2_JAZZY)
+    String = store.types["std_msgs/msg/String"]
+    with Writer(d, version=9) as w:
+        c = w.add_connection("/chatter_sparse", "std_msgs/msg/String", typestore=store)
+        for i, t in enumerate((0, 1, 120)):
+            w.write(c, t * 1_000_000_000, store.serialize_cdr(String(data=str(i)), "std_msgs/msg/String"))
+    return d
+
+
+def test_replay_ctrl_c_during_a_long_gap_stops_at_once_with_130(tmp_path):
+    import signal
+    import time
+    bag = _sparse_bag(tmp_path / "sparse")
+    p = subprocess.Popen([str(ROOT / "nermo"), "replay", str(bag)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                         text=True)
+    try:
+        assert "topics at rate" in p.stdout.readline()
+        time.sleep(2.0)                     # into the 119 s gap before the last message
+        p.send_signal(signal.SIGINT)
+        t0 = time.monotonic()
+        out, err = p.communicate(timeout=20)          # a time.sleep(119) would not have noticed
+        assert time.monotonic() - t0 < 10
+    finally:
+        p.kill()
+        p.wait()
+    assert p.returncode == 130, out + err
+    assert "2 messages replayed (interrupted)" in out, out
+
+
+def test_replay_wait_without_subscribers_says_so(tmp_path):
+    bag = _sparse_bag(tmp_path / "sparse")
+    r = subprocess.run([str(ROOT / "nermo"), "replay", str(bag), "--rate", "0", "--wait", "0.5"],
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "no subscriber after --wait 0.5 s on /chatter_sparse" in r.stderr, r.stderr
+
+
+@pytest.mark.parametrize("args, text", [
+    (["--wait", "-1"], "--wait must be >= 0"),
+    (["--wait", "nan"], "--wait must be >= 0"),
+    (["--rate", "nan"], "--rate must be >= 0"),
+    (["--rate", "inf"], "--rate must be >= 0"),
+])
+def test_replay_bad_numbers_are_one_line_errors(tmp_path, args, text):
+    bag = _sparse_bag(tmp_path / "sparse")
+    r = subprocess.run([str(ROOT / "nermo"), "replay", str(bag), *args], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and text in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr

@@ -1,6 +1,11 @@
 """`./nermo up` as a launcher: a node that dies makes it exit non-zero naming the node with its last
 log lines (the others are stopped); bad options are one-line errors."""
+import os
+import signal
 import subprocess
+import sys
+import threading
+import time
 from pathlib import Path
 
 import pytest
@@ -32,7 +37,17 @@ def test_a_dying_node_is_named_with_its_last_lines_and_the_exit_code_is_1(tmp_pa
     (["--real-time-factor", "-1"], "--real-time-factor must be >= 0"),
     (["--policy", "/nonexistent/run"], "no such file or directory"),
     (["--corrupt-rate", "0.1"], "--corrupt-rate needs --via-bridge"),
-    (["--nodes", "perception"], "give --duration"),
+    (["--nodes", "sim"], "give --duration"),
+    (["--nodes", "sim,perception"], "give --duration"),
+    (["--nodes", "perception"], "starts no clock source"),
+    (["--nodes", "perception", "--duration", "1"], "starts no clock source"),
+    (["--seed", "-1", "--start-mode", "random"], "--seed must be >= 0"),
+    (["--seed", "-1"], "--seed must be >= 0"),
+    (["--timeout", "0"], "--timeout must be > 0"),
+    (["--timeout", "nan"], "--timeout must be > 0"),
+    (["--max-strides", "-3"], "--max-strides must be >= 0"),
+    (["--duration", "nan"], "--duration must be >= 0"),
+    (["--real-time-factor", "inf"], "--real-time-factor must be >= 0"),
 ])
 def test_bad_options_are_one_line_errors(args, text):
     r = subprocess.run([str(ROOT / "nermo"), "up", *args], capture_output=True, text=True, timeout=60)
@@ -79,3 +94,125 @@ def test_the_episode_end_waits_for_the_last_strides_features():
     assert await_last_features(monitor, judge, timeout=5.0)          # it comes: no waiting to the limit
     assert time.monotonic() - t0 < 2.0
     assert await_last_features(None, judge) and await_last_features(monitor, SimpleNamespace(outcome=SimpleNamespace(records=[])))
+
+
+def _log_holders(log_dir: Path) -> set[int]:
+    """pids of the processes that hold a log of log_dir open (every node holds its own)."""
+    logs = [str(p) for p in log_dir.glob("*.log")]
+    out = subprocess.run(["fuser", *logs], capture_output=True, text=True).stdout if logs else ""
+    return {int(x) for x in out.split()}
+
+
+@pytest.mark.system
+@pytest.mark.parametrize("sig, nodes", [(signal.SIGTERM, "sim,perception"), (signal.SIGHUP, "sim")])
+def test_sigterm_and_sighup_stop_every_node(tmp_path, sig, nodes):
+    # the nodes run in sessions of their own: a launcher killed by the default SIGTERM action
+    # left every one of them running
+    logs = tmp_path / "logs"
+    p = subprocess.Popen([str(ROOT / "nermo"), "up", "--nodes", nodes, "--duration", "1000", "--log-dir", str(logs)],
+                         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    pids = set()
+    try:
+        end = time.monotonic() + 150
+        while len(pids) < len(nodes.split(",")) and time.monotonic() < end and p.poll() is None:
+            time.sleep(0.2)
+            pids = _log_holders(logs)
+        assert len(pids) == len(nodes.split(",")), pids
+        p.send_signal(sig)
+        out, _ = p.communicate(timeout=60)
+        assert p.returncode == 128 + sig, out
+        assert "nermo up: summary" in out
+        assert not _log_holders(logs), "nodes outlived the launcher"
+        for pid in pids:
+            with pytest.raises(ProcessLookupError):
+                os.kill(pid, 0)
+    finally:
+        p.kill()
+        for pid in pids:                        # what a failing run left behind
+            try:
+                os.killpg(pid, signal.SIGKILL)
+            except (ProcessLookupError, PermissionError):
+                pass
+
+
+def test_a_second_ctrl_c_while_stopping_escalates_instead_of_abandoning_the_nodes(tmp_path):
+    from nermo_cli.launcher import Launcher, NodeSpec
+
+    class Stubborn(NodeSpec):                   # a node that ignores SIGINT
+        def command(self):
+            return [sys.executable, "-c", "import signal, time; signal.signal(signal.SIGINT, signal.SIG_IGN); "
+                                          "print('up', flush=True); time.sleep(60)"]
+    stack = Launcher(tmp_path)
+    r = stack.start(Stubborn("stubborn", "none", "none"))
+    try:
+        end = time.monotonic() + 30
+        while "up" not in r.log_path.read_text().splitlines()[1:] and time.monotonic() < end:
+            time.sleep(0.05)
+        threading.Timer(0.5, os.kill, (os.getpid(), signal.SIGINT)).start()     # the second Ctrl-C
+        t0 = time.monotonic()
+        try:
+            codes = stack.stop(sigint_timeout=30.0)
+        except KeyboardInterrupt:
+            codes = "interrupted: the node was left running"
+        assert codes == {"stubborn": -signal.SIGTERM}
+        assert time.monotonic() - t0 < 10       # SIGTERM at once, not after the 30 s SIGINT wait
+    finally:
+        stack._signal(r, signal.SIGKILL)
+        r.proc.wait()
+
+
+@pytest.mark.system
+def test_duration_is_honoured_without_the_decoder_through_the_bridge(tmp_path):
+    # only sim_node stopped itself after --duration; through the bridge (no sim_node) the run
+    # went on to --timeout and exited 1
+    summary = tmp_path / "summary.json"
+    r = subprocess.run([str(ROOT / "nermo"), "up", "--nodes", "sim,perception", "--via-bridge", "--duration", "1",
+                        "--timeout", "90", "--log-dir", str(tmp_path / "logs"), "--summary-json", str(summary)],
+                       capture_output=True, text=True, timeout=180)
+    assert r.returncode == 0, r.stdout + r.stderr
+    import json
+    assert json.loads(summary.read_text())["stopped_by"] == "duration"
+
+
+def test_a_start_up_failure_is_reported_with_exit_code_1_not_2(tmp_path, monkeypatch, capsys):
+    # a stack that fails at run time is not a user error (exit 2): exit 1, the error, the summary
+    from nermo_cli import __main__ as cli
+    from nermo_cli.commands import up
+    from nermo_cli.launcher import Launcher
+    monkeypatch.setattr(Launcher, "start", lambda self, spec: None)     # so the consumers never appear
+    monkeypatch.setattr(up, "STARTUP_TIMEOUT_S", 1.0, raising=False)
+    rc = cli.main(["up", "--nodes", "sim,perception", "--duration", "1", "--log-dir", str(tmp_path)])
+    out = capsys.readouterr().out
+    assert rc == 1, out
+    assert "nermo up: error: nodes perception_node did not appear in the ROS graph" in out
+    assert "nermo up: summary" in out
+
+
+def test_nodes_that_did_not_stop_as_asked_are_warned_about():
+    from nermo_cli.commands.up import exit_code_warnings
+    codes = {"sim": 0, "perception": -signal.SIGINT, "policy": -signal.SIGTERM, "decoder": -signal.SIGKILL, "bridge": 3}
+    assert exit_code_warnings(codes, died="bridge") == ["node 'decoder' ended with signal 9 when stopped; see its log"]
+    assert exit_code_warnings(codes) == ["node 'decoder' ended with signal 9 when stopped; see its log",
+                                         "node 'bridge' ended with exit code 3 when stopped; see its log"]
+
+
+def test_graph_names_are_the_names_the_nodes_give_themselves():
+    # each node passes its name to Node.__init__ as a literal; `up` waits for these in the graph
+    import importlib.util
+    import re
+
+    from nermo_cli.__main__ import build_parser
+    from nermo_cli.commands import up
+    args = build_parser()[0].parse_args(["up"])
+    consumers, _ = up.build_specs(args, list(up.NODE_NAMES), None, "/tmp/unused")
+    assert {c.name for c in consumers} == set(up.GRAPH_NAMES)
+    for c in consumers:
+        source = Path(importlib.util.find_spec(f"{c.package}.{c.executable}").origin).read_text()
+        assert re.findall(r'super\(\).__init__\("(\w+)"', source) == [up.GRAPH_NAMES[c.name]], c
+
+
+def test_the_baseline_line_names_what_actually_walks():
+    from nermo_cli.commands.up import describe_baseline
+    assert "policy_node runs the open-loop baseline" in describe_baseline(["sim", "policy", "decoder"])
+    assert "the decoder walks" in describe_baseline(["sim", "perception", "decoder"])
+    assert "walks" not in describe_baseline(["sim", "perception"])       # no decoder: nothing walks

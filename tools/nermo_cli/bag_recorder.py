@@ -1,15 +1,16 @@
 """Record ROS 2 topics into a rosbag2 (mcap storage) with the `rosbags` library.
 
 The stand-in for `ros2 bag record` on machines without rosbag2: a node that discovers
-topics as they appear, subscribes to each with the publisher's reliability/durability
-and raw (serialized CDR) delivery, and writes every message unchanged, stamped with
+topics as they appear, subscribes to each once it has a publisher, with the publishers'
+reliability/durability (as rosbag2 adapts its requests to the offers) and raw (serialized
+CDR) delivery, and writes every message unchanged, stamped with
 the receive time. Message definitions come from rosbags' Jazzy type store; types it
 does not know (our nermo_msgs) are read from the installed .msg files.
 
     rec = BagRecorder("out/run1.mcap")      # -> rosbag2 directory out/run1/ (metadata.yaml + run1.mcap)
     rec.start(context)                      # its own node and executor thread
     ...
-    rec.stop()                              # flush, close, return per-topic counts
+    rec.stop()                              # drain what is queued, close, return per-topic counts
 
 Reusable (`./nermo up --record`, `./nermo record`; replay: bag_replay.py): no CLI code in here.
 Storage: mcap (default) or sqlite3 (`storage="sqlite3"`), both rosbag2 version 9 bags.
@@ -76,6 +77,8 @@ def _nested_names(fdesc):
 
 
 NODE_NAME = "bag_recorder"
+DRAIN_DEADLINE_S = 5.0          # stop(): the most time spent recording what is still queued
+DRAIN_IDLE_ROUNDS = 3           # ... done once this many spin_once rounds of 10 ms added nothing
 
 
 class BagRecorder:
@@ -140,9 +143,14 @@ class BagRecorder:
                 if time.monotonic() >= next_discovery:
                     self._discover()
                     next_discovery = time.monotonic() + self.discovery_period
-            # drain what is already queued, then close in this thread
-            for _ in range(200):
-                self._executor.spin_once(timeout_sec=0.0)
+            # record what is already queued (callbacks run one per spin_once) until idle, then
+            # close in this thread; live publishers would keep it busy: hence the deadline
+            end, idle, seen = time.monotonic() + DRAIN_DEADLINE_S, 0, -1
+            while idle < DRAIN_IDLE_ROUNDS and time.monotonic() < end:
+                self._executor.spin_once(timeout_sec=0.01)
+                total = sum(self.counts.values())
+                idle = idle + 1 if total == seen else 0
+                seen = total
         finally:
             with self._lock:
                 if self._open:
@@ -170,7 +178,10 @@ class BagRecorder:
         for topic, types in self.node.get_topic_names_and_types():
             if topic in self._subs or topic in self.exclude or topic in self.deferred or (self.topics is not None and topic not in self.topics):
                 continue
-            if not types:
+            # QoS is fixed at subscription: with only subscribers in the graph yet, the publisher's
+            # (e.g. best effort) is unknown, so wait for one (re-checked at every poll)
+            infos = self.node.get_publishers_info_by_topic(topic)
+            if not types or not infos:
                 continue
             type_name = types[0]
             try:
@@ -180,18 +191,20 @@ class BagRecorder:
                 self.node.get_logger().warning(f"not recording {topic}: type {type_name}: {exc}")
                 self._subs[topic] = None
                 continue
-            qos = self._qos_for(topic)
+            qos = self.qos_for(infos)
             with self._lock:
                 self._conns[topic] = self.writer.add_connection(topic, type_name, typestore=self.store)
                 self.counts[topic] = 0
             self._subs[topic] = self.node.create_subscription(
                 cls, topic, lambda data, t=topic: self._on_message(t, data), qos, raw=True)
 
-    def _qos_for(self, topic: str):
+    @staticmethod
+    def qos_for(infos):
+        """A subscription every one of these publishers matches: reliable / transient local only if
+        all of them offer it (a reader asking for more than a writer offers gets nothing from it)."""
         from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-        infos = self.node.get_publishers_info_by_topic(topic)
-        reliable = all(i.qos_profile.reliability == ReliabilityPolicy.RELIABLE for i in infos) if infos else True
-        latched = any(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos)
+        reliable = all(i.qos_profile.reliability == ReliabilityPolicy.RELIABLE for i in infos)
+        latched = all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos)
         return QoSProfile(depth=1000,
                           reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
                           durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)

@@ -18,9 +18,20 @@ republishing a recorded /clock topic, which would contradict it). No CLI code in
 """
 from __future__ import annotations
 
+import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
+
+
+def sleep_unless(stop, seconds: float) -> bool:
+    """Sleep up to `seconds`, less once `stop` (a threading.Event) is set; returns whether it is.
+    Polls is_set() every 50 ms rather than stop.wait(): a signal handler's stop.set() can
+    deadlock on the Event's lock when it interrupts a wait() of the same (main) thread."""
+    end = time.monotonic() + seconds
+    while not stop.is_set() and (left := end - time.monotonic()) > 0:
+        time.sleep(min(left, 0.05))
+    return stop.is_set()
 
 
 class BagError(Exception):
@@ -181,21 +192,27 @@ class Replayer:
         self._Clock = Clock
         self.counts: dict[str, int] = {t: 0 for t in self.publishers}
 
-    def wait_for_subscribers(self, timeout: float, topics: "list[str] | None" = None) -> bool:
-        """Wait until each listed replayed topic (default: all) has a subscriber."""
-        pubs = [self.publishers[t] for t in (topics or self.publishers) if t in self.publishers]
+    def without_subscribers(self, topics: "list[str] | None" = None) -> list[str]:
+        """The listed replayed topics (default: all) that have no subscriber now."""
+        return [t for t in (topics or self.publishers) if t in self.publishers
+                and self.publishers[t].get_subscription_count() == 0]
+
+    def wait_for_subscribers(self, timeout: float, topics: "list[str] | None" = None, stop=None) -> bool:
+        """Wait until each listed replayed topic (default: all) has a subscriber (or `stop` is set)."""
+        stop = stop or threading.Event()
         end = time.monotonic() + timeout
-        while time.monotonic() < end:
-            if all(p.get_subscription_count() > 0 for p in pubs):
-                return True
-            time.sleep(0.05)
-        return False
+        while self.without_subscribers(topics):
+            if time.monotonic() >= end or sleep_unless(stop, 0.05):
+                return False
+        return True
 
     def play(self, stop=None) -> dict[str, int]:
+        """Replay until the bag ends or `stop` (a threading.Event) is set, within 50 ms also in a long gap."""
         from builtin_interfaces.msg import Time
+        stop = stop or threading.Event()
         wall0 = bag0 = None
         for m in self.bag.messages(set(self.publishers) if not self.clock else None):
-            if stop is not None and stop.is_set():
+            if stop.is_set():
                 break
             if m.topic not in self.publishers and not self.clock:
                 continue
@@ -203,8 +220,8 @@ class Replayer:
                 wall0, bag0 = time.monotonic(), m.timestamp
             if self.rate > 0:
                 delay = wall0 + (m.timestamp - bag0) * 1e-9 / self.rate - time.monotonic()
-                if delay > 0:
-                    time.sleep(delay)
+                if delay > 0 and sleep_unless(stop, delay):
+                    break
             if self.clock_pub is not None:
                 self.clock_pub.publish(self._Clock(clock=Time(sec=m.timestamp // 1_000_000_000,
                                                              nanosec=m.timestamp % 1_000_000_000)))

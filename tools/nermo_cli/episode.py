@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 
+from nermo_policy.decoder import CONTROL_DT
 from nermo_policy.protocol import boundary_state, judge_stride, rpy_of, stride_signals  # noqa: F401 (rpy_of re-exported)
 
 
@@ -80,7 +81,6 @@ class EpisodeJudge:
         self._events: deque[tuple[int, float]] = deque()
         self._start = None             # boundary state of the stride in progress
         self._origin = None
-        self._max_roll = 0.0
         self._lock = threading.Lock()
 
     # -- inputs --------------------------------------------------------------------
@@ -90,8 +90,6 @@ class EpisodeJudge:
             if self._odom and p.t < self._odom[-1].t - 1e-9:      # time went back: a reset
                 self._odom.clear()
             self._odom.append(p)
-            if self._start is not None:
-                self._max_roll = max(self._max_roll, abs(p.roll_rate))
             self._drain()
 
     def on_stride(self, index: int, stamp: float) -> None:
@@ -106,13 +104,23 @@ class EpisodeJudge:
     def _drain(self) -> None:
         while self._events and self._odom and not self.done:
             index, stamp = self._events[0]
-            pose = next((o for o in self._odom if o.t >= stamp - 1e-6), None)
-            if pose is None:
-                return                      # the odometry of that instant has not arrived yet
+            # the env (env._run_stride) judges a stride on the state at its boundary and takes the
+            # tilt one tick later, after the boundary tick's step: both samples must be here
+            if self._odom[-1].t < stamp + 0.5 * CONTROL_DT:
+                return
+            pose = next(o for o in self._odom if o.t >= stamp - 1e-6)
+            after = next(o for o in self._odom if o.t > stamp + 0.5 * CONTROL_DT)
             self._events.popleft()
-            self._boundary(index, pose)
+            self._boundary(index, pose, after)
 
-    def _boundary(self, index: int, pose: Pose) -> None:
+    def _max_roll_rate(self, t_start: float, t_end: float) -> float:
+        """max |roll rate| as the env counts it: over the states its stride's own steps reach,
+        start + 2 dt .. end inclusive (the sample at start + dt is the boundary tick's step,
+        which env._run_stride leaves out of both strides); later samples stay for the next."""
+        lo, hi = t_start + 1.5 * CONTROL_DT, t_end + 1e-6
+        return max((abs(o.roll_rate) for o in self._odom if lo < o.t <= hi), default=0.0)
+
+    def _boundary(self, index: int, pose: Pose, after: Pose) -> None:
         st = self._state(pose)
         o = self.outcome
         if self._start is None:
@@ -120,12 +128,11 @@ class EpisodeJudge:
                 return
             self._start = self._origin = st
             o.start_time = st["time"]
-            self._max_roll = 0.0
             return
-        roll, pitch, _ = rpy_of(pose.quat)
-        signals = stride_signals(self._start, st, self._max_roll, max(abs(roll), abs(pitch)))
+        roll, pitch, _ = rpy_of(after.quat)
+        signals = stride_signals(self._start, st, self._max_roll_rate(self._start["time"], st["time"]),
+                                 max(abs(roll), abs(pitch)))
         self._start = st
-        self._max_roll = 0.0
         o.strides += 1
         o.progress = float(st["progress"] - self._origin["progress"])
         o.lateral = float(st["lateral"])
@@ -140,10 +147,6 @@ class EpisodeJudge:
             return
         o.reason = v.reason
         self.done = True
-
-    @property
-    def last_time(self) -> float:
-        return self._odom[-1].t if self._odom else 0.0
 
 
 NODE_NAME = "episode_monitor"
@@ -173,10 +176,11 @@ class EpisodeMonitor:
         self.strides = []              # (index, stamp, period, previous_start)
         self.trajectory = []           # (t, x, y, z)
         self.servo_commands = 0
-        self.command_ticks = set()     # decoder ticks seen, in units of 10 ms of ROS time
+        self.command_ticks = set()     # decoder ticks seen, in units of CONTROL_DT of ROS time
         self.odom_count = 0
         self.odom_lost = 0             # gaps in the 100 Hz odom stamps: samples this monitor never saw
         self._last_odom_tick = None
+        self.last_time = 0.0           # [s] the latest /odom/ground_truth stamp: the stack's clock
         self.last_odom_wall = None
         self.keep_features = keep_features
         self._lock = threading.Lock()
@@ -202,10 +206,11 @@ class EpisodeMonitor:
         t = self._t(m.header.stamp)
         p, q = m.pose.pose.position, m.pose.pose.orientation
         self.odom_count += 1
-        tick = round(t * 100)
+        tick = round(t / CONTROL_DT)
         if self._last_odom_tick is not None and tick > self._last_odom_tick + 1:
             self.odom_lost += tick - self._last_odom_tick - 1
         self._last_odom_tick = tick
+        self.last_time = t
         self.last_odom_wall = time.monotonic()
         if self.odom_count % 5 == 1:
             self.trajectory.append((t, p.x, p.y, p.z))
@@ -224,7 +229,7 @@ class EpisodeMonitor:
 
     def _on_cmd(self, m) -> None:
         self.servo_commands += 1
-        self.command_ticks.add(round((m.header.stamp.sec + m.header.stamp.nanosec * 1e-9) * 100))
+        self.command_ticks.add(round(self._t(m.header.stamp) / CONTROL_DT))
 
     def release_joint_states(self) -> None:
         self.node.create_subscription(*self._js_args)
@@ -251,7 +256,7 @@ def timing_check(strides, features, command_ticks: set, odom_lost: int = 0) -> d
     missed any, the tick ratio undercounts too)."""
     out = {"decoder_tick_ratio": float("nan"), "monitor_lost_odom": int(odom_lost)}
     if len(strides) > 1:
-        k0, k1 = round(strides[0][1] * 100), round(strides[-1][1] * 100)
+        k0, k1 = round(strides[0][1] / CONTROL_DT), round(strides[-1][1] / CONTROL_DT)
         seen = sum(1 for k in command_ticks if k0 <= k < k1)
         out["decoder_tick_ratio"] = seen / max(1, k1 - k0)
     errs = []
@@ -261,7 +266,7 @@ def timing_check(strides, features, command_ticks: set, odom_lost: int = 0) -> d
             planned = by_index[i - 1][1]
             errs.append(abs((t - by_index[i - 1][0]) - planned))
     out["stride_period_error_max_s"] = max(errs) if errs else float("nan")
-    short = [abs(f.sample_count - round(f.stride_period * 100)) for f in features]
+    short = [abs(f.sample_count - round(f.stride_period / CONTROL_DT)) for f in features]
     out["window_sample_error_max"] = max(short) if short else float("nan")
     out["invalid_windows"] = sum(1 for f in features if not f.valid)
     out["windows"] = len(features)

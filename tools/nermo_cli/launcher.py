@@ -16,12 +16,24 @@ from __future__ import annotations
 import os
 import signal
 import subprocess
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
 NERMO = ROOT / "nermo"
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+
+
+def trap_signals(signals, handler=None) -> dict:
+    """Install `handler` for each of `signals` (or a {signal: handler} dict, e.g. the return value,
+    to restore); returns the previous handlers. Python allows this in the main thread only;
+    elsewhere it does nothing and returns {}."""
+    if threading.current_thread() is not threading.main_thread():
+        return {}
+    todo = signals if isinstance(signals, dict) else dict.fromkeys(signals, handler)
+    return {s: signal.signal(s, h) for s, h in todo.items()}
 
 
 def ros_param(value) -> str:
@@ -109,21 +121,32 @@ class Launcher:
             pass
 
     def stop(self, sigint_timeout: float = 8.0, sigterm_timeout: float = 4.0) -> dict[str, int]:
-        """SIGINT to every node's process group, then SIGTERM, then SIGKILL. Returns exit codes."""
+        """SIGINT to every node's process group, then SIGTERM, then SIGKILL. Returns exit codes.
+
+        Meanwhile SIGINT/SIGTERM/SIGHUP to the launcher (a second Ctrl-C) only cut the current
+        wait short: the default KeyboardInterrupt would abort this and leave the nodes running."""
         self.stopping = True
-        for sig, timeout in ((signal.SIGINT, sigint_timeout), (signal.SIGTERM, sigterm_timeout), (signal.SIGKILL, 3.0)):
-            live = [r for r in self.running if r.proc.poll() is None]
-            if not live:
-                break
-            for r in live:
-                self._signal(r, sig)
-            end = time.monotonic() + timeout
-            while time.monotonic() < end and any(r.proc.poll() is None for r in live):
-                time.sleep(0.05)
-        # a node's children (none expected) must not outlive it either
-        for r in self.running:
-            self._signal(r, signal.SIGKILL)
-        return {r.spec.name: r.proc.wait() for r in self.running}
+        # appended to by the handler (which runs in this thread between bytecodes): no lock, since
+        # a handler that took a lock held by the code it interrupted (Event.set/clear) would deadlock
+        hurried = []
+        previous = trap_signals(STOP_SIGNALS, lambda *_: hurried.append(1))
+        try:
+            for sig, timeout in ((signal.SIGINT, sigint_timeout), (signal.SIGTERM, sigterm_timeout), (signal.SIGKILL, 3.0)):
+                live = [r for r in self.running if r.proc.poll() is None]
+                if not live:
+                    break
+                seen = len(hurried)
+                for r in live:
+                    self._signal(r, sig)
+                end = time.monotonic() + timeout
+                while time.monotonic() < end and any(r.proc.poll() is None for r in live) and len(hurried) == seen:
+                    time.sleep(0.05)
+            # a node's children (none expected) must not outlive it either
+            for r in self.running:
+                self._signal(r, signal.SIGKILL)
+            return {r.spec.name: r.proc.wait() for r in self.running}
+        finally:
+            trap_signals(previous)
 
     def describe_death(self, r: Running, rc: int, lines: int = 12) -> str:
         how = f"signal {-rc}" if rc < 0 else f"exit code {rc}"

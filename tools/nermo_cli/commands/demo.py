@@ -124,28 +124,31 @@ def run(args: argparse.Namespace) -> int:
     except TerrainSpecError as exc:
         raise CliError(str(exc)) from None
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     bag = out / "episode"
-    if bag.exists():
-        if not (bag / "metadata.yaml").exists():
-            raise CliError(f"{bag} exists and is not a bag written by a previous demo; remove it or choose another --out")
-        shutil.rmtree(bag)
+    if bag.exists() and not (bag / "metadata.yaml").exists():
+        raise CliError(f"{bag} exists and is not a bag written by a previous demo; remove it or choose another --out")
     if args.policy:
         policy, why = args.policy, "given with --policy"
     else:
         path, why = shipped_policy(terrain)
         policy = str(path) if path else None
-    print(f"nermo demo: terrain {terrain}; " + (f"policy {policy} ({why})" if policy and policy != "open-loop" else
-          f"{why}: running the OPEN-LOOP BASELINE (policy_node with policy:=open-loop), not a trained policy"), flush=True)
     ns = argparse.Namespace(terrain=terrain, policy=policy, nodes=up.DEFAULT_NODES, duration=0.0, seed=args.seed,
                             real_time_factor=args.real_time_factor, start_mode=args.start_mode, record=str(bag),
                             via_bridge=args.via_bridge, corrupt_rate=0.0, max_strides=0, log_dir=str(out / "logs"),
                             summary_json=None, timeout=600.0)
+    up.check_args(ns)             # every option, before the previous demo's bag is deleted
+    print(f"nermo demo: terrain {terrain}; " + (f"policy {policy} ({why})" if policy and policy != "open-loop" else
+          f"{why}: running the OPEN-LOOP BASELINE (policy_node with policy:=open-loop), not a trained policy"), flush=True)
+    out.mkdir(parents=True, exist_ok=True)
+    if bag.exists():
+        shutil.rmtree(bag)
     t0 = time.monotonic()
     result = up.run_stack(ns)
     total = time.monotonic() - t0
     if result.error:
         print(f"nermo demo: error: {result.error}")
+    for w in result.warnings:
+        print(f"nermo demo: warning: {w}")
     png = out / "demo.png"
     if result.outcome is not None:
         plot(result, terrain, png)

@@ -7,7 +7,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from nermo_cli import CliError
+from nermo_cli import CliError, check_number
 
 HELP = ("draw the perception figures (paper Fig. 3 panels, Fig. 4-style Env over strides) from a rosbag2 bag, "
         "or training curves (Fig. 6) with --runs")
@@ -33,6 +33,8 @@ def windows_of(bag, stride_period):
     """[(stride index, t_start, t_end)] from the bag's StrideEvents, else by a fixed period."""
     from rosbags.rosbag2 import ReaderError
     from nermo_perception import bagio
+    if stride_period is not None:
+        check_number("--stride-period", stride_period, above=True, note=" s")
     try:
         stamps, gyro, accel = bagio.read_imu(bag)
         events = bagio.read_strides(bag) if stride_period is None else None
@@ -41,10 +43,11 @@ def windows_of(bag, stride_period):
     if stamps.size == 0:
         raise CliError(f"bag {bag} has no IMU messages")
     if stride_period is not None:
-        if not stride_period > 0:
-            raise CliError(f"--stride-period must be > 0 s; got {stride_period}")
-        k = int((stamps[-1] - stamps[0]) // stride_period)
-        wins = [(i, stamps[0] + i * stride_period, stamps[0] + (i + 1) * stride_period) for i in range(k)]
+        span = stamps[-1] - stamps[0]
+        wins = [(i, stamps[0] + i * stride_period, stamps[0] + (i + 1) * stride_period)
+                for i in range(int(span // stride_period))]
+        if not wins:
+            raise CliError(f"the bag's IMU covers {span:.2f} s, less than one --stride-period of {stride_period:g} s")
     else:
         wins = [(int(r[0]) - 1, float(r[2]), float(r[1])) for r in events if r[0] >= 1]
         if not wins:
@@ -56,8 +59,7 @@ def run_curves(args: argparse.Namespace) -> int:
     from nermo_policy.curves import RunDirError, plot_runs
     if args.bag:
         raise CliError("give either --bag or --runs, not both")
-    if args.window < 1:
-        raise CliError(f"--window must be >= 1, got {args.window}")
+    check_number("--window", args.window, 1)
     try:
         out = plot_runs(args.runs, args.out, window=args.window)
     except RunDirError as exc:

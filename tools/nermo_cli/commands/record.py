@@ -12,7 +12,7 @@ import signal
 import threading
 import time
 
-from nermo_cli import CliError
+from nermo_cli import CliError, check_number
 
 HELP = "record topics into a rosbag2 bag (mcap by default, sqlite3 on request), as `ros2 bag record`"
 
@@ -28,8 +28,7 @@ def run(args: argparse.Namespace) -> int:
     from nermo_cli.bag_recorder import BagRecorder, bag_dir_for
     if bag_dir_for(args.bag).exists():
         raise CliError(f"bag {bag_dir_for(args.bag)} already exists; choose another name or remove it")
-    if args.duration < 0:
-        raise CliError(f"--duration must be >= 0 s, got {args.duration}")
+    check_number("--duration", args.duration, note=" wall-clock seconds")
     import rclpy
     context = rclpy.Context()
     rclpy.init(context=context)
@@ -42,7 +41,7 @@ def run(args: argparse.Namespace) -> int:
     t0 = time.monotonic()
     try:
         while not stop.is_set() and not (args.duration and time.monotonic() - t0 >= args.duration):
-            stop.wait(0.1)
+            time.sleep(0.1)        # not stop.wait(): the handlers' stop.set() could deadlock on its lock
     finally:
         counts = rec.stop()
         context.try_shutdown()

@@ -4,7 +4,9 @@ Republishes the recorded messages byte for byte with the recorded spacing (÷ --
 --rate 0: as fast as possible). --clock publishes /clock from the bag timestamps (and
 does not republish a recorded /clock). A truncated bag or a topic of a message type that is
 not installed is reported in one line each, and everything readable is replayed; the
-exit code is then 3 (2 for a bag that cannot be read at all).
+exit code is then 3 (2 for a bag that cannot be read at all). --wait S that ends without a
+subscriber on some topic says which, and replays anyway. Ctrl-C (or SIGTERM) stops at once:
+exit 130.
 """
 from __future__ import annotations
 
@@ -13,7 +15,7 @@ import signal
 import sys
 import threading
 
-from nermo_cli import CliError
+from nermo_cli import CliError, check_number
 
 HELP = "replay a rosbag2 bag (mcap or sqlite3) with its recorded timing, optionally driving /clock"
 
@@ -29,8 +31,8 @@ def register(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from nermo_cli.bag_replay import BagError, BagReader, Replayer
-    if not args.rate >= 0:
-        raise CliError(f"--rate must be >= 0 (0 = as fast as possible), got {args.rate}")
+    check_number("--rate", args.rate, note=" (0 = as fast as possible)")
+    check_number("--wait", args.wait, note=" s")
     try:
         bag = BagReader(args.bag)
     except BagError as exc:
@@ -40,13 +42,15 @@ def run(args: argparse.Namespace) -> int:
     rclpy.init(context=context)
     stop = threading.Event()
     signal.signal(signal.SIGINT, lambda *_: stop.set())
+    signal.signal(signal.SIGTERM, lambda *_: stop.set())
     try:
         rep = Replayer(bag, context, rate=args.rate, topics=args.topics, clock=args.clock)
         for line in bag.problems:
             print(f"nermo replay: warning: {line}", file=sys.stderr, flush=True)
         n_before = len(bag.problems)
-        if args.wait:
-            rep.wait_for_subscribers(args.wait)
+        if args.wait and not rep.wait_for_subscribers(args.wait, stop=stop) and not stop.is_set():
+            print(f"nermo replay: warning: no subscriber after --wait {args.wait:g} s on "
+                  f"{', '.join(rep.without_subscribers())}; replaying anyway", file=sys.stderr, flush=True)
         print(f"nermo replay: {bag.path}: {len(rep.publishers)} topics at rate {args.rate:g}"
               + (", driving /clock" if args.clock else ""), flush=True)
         counts = rep.play(stop)
@@ -56,7 +60,9 @@ def run(args: argparse.Namespace) -> int:
     finally:
         bag.close()
         context.try_shutdown()
-    print(f"nermo replay: {sum(counts.values())} messages replayed")
+    print(f"nermo replay: {sum(counts.values())} messages replayed" + (" (interrupted)" if stop.is_set() else ""))
     for topic, n in sorted(counts.items()):
         print(f"  {topic:28s} {n}")
+    if stop.is_set():
+        return 130
     return 3 if bag.problems else 0

@@ -11,27 +11,33 @@ the ROS graph, so the episode starts at simulated time 0 with everything listeni
 An episode monitor (tools/nermo_cli/episode.py) watches /odom/ground_truth and
 /gait/stride and applies the evaluation protocol; the stack is stopped (SIGINT to each
 process group, SIGTERM/SIGKILL after timeouts) when the episode ends, after --duration
-simulated seconds, on Ctrl-C, or when a node dies (then the exit code is 1 and the node is
-named with the last lines of its log). Logs: out/logs/<node>.log (or --log-dir).
+simulated seconds (the latest /odom/ground_truth stamp), on Ctrl-C (exit 130), SIGTERM or
+SIGHUP (exit 143, 129), or when a node dies or the stack fails at run time (exit 1, with the
+node named and the last lines of its log). A further signal while stopping only hurries the
+escalation. A SIGKILLed launcher cannot stop its nodes (they run in their own sessions; no
+PR_SET_PDEATHSIG: it needs a preexec_fn, unsafe with the monitor's threads running).
+Logs: out/logs/<node>.log (or --log-dir).
 """
 from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
+import signal
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from nermo_cli import CliError
+from nermo_cli import CliError, check_number
 
 HELP = "start the stack (sim, perception, policy, decoder; or --via-bridge), run one evaluation episode, print a summary"
 NODE_NAMES = ("sim", "perception", "policy", "decoder")
 DEFAULT_NODES = "sim,perception,policy,decoder"
 ROOT = Path(__file__).resolve().parents[3]
-# the ROS node names the consumers register under (to wait for them in the graph)
+# the ROS node names the consumers register under (to wait for them in the graph); each node
+# passes its own literal to Node.__init__, test_stack_up checks that they agree
 GRAPH_NAMES = {"perception": "perception_node", "policy": "policy_node", "decoder": "decoder_node"}
+STARTUP_TIMEOUT_S = 90.0        # for the consumers to appear in the graph (imports on a loaded 2-core machine)
 
 
 def register(p: argparse.ArgumentParser) -> None:
@@ -42,7 +48,8 @@ def register(p: argparse.ArgumentParser) -> None:
                         "files are pickles, load only files you trust")
     p.add_argument("--nodes", default=DEFAULT_NODES, help=f"comma-separated subset of {', '.join(NODE_NAMES)} (default: all)")
     p.add_argument("--duration", type=float, default=0.0,
-                   help="stop after this many simulated seconds (0: when the episode ends; needed with --nodes sim)")
+                   help="stop after this many seconds of the stack's simulated clock (0: when the episode ends; "
+                        "needed without the decoder, e.g. --nodes sim or sim,perception)")
     p.add_argument("--seed", type=int, default=0, help="simulation seed (IMU noise, bias)")
     p.add_argument("--real-time-factor", type=float, default=1.0,
                    help="1 = real time, 2 = twice as fast, 0 = as fast as possible (via the bridge: lockstep)")
@@ -73,12 +80,16 @@ class StackResult:
     policy: str = "open-loop"
     stopped_by: str = ""
     error: str = ""
+    exit_codes: dict = field(default_factory=dict)     # node -> return code, from Launcher.stop
+    warnings: list = field(default_factory=list)
 
 
 def describe_baseline(nodes) -> str:
     if "policy" in nodes:
         return "none given - policy_node runs the open-loop baseline (policy:=open-loop)"
-    return "no policy node - the decoder walks the open-loop baseline (start_mode open_loop)"
+    if "decoder" in nodes:
+        return "no policy node - the decoder walks the open-loop baseline (start_mode open_loop)"
+    return "none - no policy or decoder node, nothing commands the robot"
 
 
 def parse_nodes(text: str) -> list[str]:
@@ -170,12 +181,27 @@ def _wait_in_graph(monitor, stack, names: list[str], timeout: float) -> None:
         if all(n in have for n in names):
             return
         time.sleep(0.1)
-    raise CliError(f"nodes {', '.join(n for n in names if n not in set(monitor.node_names()))} did not appear in the "
-                   f"ROS graph within {timeout:.0f} s; see their logs in {stack.log_dir}")
+    raise StackFailed(f"nodes {', '.join(n for n in names if n not in set(monitor.node_names()))} did not appear in the "
+                      f"ROS graph within {timeout:.0f} s; see their logs in {stack.log_dir}")
 
 
 class _NodeDied(Exception):
     pass
+
+
+class StackFailed(Exception):
+    """The stack failed at run time (not the user's options): reported with the summary, exit code 1."""
+
+
+class _Signalled(Exception):
+    pass
+
+
+def exit_code_warnings(codes: dict, died: str = "") -> list[str]:
+    """Nodes that did not end as asked (0, or the SIGINT/SIGTERM sent); `died` is reported already."""
+    normal = (0, -signal.SIGINT, -signal.SIGTERM)
+    return [f"node '{name}' ended with {f'signal {-rc}' if rc < 0 else f'exit code {rc}'} when stopped; see its log"
+            for name, rc in codes.items() if rc not in normal and name != died]
 
 
 def await_last_features(monitor, judge, timeout: float = 1.0) -> bool:
@@ -196,31 +222,41 @@ def await_last_features(monitor, judge, timeout: float = 1.0) -> bool:
         time.sleep(0.01)
 
 
-def run_stack(args, quiet: bool = False) -> StackResult:
-    """Everything `up` does, returning the result instead of printing only (used by `demo` and tests)."""
-    say = (lambda *a: None) if quiet else (lambda *a: print(*a, flush=True))
+def check_args(args) -> tuple[list[str], "str | None"]:
+    """Check the options before anything starts (or, in `demo`, is deleted); returns (nodes, policy)."""
     nodes = parse_nodes(args.nodes)
     from nermo_sim.terrain import TerrainSpecError, parse_terrain
     try:
         args.terrain = str(parse_terrain(args.terrain))
     except TerrainSpecError as exc:
         raise CliError(str(exc)) from None
-    if not (args.duration >= 0 and math.isfinite(args.duration)):
-        raise CliError(f"--duration must be >= 0 simulated seconds, got {args.duration}")
-    if not (args.real_time_factor >= 0 and math.isfinite(args.real_time_factor)):
-        raise CliError(f"--real-time-factor must be >= 0 (0 = as fast as possible), got {args.real_time_factor}")
+    check_number("--duration", args.duration, note=" simulated seconds")
+    check_number("--real-time-factor", args.real_time_factor, note=" (0 = as fast as possible)")
+    check_number("--seed", args.seed)
+    check_number("--max-strides", args.max_strides, note=" (0: the task file's)")
+    check_number("--timeout", args.timeout, above=True, note=" wall-clock seconds")
     if not 0 <= args.corrupt_rate <= 1:
         raise CliError(f"--corrupt-rate must be within [0, 1], got {args.corrupt_rate}")
     if args.corrupt_rate and not args.via_bridge:
         raise CliError("--corrupt-rate needs --via-bridge (faults are injected by the robot emulator)")
     policy = resolve_policy(args.policy)
-    watching = "sim" in nodes and "decoder" in nodes
-    if not watching and not args.duration:
-        raise CliError("without both sim and decoder there is no episode to end: give --duration S (simulated seconds)")
+    if "sim" not in nodes:
+        raise CliError(f"--nodes {','.join(nodes)} starts no clock source (add sim): no simulated time would pass for "
+                       "--duration to count or an episode to be judged on")
+    if "decoder" not in nodes and not args.duration:
+        raise CliError("without the decoder nothing walks and no episode ends: give --duration S (simulated seconds)")
     if nodes == ["sim"] and args.via_bridge:
         raise CliError("--via-bridge replaces sim_node inside the stack; run it with the decoder (default --nodes)")
+    return nodes, policy
 
-    from nermo_cli.launcher import Launcher
+
+def run_stack(args, quiet: bool = False) -> StackResult:
+    """Everything `up` does, returning the result instead of printing only (used by `demo` and tests)."""
+    from nermo_cli.launcher import STOP_SIGNALS, Launcher, trap_signals
+    say = (lambda *a: None) if quiet else (lambda *a: print(*a, flush=True))
+    nodes, policy = check_args(args)
+    watching = "decoder" in nodes
+
     result = StackResult(rc=0, policy=policy or "open-loop")
     link = f"/tmp/nermo_robot_{os.getpid()}"
     consumers, sources = build_specs(args, nodes, policy, link)
@@ -261,11 +297,18 @@ def run_stack(args, quiet: bool = False) -> StackResult:
             "(lockstep) keeps every tick (docs/stack.md)")
     wall0 = time.monotonic()
     walk_wall0 = None
+    died = ""
+
+    def on_signal(signum, _frame):
+        raise _Signalled(signum)
+    # nodes run in sessions of their own: a SIGTERM/SIGHUP that killed only the launcher would
+    # orphan them, so both take the same way out as Ctrl-C
+    previous = trap_signals((signal.SIGTERM, signal.SIGHUP), on_signal)
     try:
         for spec in consumers:
             stack.start(spec)
         if consumers:
-            _wait_in_graph(monitor, stack, [GRAPH_NAMES[s.name] for s in consumers], timeout=90)
+            _wait_in_graph(monitor, stack, [GRAPH_NAMES[s.name] for s in consumers], timeout=STARTUP_TIMEOUT_S)
         for spec in sources:
             stack.start(spec)
             if spec.name == "emulator":
@@ -274,7 +317,7 @@ def run_stack(args, quiet: bool = False) -> StackResult:
                     if stack.poll():
                         raise _NodeDied(*stack.poll()[0])
                     if time.monotonic() > end:
-                        raise CliError(f"robot_emulator did not create {link} within 60 s; see {stack.log_dir}/emulator.log")
+                        raise StackFailed(f"robot_emulator did not create {link} within 60 s; see {stack.log_dir}/emulator.log")
                     time.sleep(0.05)
             if spec.name == "sim" and gated:
                 end = time.monotonic() + 60
@@ -282,7 +325,7 @@ def run_stack(args, quiet: bool = False) -> StackResult:
                     if stack.poll():
                         raise _NodeDied(*stack.poll()[0])
                     if time.monotonic() > end:
-                        raise CliError(f"sim_node's publishers did not appear within 60 s; see {stack.log_dir}/sim.log")
+                        raise StackFailed(f"sim_node's publishers did not appear within 60 s; see {stack.log_dir}/sim.log")
                     time.sleep(0.05)
                 time.sleep(1.0)              # discovery of the sim by the other processes
                 monitor.release_joint_states()
@@ -302,7 +345,8 @@ def run_stack(args, quiet: bool = False) -> StackResult:
                 if "perception" in nodes:
                     await_last_features(monitor, judge)
                 break
-            if args.duration and judge is not None and args.via_bridge and judge.last_time >= args.duration:
+            # the stack's clock, whatever the clock source (sim_node also stops itself there)
+            if args.duration and monitor is not None and monitor.last_time >= args.duration - 1e-9:
                 result.stopped_by = "duration"
                 break
             if monitor is not None:
@@ -312,8 +356,8 @@ def run_stack(args, quiet: bool = False) -> StackResult:
                     if walk_wall0 is None and monitor.odom_count:
                         walk_wall0 = time.monotonic()      # the clock runs: set-up is over
                 elif watching and time.monotonic() - last_progress[0] > 60:
-                    raise CliError(f"no {'/odom/ground_truth or /gait/stride'} message for 60 s; is the stack stuck? "
-                                   f"logs in {stack.log_dir}")
+                    raise StackFailed(f"no /odom/ground_truth or /gait/stride message for 60 s; is the stack stuck? "
+                                      f"logs in {stack.log_dir}")
             if time.monotonic() - wall0 > args.timeout:
                 result.stopped_by = "timeout"
                 result.rc = 1
@@ -323,21 +367,36 @@ def run_stack(args, quiet: bool = False) -> StackResult:
     except KeyboardInterrupt:
         result.stopped_by = "ctrl-c"
         result.rc = 130
+    except _Signalled as exc:
+        result.stopped_by = signal.Signals(exc.args[0]).name
+        result.rc = 128 + exc.args[0]
+    except StackFailed as exc:
+        result.rc = 1
+        result.error = str(exc)
+        result.stopped_by = "failure"
     except _NodeDied as exc:
         r, rc = exc.args
         result.rc = 1
         result.error = stack.describe_death(r, rc)
         result.stopped_by = f"{r.spec.name} died"
+        died = r.spec.name
     finally:
-        codes = stack.stop()
-        if recorder is not None:
-            time.sleep(0.3)
-            result.bag_counts = recorder.stop()
-        if monitor is not None:
-            monitor.close()
-        context.try_shutdown()
-        if os.path.islink(link):
-            os.unlink(link)
+        # the clean-up is bounded (stop() escalates to SIGKILL, the recorder drains with a
+        # deadline): a further signal must not cut it short and leave nodes or a half-written bag
+        during = trap_signals(STOP_SIGNALS, lambda *_: None)
+        try:
+            result.exit_codes = stack.stop()
+            if recorder is not None:
+                time.sleep(0.3)
+                result.bag_counts = recorder.stop()
+            if monitor is not None:
+                monitor.close()
+            context.try_shutdown()
+            if os.path.islink(link):
+                os.unlink(link)
+        finally:
+            trap_signals({**during, **previous})
+    result.warnings = exit_code_warnings(result.exit_codes, died)
     result.wall_s = time.monotonic() - (walk_wall0 or wall0)
     result.setup_s = (walk_wall0 or wall0) - wall0
     if monitor is not None:
@@ -349,7 +408,6 @@ def run_stack(args, quiet: bool = False) -> StackResult:
         if not judge.done:
             judge.outcome.reason = result.stopped_by or "stopped"
         result.outcome = judge.outcome
-    result.exit_codes = codes
     return result
 
 
@@ -382,6 +440,8 @@ def run(args: argparse.Namespace) -> int:
     result = run_stack(args)
     if result.error:
         print(f"nermo up: error: {result.error}", flush=True)
+    for w in result.warnings:
+        print(f"nermo up: warning: {w}", flush=True)
     print("nermo up: summary")
     for line in summary_lines(result, args.terrain):
         print("  " + line)
@@ -395,7 +455,7 @@ def run(args: argparse.Namespace) -> int:
 
 def write_summary_json(path, result: StackResult, terrain: str) -> None:
     d = {"rc": result.rc, "terrain": terrain, "policy": result.policy, "wall_s": result.wall_s,
-         "stopped_by": result.stopped_by, "error": result.error, "timing": result.timing,
+         "stopped_by": result.stopped_by, "error": result.error, "warnings": result.warnings, "timing": result.timing,
          "bag": str(result.bag) if result.bag else None, "bag_counts": result.bag_counts,
          "outcome": result.outcome.as_dict() if result.outcome is not None else None}
     Path(path).parent.mkdir(parents=True, exist_ok=True)
