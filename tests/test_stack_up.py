@@ -114,7 +114,9 @@ def test_sigterm_and_sighup_stop_every_node(tmp_path, sig, nodes):
     pids = set()
     try:
         end = time.monotonic() + 150
-        while len(pids) < len(nodes.split(",")) and time.monotonic() < end and p.poll() is None:
+        # until each node's process holds its log (a short-lived helper process of a node's start
+        # can hold it for a moment too: wait until exactly one per node is left)
+        while len(pids) != len(nodes.split(",")) and time.monotonic() < end and p.poll() is None:
             time.sleep(0.2)
             pids = _log_holders(logs)
         assert len(pids) == len(nodes.split(",")), pids
