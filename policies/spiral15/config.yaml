@@ -1,6 +1,6 @@
 # nermo train: the resolved config of this run (family defaults < --config < CLI flags).
 # Reproduce: ./nermo train --config THIS_FILE --out NEW_DIR   ('meta' is recorded, not read)
-seed: 33
+seed: 34
 n_envs: 2
 total_timesteps: 100000
 checkpoint_every: 25000
@@ -10,7 +10,7 @@ terrain_mix:
 - spiral:step_height=0.015,radius=0.66,tread=0.11,steps=18
 - spiral:step_height=0.015
 gait: walk_step
-init_from: policies/stairs15
+init_from: results/unshipped/spiral15_mix_fall100   # trained from policies/spiral15 of then (candidate 9), whose files are now there
 task:
   name: spiral
   gait: walk
@@ -81,12 +81,13 @@ meta:
   family_file: /work/main/ros_ws/src/nermo_policy/config/ppo/spiral.yaml
   config_file: runs/spiral15_mix_fall100.yaml
   task_file: /work/main/ros_ws/src/nermo_policy/config/tasks/spiral.yaml
-  git_commit: ce05faa145e9e47a0a0675440696acc18a2f4f77
+  git_commit: daf8dc93d566416dbda6c2a32c992b467f5d4b3a-dirty
   command: ./nermo train --terrain spiral:step_height=0.015 --steps 100000 --seed
-    33 --envs 2 --init-from policies/stairs15 --config runs/spiral15_mix_fall100.yaml
-    --out runs/spiral15_mix_fall100 --no-progress
-  created: '2026-12-17T04:54:50+00:00'
-  reproduce: ./nermo train --config runs/spiral15_mix_fall100/config.yaml --out NEW_DIR
+    34 --envs 2 --init-from policies/spiral15 --config runs/spiral15_mix_fall100.yaml
+    --out runs/spiral15_mix_fall100_more --no-progress
+  created: '2026-12-17T05:27:58+00:00'
+  reproduce: ./nermo train --config runs/spiral15_mix_fall100_more/config.yaml --out
+    NEW_DIR
   versions:
     stable_baselines3: 2.9.2
     torch: 2.13.0+cpu
