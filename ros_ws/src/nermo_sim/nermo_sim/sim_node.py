@@ -281,6 +281,17 @@ class SimNode(Node):
                                       f"{', '.join(gate.missing)}; starting anyway")
         return not gate.timed_out
 
+    def wait_for_acks(self, timeout: float) -> bool:
+        """Before exiting: wait until every reliable reader has acknowledged what was published
+        (a fixed pause lost a bag's last IMU sample on a loaded machine); True if all were."""
+        from rclpy.duration import Duration
+        end = time.monotonic() + timeout
+        ok = True
+        for pub in (self.pub_clock, self.pub_imu, self.pub_js, self.pub_odom, self.pub_diag):
+            left = max(0.0, end - time.monotonic())
+            ok = pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9))) and ok
+        return ok
+
     def run(self, stop: threading.Event) -> None:
         dt = Simulation.CONTROL_DT
         wall0, sim0 = time.monotonic(), 0.0
@@ -340,7 +351,7 @@ def main(argv=None) -> int:
             node.wait_for_subscribers(stop)
         node.run(stop)
         node.publish_diagnostics()
-        time.sleep(0.2)                     # let the last messages leave
+        node.wait_for_acks(2.0)             # let the last messages reach their (reliable) readers
     finally:
         executor.shutdown(timeout_sec=1.0)
         spin.join(timeout=2.0)
