@@ -34,6 +34,7 @@ from rclpy.qos import QoSProfile, qos_profile_sensor_data
 from sensor_msgs.msg import Imu
 
 import nermo_topics
+from nermo_topics.params import checked
 from nermo_msgs.msg import EnvFeatures, StrideEvent
 from nermo_perception.messages import fill_env_features
 from nermo_perception.stride import DEFAULT_CONFIG, INVALID_REASONS, FeatureConfig, StrideWindower
@@ -62,19 +63,7 @@ _POSITIVE = ("rate_hz", "buffer_seconds", "diagnostics_period")
 
 
 def _read_parameters(node) -> dict:
-    p = {}
-    for name, default in PARAMETERS.items():
-        value = node.get_parameter(name).value
-        if isinstance(default, bool):
-            if not isinstance(value, bool):
-                raise ValueError(f"parameter {name} must be true or false, got {value!r}")
-        elif isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-            raise ValueError(f"parameter {name} must be a finite number, got {value!r}")
-        elif isinstance(default, int) and value != int(value):
-            raise ValueError(f"parameter {name} must be a whole number, got {value!r}")
-        else:
-            value = int(value) if isinstance(default, int) else float(value)
-        p[name] = value
+    p = {name: checked(name, node.get_parameter(name).value, default) for name, default in PARAMETERS.items()}
     for name in _POSITIVE:
         if not p[name] > 0:
             raise ValueError(f"parameter {name} must be > 0, got {p[name]!r}")
