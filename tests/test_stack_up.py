@@ -218,3 +218,60 @@ def test_the_baseline_line_names_what_actually_walks():
     assert "policy_node runs the open-loop baseline" in describe_baseline(["sim", "policy", "decoder"])
     assert "the decoder walks" in describe_baseline(["sim", "perception", "decoder"])
     assert "walks" not in describe_baseline(["sim", "perception"])       # no decoder: nothing walks
+
+
+def _gone(pid: int) -> bool:
+    """True once pid has exited (a zombie counts: nobody may be left to reap it here)."""
+    try:
+        with open(f"/proc/{pid}/status") as f:
+            return any(line.startswith("State:") and "Z" in line.split()[1] for line in f)
+    except FileNotFoundError:
+        return True
+
+
+@pytest.mark.system
+def test_a_sigkilled_launcher_takes_its_nodes_with_it(tmp_path):
+    # a SIGKILL cannot be trapped: the nodes (in sessions of their own) used to run on for good
+    script = ("import sys, time\n"
+              "from nermo_cli.launcher import Launcher, NodeSpec\n"
+              f"r = Launcher({str(tmp_path)!r}).start(NodeSpec('perception', 'nermo_perception', 'perception_node'))\n"
+              "print(r.proc.pid, flush=True)\n"
+              "time.sleep(300)\n")
+    launcher = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
+    node = None
+    try:
+        node = int(launcher.stdout.readline())
+        end = time.monotonic() + 60
+        # until `nermo run` has made the tie and exec'ed the node
+        while time.monotonic() < end and not _gone(node):
+            try:
+                if "perception_node" in Path(f"/proc/{node}/cmdline").read_text():
+                    break
+            except FileNotFoundError:
+                pass
+            time.sleep(0.1)
+        assert not _gone(node), (tmp_path / "perception.log").read_text()
+        launcher.kill()
+        launcher.wait()
+        end = time.monotonic() + 20
+        while time.monotonic() < end and not _gone(node):
+            time.sleep(0.1)
+        assert _gone(node), "the node outlived its SIGKILLed launcher"
+    finally:
+        launcher.kill()
+        if node is not None and not _gone(node):
+            os.kill(node, signal.SIGKILL)
+
+
+def test_the_tie_to_a_launcher_that_is_already_gone_ends_the_process():
+    from nermo_cli.commands.run import PARENT_PID_ENV
+    code = ("import os\n"
+            "from nermo_cli.commands.run import die_with_parent\n"
+            f"env = {{{PARENT_PID_ENV!r}: str(os.getppid())}}\n"
+            "assert die_with_parent(env) and not env, env\n"          # the right parent: tied, variable gone
+            "assert not die_with_parent({})\n"                          # no launcher: nothing to do
+            f"die_with_parent({{{PARENT_PID_ENV!r}: str(os.getppid() + 12345)}})\n"
+            "print('still running')\n")
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert p.returncode == -signal.SIGTERM, (p.returncode, p.stdout, p.stderr)
+    assert "still running" not in p.stdout

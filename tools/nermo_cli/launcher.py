@@ -4,7 +4,8 @@ the `ros2 run` equivalent), watch them, stop them cleanly.
 Each node runs in its own process group (so Ctrl-C in the terminal reaches only the
 launcher, which then forwards SIGINT to every group), its stdout/stderr go to
 LOG_DIR/<name>.log, and a node that exits before it is asked to is reported with the
-last lines of its log. No rclpy in here.
+last lines of its log. A node gets SIGTERM if the launcher dies, even by SIGKILL
+(`nermo run`'s `die_with_parent`). No rclpy in here.
 
     stack = Launcher(log_dir)
     stack.start(NodeSpec("sim", "nermo_sim", "sim_node", params={"terrain": "flat"}))
@@ -20,6 +21,8 @@ import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+
+from nermo_cli.commands.run import PARENT_PID_ENV
 
 ROOT = Path(__file__).resolve().parents[2]
 NERMO = ROOT / "nermo"
@@ -100,8 +103,14 @@ class Launcher:
         log = open(log_path, "w")
         log.write("$ " + spec.shell_line() + "\n")
         log.flush()
+        env = dict(self.env)
+        # `nermo run` ties the node to this process (PR_SET_PDEATHSIG): it gets SIGTERM if the
+        # launcher dies, even by SIGKILL. Linux ties it to the thread that forks, so only from
+        # the main thread, which lives as long as the process.
+        if threading.current_thread() is threading.main_thread():
+            env[PARENT_PID_ENV] = str(os.getpid())
         proc = subprocess.Popen(spec.command(), stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-                                env=self.env, cwd=str(ROOT), start_new_session=True)
+                                env=env, cwd=str(ROOT), start_new_session=True)
         log.close()
         r = Running(spec, proc, log_path, time.monotonic())
         self.running.append(r)

@@ -2,7 +2,9 @@
 from __future__ import annotations
 
 import argparse
+import ctypes
 import os
+import signal
 import sys
 from pathlib import Path
 
@@ -54,7 +56,34 @@ def find_executable(package: str, executable: str) -> Path:
     return exes[executable]
 
 
+# set by nermo_cli.launcher to its own pid: the node is to end when the launcher does
+PARENT_PID_ENV = "NERMO_PARENT_PID"
+PR_SET_PDEATHSIG = 1                # <linux/prctl.h>
+
+
+def die_with_parent(environ=os.environ) -> bool:
+    """If the environment names this process's launcher, ask Linux to send SIGTERM when the
+    launcher dies (PR_SET_PDEATHSIG, kept across exec), so a SIGKILLed `nermo up` orphans no
+    node. Set here, in the child, not by a `preexec_fn` in the launcher, which Python documents
+    as unsafe while threads run. The variable is removed, so the node's own children are not
+    tied to it. Returns whether the tie is in place."""
+    want = environ.pop(PARENT_PID_ENV, None)
+    if not want or not sys.platform.startswith("linux"):
+        return False
+    try:
+        parent = int(want)
+        libc = ctypes.CDLL(None, use_errno=True)
+        if libc.prctl(PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0) != 0:
+            return False
+    except (ValueError, OSError, AttributeError):
+        return False
+    if os.getppid() != parent:      # the launcher died before the tie was made
+        os.kill(os.getpid(), signal.SIGTERM)
+    return True
+
+
 def run(args: argparse.Namespace) -> int:
     path = find_executable(args.package, args.executable)
+    die_with_parent()
     os.execv(str(path), [str(path), *args.arguments])
     return 0  # not reached
