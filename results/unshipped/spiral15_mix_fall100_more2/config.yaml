@@ -10,7 +10,7 @@ terrain_mix:
 - spiral:step_height=0.015,radius=0.66,tread=0.11,steps=18
 - spiral:step_height=0.015
 gait: walk_step
-init_from: policies/spiral15   # candidate 10, still shipped there
+init_from: results/unshipped/spiral15_mix_fall100_more   # trained from policies/spiral15 of then (candidate 10), whose files are now there
 task:
   name: spiral
   gait: walk
