@@ -1,6 +1,6 @@
 # nermo train: the resolved config of this run (family defaults < --config < CLI flags).
 # Reproduce: ./nermo train --config THIS_FILE --out NEW_DIR   ('meta' is recorded, not read)
-seed: 36
+seed: 37
 n_envs: 2
 total_timesteps: 100000
 checkpoint_every: 25000
@@ -10,7 +10,7 @@ terrain_mix:
 - spiral:step_height=0.015,radius=0.66,tread=0.11,steps=18
 - spiral:step_height=0.015
 gait: walk_step
-init_from: results/unshipped/spiral15_mix_fall100_more2
+init_from: results/unshipped/spiral15_mix_fall100_fwd4   # trained from policies/spiral15 of then (candidate 12), whose files are now there
 task:
   name: spiral
   gait: walk
@@ -81,13 +81,13 @@ meta:
   family_file: /work/main/ros_ws/src/nermo_policy/config/ppo/spiral.yaml
   config_file: runs/spiral15_mix_fall100_fwd4.yaml
   task_file: /work/main/ros_ws/src/nermo_policy/config/tasks/spiral.yaml
-  git_commit: faaa4fd92e1bf49fa9fe4504efc1a8790a735130
+  git_commit: e485bb2052f0f28014fbcba9714a4aa401051526
   command: ./nermo train --terrain spiral:step_height=0.015 --steps 100000 --seed
-    36 --envs 2 --init-from results/unshipped/spiral15_mix_fall100_more2 --config
-    runs/spiral15_mix_fall100_fwd4.yaml --out runs/spiral15_mix_fall100_fwd4 --no-progress
-  created: '2026-12-17T06:52:44+00:00'
-  reproduce: ./nermo train --config runs/spiral15_mix_fall100_fwd4/config.yaml --out
-    NEW_DIR
+    37 --envs 2 --init-from policies/spiral15 --config runs/spiral15_mix_fall100_fwd4.yaml
+    --out runs/spiral15_mix_fall100_fwd4_more --no-progress
+  created: '2026-12-17T07:29:19+00:00'
+  reproduce: ./nermo train --config runs/spiral15_mix_fall100_fwd4_more/config.yaml
+    --out NEW_DIR
   versions:
     stable_baselines3: 2.9.2
     torch: 2.13.0+cpu
