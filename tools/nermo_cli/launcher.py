@@ -109,6 +109,8 @@ class Launcher:
         # the main thread, which lives as long as the process.
         if threading.current_thread() is threading.main_thread():
             env[PARENT_PID_ENV] = str(os.getpid())
+        else:                       # nor a value inherited from elsewhere, which would not be our pid
+            env.pop(PARENT_PID_ENV, None)
         proc = subprocess.Popen(spec.command(), stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
                                 env=env, cwd=str(ROOT), start_new_session=True)
         log.close()
