@@ -245,7 +245,8 @@ def test_a_sigkilled_launcher_takes_its_nodes_with_it(tmp_path):
         # until `nermo run` has made the tie and exec'ed the node
         while time.monotonic() < end and not _gone(node):
             try:
-                if "perception_node" in Path(f"/proc/{node}/cmdline").read_text():
+                # the installed script, not `nermo run ... perception_node` before its exec
+                if "nermo_perception/perception_node" in Path(f"/proc/{node}/cmdline").read_text():
                     break
             except FileNotFoundError:
                 pass
