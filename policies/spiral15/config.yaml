@@ -1,6 +1,6 @@
 # nermo train: the resolved config of this run (family defaults < --config < CLI flags).
 # Reproduce: ./nermo train --config THIS_FILE --out NEW_DIR   ('meta' is recorded, not read)
-seed: 37
+seed: 38
 n_envs: 2
 total_timesteps: 100000
 checkpoint_every: 25000
@@ -10,7 +10,7 @@ terrain_mix:
 - spiral:step_height=0.015,radius=0.66,tread=0.11,steps=18
 - spiral:step_height=0.015
 gait: walk_step
-init_from: results/unshipped/spiral15_mix_fall100_fwd4   # trained from policies/spiral15 of then (candidate 12), whose files are now there
+init_from: results/unshipped/spiral15_mix_fall100_fwd4_more   # trained from policies/spiral15 of then (candidate 13), whose files are now there
 task:
   name: spiral
   gait: walk
@@ -33,7 +33,7 @@ task:
   fall:
     roll_rate: 6.0
     tilt: 1.0
-    penalty: -100.0
+    penalty: -200.0
   heading:
     threshold: 0.3
     loss: -1.0
@@ -79,15 +79,15 @@ terrain: spiral:step_height=0.015
 meta:
   family: spiral
   family_file: /work/main/ros_ws/src/nermo_policy/config/ppo/spiral.yaml
-  config_file: runs/spiral15_mix_fall100_fwd4.yaml
+  config_file: runs/spiral15_mix_fall200_fwd4.yaml
   task_file: /work/main/ros_ws/src/nermo_policy/config/tasks/spiral.yaml
-  git_commit: e485bb2052f0f28014fbcba9714a4aa401051526
+  git_commit: c03b3ce25f3bd6032909b2b5a725010ee5c8b98e-dirty
   command: ./nermo train --terrain spiral:step_height=0.015 --steps 100000 --seed
-    37 --envs 2 --init-from policies/spiral15 --config runs/spiral15_mix_fall100_fwd4.yaml
-    --out runs/spiral15_mix_fall100_fwd4_more --no-progress
-  created: '2026-12-17T07:29:19+00:00'
-  reproduce: ./nermo train --config runs/spiral15_mix_fall100_fwd4_more/config.yaml
-    --out NEW_DIR
+    38 --envs 2 --init-from policies/spiral15 --config runs/spiral15_mix_fall200_fwd4.yaml
+    --out runs/spiral15_mix_fall200_fwd4 --no-progress
+  created: '2026-12-17T08:12:19+00:00'
+  reproduce: ./nermo train --config runs/spiral15_mix_fall200_fwd4/config.yaml --out
+    NEW_DIR
   versions:
     stable_baselines3: 2.9.2
     torch: 2.13.0+cpu
