@@ -14,8 +14,8 @@ process group, SIGTERM/SIGKILL after timeouts) when the episode ends, after --du
 simulated seconds (the latest /odom/ground_truth stamp), on Ctrl-C (exit 130), SIGTERM or
 SIGHUP (exit 143, 129), or when a node dies or the stack fails at run time (exit 1, with the
 node named and the last lines of its log). A further signal while stopping only hurries the
-escalation. A SIGKILLed launcher cannot stop its nodes (they run in their own sessions; no
-PR_SET_PDEATHSIG: it needs a preexec_fn, unsafe with the monitor's threads running).
+escalation. A SIGKILLed launcher cannot stop its nodes in order, but they still end: each gets
+SIGTERM when the launcher dies (PR_SET_PDEATHSIG, set by `nermo run` in the child before exec).
 Logs: out/logs/<node>.log (or --log-dir).
 """
 from __future__ import annotations
@@ -301,8 +301,9 @@ def run_stack(args, quiet: bool = False) -> StackResult:
 
     def on_signal(signum, _frame):
         raise _Signalled(signum)
-    # nodes run in sessions of their own: a SIGTERM/SIGHUP that killed only the launcher would
-    # orphan them, so both take the same way out as Ctrl-C
+    # nodes run in sessions of their own: a SIGTERM/SIGHUP that killed only the launcher would end
+    # them only through their PR_SET_PDEATHSIG, with no orderly stop, bag or summary, so both take
+    # the same way out as Ctrl-C
     previous = trap_signals((signal.SIGTERM, signal.SIGHUP), on_signal)
     try:
         for spec in consumers:
