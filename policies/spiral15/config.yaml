@@ -1,6 +1,6 @@
 # nermo train: the resolved config of this run (family defaults < --config < CLI flags).
 # Reproduce: ./nermo train --config THIS_FILE --out NEW_DIR   ('meta' is recorded, not read)
-seed: 38
+seed: 39
 n_envs: 2
 total_timesteps: 100000
 checkpoint_every: 25000
@@ -10,7 +10,7 @@ terrain_mix:
 - spiral:step_height=0.015,radius=0.66,tread=0.11,steps=18
 - spiral:step_height=0.015
 gait: walk_step
-init_from: results/unshipped/spiral15_mix_fall100_fwd4_more   # trained from policies/spiral15 of then (candidate 13), whose files are now there
+init_from: results/unshipped/spiral15_mix_fall200_fwd4   # trained from policies/spiral15 of then (candidate 14), whose files are now there
 task:
   name: spiral
   gait: walk
@@ -26,7 +26,7 @@ task:
       beta: 0.0
       gamma: 0.5
     forward_velocity:
-      k: 4.0
+      k: 6.0
       alpha: 60.0
       beta: -0.03
       gamma: 0.5
@@ -79,14 +79,14 @@ terrain: spiral:step_height=0.015
 meta:
   family: spiral
   family_file: /work/main/ros_ws/src/nermo_policy/config/ppo/spiral.yaml
-  config_file: runs/spiral15_mix_fall200_fwd4.yaml
+  config_file: runs/spiral15_mix_fall200_fwd6.yaml
   task_file: /work/main/ros_ws/src/nermo_policy/config/tasks/spiral.yaml
-  git_commit: c03b3ce25f3bd6032909b2b5a725010ee5c8b98e-dirty
+  git_commit: 637d7f03fe0ed745e4e776fc4d19164f0e5cd72d
   command: ./nermo train --terrain spiral:step_height=0.015 --steps 100000 --seed
-    38 --envs 2 --init-from policies/spiral15 --config runs/spiral15_mix_fall200_fwd4.yaml
-    --out runs/spiral15_mix_fall200_fwd4 --no-progress
-  created: '2026-12-17T08:12:19+00:00'
-  reproduce: ./nermo train --config runs/spiral15_mix_fall200_fwd4/config.yaml --out
+    39 --envs 2 --init-from policies/spiral15 --config runs/spiral15_mix_fall200_fwd6.yaml
+    --out runs/spiral15_mix_fall200_fwd6 --no-progress
+  created: '2026-12-17T09:30:45+00:00'
+  reproduce: ./nermo train --config runs/spiral15_mix_fall200_fwd6/config.yaml --out
     NEW_DIR
   versions:
     stable_baselines3: 2.9.2
