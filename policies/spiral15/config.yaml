@@ -1,6 +1,6 @@
 # nermo train: the resolved config of this run (family defaults < --config < CLI flags).
 # Reproduce: ./nermo train --config THIS_FILE --out NEW_DIR   ('meta' is recorded, not read)
-seed: 39
+seed: 40
 n_envs: 2
 total_timesteps: 100000
 checkpoint_every: 25000
@@ -10,7 +10,7 @@ terrain_mix:
 - spiral:step_height=0.015,radius=0.66,tread=0.11,steps=18
 - spiral:step_height=0.015
 gait: walk_step
-init_from: results/unshipped/spiral15_mix_fall200_fwd4   # trained from policies/spiral15 of then (candidate 14), whose files are now there
+init_from: results/unshipped/spiral15_mix_fall200_fwd6   # trained from policies/spiral15 of then (candidate 15), whose files are now there
 task:
   name: spiral
   gait: walk
@@ -81,13 +81,12 @@ meta:
   family_file: /work/main/ros_ws/src/nermo_policy/config/ppo/spiral.yaml
   config_file: runs/spiral15_mix_fall200_fwd6.yaml
   task_file: /work/main/ros_ws/src/nermo_policy/config/tasks/spiral.yaml
-  git_commit: 637d7f03fe0ed745e4e776fc4d19164f0e5cd72d
+  git_commit: ab29b6346272dafe2a1c57651b0f90bc32a35a3b-dirty
   command: ./nermo train --terrain spiral:step_height=0.015 --steps 100000 --seed
-    39 --envs 2 --init-from policies/spiral15 --config runs/spiral15_mix_fall200_fwd6.yaml
-    --out runs/spiral15_mix_fall200_fwd6 --no-progress
-  created: '2026-12-17T09:30:45+00:00'
-  reproduce: ./nermo train --config runs/spiral15_mix_fall200_fwd6/config.yaml --out
-    NEW_DIR
+    40 --envs 2 --init-from policies/spiral15 --config runs/spiral15_mix_fall200_fwd6.yaml
+    --out runs/spiral15_cand16 --no-progress
+  created: '2026-12-17T10:01:16+00:00'
+  reproduce: ./nermo train --config runs/spiral15_cand16/config.yaml --out NEW_DIR
   versions:
     stable_baselines3: 2.9.2
     torch: 2.13.0+cpu
