@@ -56,14 +56,16 @@ def run(args: argparse.Namespace) -> int:
     if args.episodes < 1:
         raise CliError(f"--episodes must be >= 1, got {args.episodes}")
     from nermo_sim.terrain import TerrainSpecError, parse_terrain
-    from nermo_policy.policy_io import PolicyFileError, load_policy
+    from nermo_policy.decoder import ActionBoundsError
+    from nermo_policy.policy_io import PolicyFileError, load_policy, trained_action_bounds
     try:
         parse_terrain(args.terrain)
     except TerrainSpecError as exc:
         raise CliError(str(exc)) from None
     try:
         policy = load_policy(args.policy)
-    except PolicyFileError as exc:
+        trained_action_bounds(args.policy)      # its config's action range, checked before any episode
+    except (PolicyFileError, ActionBoundsError) as exc:
         raise CliError(str(exc)) from None
     res = ev.evaluate(policy, args.terrain, args.episodes, args.seed, progress=not args.no_progress, gait=args.gait)
     res["command"] = "./nermo " + shlex.join(sys.argv[1:])

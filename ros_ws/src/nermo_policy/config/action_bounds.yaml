@@ -12,4 +12,15 @@ rho:       {low: 0.0, high: 0.025}   # [m]   radius shortening at mid-swing (foo
 theta:     {low: 0.0, high: 0.7}     # [rad] sweep half-amplitude around the neutral angle
 frequency: {low: 0.5, high: 2.0}     # [Hz]  stride frequency f'
 neutral_angle: 0.0                   # [rad] psi0, the sweep centre (0 = foot under the hip)
+# The range above is what a policy's normalised action [-1, 1] means unless its run sets its own
+# (training config 'action_bounds', recorded in the policy's config.yaml). The limits are the
+# physical envelope: every action is clipped to them (decoder, decoder_node), and a run's range
+# must lie inside them. A parameter without limits is limited to its range.
+#   theta 1.0 rad at r = 52 mm -> hip q1 in [-1.88, 0.12] in stance, down to -2.05 with the 25 mm
+#   lift of walk_step (limits [-2.15, 0.95]); no joint target is clipped in any gait (checked by
+#   test_decoder.py); sweep 2 * 0.052 * sin(1.0) = 88 mm per stride.
+#   The hip servo's no-load speed (10 rad/s) is the price: the swing's peak rate is
+#   pi * theta / swing time, 12.6 rad/s at theta 1.0 in the walk at 1 Hz (0.7 rad: 8.8 rad/s).
+limits:
+  theta:   {low: 0.0, high: 1.0}     # [rad]
 # The footfall pattern (decoder.GAITS) is chosen per task family (config/tasks/*.yaml 'gait') or per run (training config 'gait').

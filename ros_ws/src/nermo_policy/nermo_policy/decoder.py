@@ -144,11 +144,33 @@ STAND = PolarAction.uniform(rho=0.0, theta=0.0, frequency=OPEN_LOOP_TROT.stride_
 @dataclass(frozen=True)
 class ActionBounds:
     """The action bounds table (config/action_bounds.yaml) and the affine map between the
-    physical action and the policy's normalised action in [-1, 1]^12."""
+    physical action and the policy's normalised action in [-1, 1]^12.
+
+    low/high: the policy's action range (what -1 and +1 mean): the table's, or a run's own
+    range within the limits (training config 'action_bounds', `with_range`).
+    limit_low/limit_high: the physical envelope the decoder clips every action to (the
+    table's 'limits'; a parameter without one is limited to its range)."""
     low: np.ndarray              # (12,)
     high: np.ndarray             # (12,)
     neutral_angle: float = 0.0
     source: str = ""
+    limit_low: np.ndarray | None = None     # (12,); None = low
+    limit_high: np.ndarray | None = None    # (12,); None = high
+
+    def __post_init__(self):
+        if self.limit_low is None:
+            object.__setattr__(self, "limit_low", np.array(self.low, dtype=float))
+        if self.limit_high is None:
+            object.__setattr__(self, "limit_high", np.array(self.high, dtype=float))
+
+    @staticmethod
+    def _pair(p, key: str, entry) -> tuple[float, float]:
+        if not isinstance(entry, dict) or set(entry) != {"low", "high"}:
+            raise ActionBoundsError(f"{p}: key '{key}' must be a mapping {{low: NUMBER, high: NUMBER}}, got {entry!r}")
+        lo, hi = entry["low"], entry["high"]
+        if not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in (lo, hi)) or not lo < hi:
+            raise ActionBoundsError(f"{p}: '{key}' needs numbers with low < high, got low={lo!r} high={hi!r}")
+        return float(lo), float(hi)
 
     @staticmethod
     def load(path: str | Path | None = None) -> "ActionBounds":
@@ -157,28 +179,50 @@ class ActionBounds:
             raw = yaml.safe_load(p.read_text())
         except (OSError, yaml.YAMLError) as exc:
             raise ActionBoundsError(f"cannot read action bounds {p}: {exc}") from exc
-        allowed = set(PARAMETERS) | {"neutral_angle"}
+        allowed = set(PARAMETERS) | {"neutral_angle", "limits"}
         if not isinstance(raw, dict):
             raise ActionBoundsError(f"{p}: expected a mapping with keys {sorted(allowed)}")
         unknown = set(raw) - allowed
         if unknown:
             raise ActionBoundsError(f"{p}: unknown key(s) {sorted(unknown)}; allowed keys: {sorted(allowed)}")
-        low, high = [], []
+        limits = raw.get("limits") or {}
+        if not isinstance(limits, dict) or set(limits) - set(PARAMETERS):
+            raise ActionBoundsError(f"{p}: 'limits' must map some of {list(PARAMETERS)} to {{low, high}}, got {limits!r}")
+        low, high, lim_low, lim_high = [], [], [], []
         for name in PARAMETERS:
-            entry = raw.get(name)
-            if not isinstance(entry, dict) or set(entry) != {"low", "high"}:
-                raise ActionBoundsError(f"{p}: key '{name}' must be a mapping {{low: NUMBER, high: NUMBER}}, got {entry!r}")
-            lo, hi = entry["low"], entry["high"]
-            if not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in (lo, hi)) or not lo < hi:
-                raise ActionBoundsError(f"{p}: '{name}' needs numbers with low < high, got low={lo!r} high={hi!r}")
-            low += [float(lo)] * 4
-            high += [float(hi)] * 4
+            lo, hi = ActionBounds._pair(p, name, raw.get(name))
+            llo, lhi = ActionBounds._pair(p, f"limits.{name}", limits[name]) if name in limits else (lo, hi)
+            if llo > lo or lhi < hi:
+                raise ActionBoundsError(f"{p}: 'limits.{name}' [{llo}, {lhi}] must contain the range [{lo}, {hi}]")
+            low += [lo] * 4
+            high += [hi] * 4
+            lim_low += [llo] * 4
+            lim_high += [lhi] * 4
         neutral = raw.get("neutral_angle", 0.0)
         if not isinstance(neutral, (int, float)) or isinstance(neutral, bool):
             raise ActionBoundsError(f"{p}: 'neutral_angle' must be a number [rad], got {neutral!r}")
-        if low[8] <= 0.0:
-            raise ActionBoundsError(f"{p}: frequency.low must be > 0 Hz, got {low[8]}")
-        return ActionBounds(np.array(low), np.array(high), float(neutral), str(p))
+        if lim_low[8] <= 0.0:
+            raise ActionBoundsError(f"{p}: frequency.low must be > 0 Hz, got {lim_low[8]}")
+        return ActionBounds(np.array(low), np.array(high), float(neutral), str(p), np.array(lim_low), np.array(lim_high))
+
+    def with_range(self, ranges: dict | None, source: str = "action_bounds") -> "ActionBounds":
+        """These bounds with a run's own action range: {parameter: {low, high}} for some of
+        rho/theta/frequency (None or {} = unchanged), each inside the limits. The limits stay."""
+        if not ranges:
+            return self
+        if not isinstance(ranges, dict) or set(ranges) - set(PARAMETERS):
+            raise ActionBoundsError(f"{source}: must map some of {list(PARAMETERS)} to {{low: NUMBER, high: NUMBER}}, "
+                                    f"got {ranges!r}")
+        low, high = self.low.copy(), self.high.copy()
+        for name, entry in ranges.items():
+            k = PARAMETERS.index(name)
+            lo, hi = ActionBounds._pair(source, name, entry)
+            llo, lhi = self.limit_low[4 * k], self.limit_high[4 * k]
+            if lo < llo or hi > lhi:
+                raise ActionBoundsError(f"{source}: '{name}' [{lo:g}, {hi:g}] is outside the limits [{llo:g}, {lhi:g}] "
+                                        f"of {self.source or 'config/action_bounds.yaml'}")
+            low[4 * k:4 * k + 4], high[4 * k:4 * k + 4] = lo, hi
+        return dataclasses.replace(self, low=low, high=high)
 
     # -- the one affine map, both ways -------------------------------------------------
     def to_physical(self, normalised) -> np.ndarray:
@@ -192,9 +236,10 @@ class ActionBounds:
         return 2.0 * (p - self.low) / (self.high - self.low) - 1.0
 
     def clip(self, physical) -> tuple[np.ndarray, int]:
-        """Clip a physical action into the bounds; returns (clipped, number of values clipped)."""
+        """Clip a physical action into the limits (the envelope, not the policy's range);
+        returns (clipped, number of values clipped)."""
         p = np.asarray(physical, dtype=float).reshape(ACTION_SIZE)
-        c = np.clip(p, self.low, self.high)
+        c = np.clip(p, self.limit_low, self.limit_high)
         return c, int(np.count_nonzero(c != p))
 
 

@@ -44,7 +44,8 @@ class NermoTerrainEnv(gym.Env):
     metadata = {"render_modes": []}
 
     def __init__(self, terrain: "str | list[str]" = "flat", seed: int | None = None, task=None,
-                 max_strides: int | None = None, imu=None, stop_on_success: bool = True, gait: "str | Gait | None" = None):
+                 max_strides: int | None = None, imu=None, stop_on_success: bool = True, gait: "str | Gait | None" = None,
+                 action_bounds: "dict | ActionBounds | None" = None):
         super().__init__()
         # a list of specs = a terrain mix (one family, so one task file): each reset draws one
         # uniformly from the env's seeded generator; every terrain keeps its own built model
@@ -62,7 +63,10 @@ class NermoTerrainEnv(gym.Env):
         if self.max_strides < 1:
             raise ValueError(f"max_strides must be >= 1, got {max_strides}")
         self.stop_on_success = bool(stop_on_success)
-        self.bounds = ActionBounds.load()
+        # action_bounds: what the normalised action means: None = config/action_bounds.yaml's
+        # range; a run's own range {parameter: {low, high}} inside its limits; or ActionBounds
+        self.bounds = (action_bounds if isinstance(action_bounds, ActionBounds)
+                       else ActionBounds.load().with_range(action_bounds))
         # gait: None = the task's footfall pattern (config/tasks/*.yaml 'gait'); a name of
         # decoder.GAITS, or a decoder.Gait (a measured variant: open_loop_sweep --duty ...)
         self.gait = self.task.gait if gait is None else gait

@@ -27,6 +27,7 @@ the footfall order stays the gait's), each value a further axis of the grid:
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import itertools
 from dataclasses import dataclass
 
@@ -60,6 +61,13 @@ class _FixedAction:
         return self.normalised
 
 
+def _envelope() -> ActionBounds:
+    """The bounds with the limits as the range: a fixed action may be anywhere the robot allows
+    (config/action_bounds.yaml 'limits'), also beyond the policies' default range."""
+    b = ActionBounds.load()
+    return dataclasses.replace(b, low=b.limit_low.copy(), high=b.limit_high.copy())
+
+
 def _normalised_action(env, rho_front, rho_hind, theta, frequency) -> np.ndarray:
     """The uniform action (front/hind lift, one sweep and frequency), clipped to the bounds, normalised."""
     action = PolarAction(np.array([rho_front, rho_front, rho_hind, rho_hind]), np.full(4, float(theta)),
@@ -73,7 +81,7 @@ def run_setting(terrain: str, gait: str | Gait, rho_front: float, rho_hind: floa
     gait: a name of decoder.GAITS or a variant (decoder.gait_variant)."""
     from nermo_policy.env import NermoTerrainEnv
     from nermo_policy.evaluate import run_episode
-    env = NermoTerrainEnv(terrain, seed=seed, gait=gait)
+    env = NermoTerrainEnv(terrain, seed=seed, gait=gait, action_bounds=_envelope())
     policy = _FixedAction(_normalised_action(env, rho_front, rho_hind, theta, frequency))
     eps = [run_episode(env, policy, seed + k) for k in range(episodes)]
     progress = [e["progress_m"] for e in eps]
@@ -117,7 +125,7 @@ def trace_setting(terrain: str, gait: str | Gait, rho_front: float, rho_hind: fl
     import math
 
     from nermo_policy.env import NermoTerrainEnv
-    env = NermoTerrainEnv(terrain, seed=seed, gait=gait)
+    env = NermoTerrainEnv(terrain, seed=seed, gait=gait, action_bounds=_envelope())
     a = _normalised_action(env, rho_front, rho_hind, theta, frequency)
     env.reset(seed=seed)
     sim = env.sim
@@ -194,9 +202,10 @@ def main(argv=None) -> int:
         p.error("--episodes and --top must be >= 1")
     bounds = ActionBounds.load()
     for name, values, k in (("--rho", a.rho + (a.rho_hind or []), 0), ("--theta", a.theta, 4), ("--frequency", a.frequency, 8)):
-        bad = [v for v in values if not bounds.low[k] <= v <= bounds.high[k]]
+        lo, hi = bounds.limit_low[k], bounds.limit_high[k]
+        bad = [v for v in values if not lo <= v <= hi]
         if bad:
-            p.error(f"{name} {bad} outside the action bounds [{bounds.low[k]}, {bounds.high[k]}] (config/action_bounds.yaml)")
+            p.error(f"{name} {bad} outside the action limits [{lo}, {hi}] (config/action_bounds.yaml)")
     try:
         gaits = gait_grid(a.gaits, a.duty, a.sway, a.sway_phase, a.lift_rise, a.lift_fall)
     except ValueError as exc:

@@ -217,6 +217,23 @@ def trained_gait(source) -> str | None:
     return config_gait(training_config(source))
 
 
+def config_action_bounds(cfg: dict, where: str = "config.yaml") -> ActionBounds:
+    """The action bounds a training config.yaml records: the table's, with the run's own range
+    ('action_bounds') if it sets one. ActionBoundsError (a ValueError) if that range is bad."""
+    return ActionBounds.load().with_range((cfg or {}).get("action_bounds"), source=f"{where}: 'action_bounds'")
+
+
+def trained_action_bounds(source) -> ActionBounds:
+    """The action range a policy was trained with (its config.yaml; the table's if it has none):
+    what its normalised action means. evaluate, the env and policy_node map its actions with it.
+    ActionBoundsError (a ValueError) naming the file if its range is bad."""
+    cfg = training_config(source)
+    if not cfg:
+        return ActionBounds.load()
+    p = Path(source)
+    return config_action_bounds(cfg, str((p if p.is_dir() else p.parent) / CONFIG_FILE))
+
+
 def _normalises_obs(run_dir: Path) -> bool:
     cfg = run_config(run_dir)
     if cfg is None:

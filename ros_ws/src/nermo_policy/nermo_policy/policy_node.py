@@ -51,7 +51,8 @@ import nermo_topics
 from nermo_perception import features_from_msg
 from nermo_policy.decoder import ACTION_SIZE, STAND, ActionBounds, PolarAction
 from nermo_policy.params import param
-from nermo_policy.policy_io import PolicyFileError, load_policy, trained_gait
+from nermo_policy.policy_io import (PolicyFileError, config_action_bounds, load_policy, trained_action_bounds,
+                                    trained_gait)
 from nermo_policy.protocol import FEATURE_SIZE, features_usable, observation, policy_action
 
 MODES = ("run", "train")
@@ -244,7 +245,9 @@ class PolicyNode(Node):
             return
         if not deterministic:
             raise ValueError("deterministic:=false is not supported: loaded policies act with the Gaussian's mean")
-        self.core = PolicyCore(load_policy(self.policy_path))   # PolicyFileError (a ValueError) on a bad file
+        # the policy's actions mean what they meant in training: its run's action range
+        self.core = PolicyCore(load_policy(self.policy_path),    # PolicyFileError (a ValueError) on a bad file
+                               trained_action_bounds(self.policy_path))
         self.pub = self.create_publisher(FootPolarAction, nermo_topics.ACTION, 10)
         self.create_subscription(EnvFeatures, nermo_topics.ENV_FEATURES, self._on_features, 10)
         self.create_timer(1.0, self._diagnostics)
@@ -280,8 +283,15 @@ class PolicyNode(Node):
         continue_from = None if policy in ("", "open-loop") else policy
         slug = "".join(c if c.isalnum() or c in "._-" else "_" for c in cfg["terrain"])
         out = Path(p["out"]) if p["out"] else Path("runs") / f"online_{slug}_s{cfg['seed']}_{time.strftime('%Y%m%d-%H%M%S')}"
+        bounds = config_action_bounds(cfg)
+        if continue_from:            # SB3 continues the policy as it is: its actions must keep their meaning
+            theirs = trained_action_bounds(continue_from)
+            if not (np.array_equal(theirs.low, bounds.low) and np.array_equal(theirs.high, bounds.high)):
+                raise ValueError(f"policy {continue_from} was trained with the action range "
+                                 f"{T.action_range_of(theirs)}; the config's is {cfg['action_bounds']}: "
+                                 "set the config's 'action_bounds' to the policy's")
         env = TopicEnv(cfg["terrain"], seed=cfg["seed"], task=T.task_of(cfg), max_strides=cfg["max_strides"],
-                       features_timeout=timeout)
+                       features_timeout=timeout, action_bounds=bounds)
         self.link = RosTopicLink(self, env)
         command = "./nermo run nermo_policy policy_node --ros-args " + shlex.join(
             a for a in sys.argv[1:] if a != "--ros-args")

@@ -86,7 +86,8 @@ class TopicEnv(gym.Env):
     metadata = {"render_modes": []}
 
     def __init__(self, terrain: str, link=None, seed: int | None = None, task=None, max_strides: int | None = None,
-                 features_timeout: float = 10.0, max_timeouts: int = 3, reset_timeout: float = 30.0):
+                 features_timeout: float = 10.0, max_timeouts: int = 3, reset_timeout: float = 30.0,
+                 action_bounds=None):
         super().__init__()
         from nermo_sim.terrain import Terrain
         self.terrain = Terrain(terrain)                      # TerrainSpecError on a bad spec
@@ -100,7 +101,10 @@ class TopicEnv(gym.Env):
         self.features_timeout = float(features_timeout)
         self.reset_timeout = float(reset_timeout)
         self.max_timeouts = int(max_timeouts)
-        self.bounds = ActionBounds.load()
+        # action_bounds: as NermoTerrainEnv's (None = the table's range, a {parameter: {low, high}}
+        # range, or ActionBounds)
+        self.bounds = (action_bounds if isinstance(action_bounds, ActionBounds)
+                       else ActionBounds.load().with_range(action_bounds))
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(ACTION_SIZE,), dtype=np.float32)
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(OBS_SIZE,), dtype=np.float32)
         self._init_seed = seed

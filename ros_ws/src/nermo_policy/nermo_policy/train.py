@@ -41,6 +41,8 @@ SCHEMA = {
     "checkpoint_every": int,
     "max_strides": (int, None),
     "gait": (str, None),       # footfall pattern (decoder.GAITS); null = the task file's, written resolved
+    "action_bounds": (dict, None),  # the run's own action range {rho|theta|frequency: {low, high}} inside
+                               # config/action_bounds.yaml's limits; null = the table's range; written resolved
     "init_from": (str, None),  # a run dir: start from its weights and normalisation (curriculum), null = fresh
     "task": (dict, None),      # reward + episode constants (task-file format) merged over config/tasks/<family>.yaml,
                                # null = that file; written resolved (in full), so a run carries its reward
@@ -196,9 +198,27 @@ def resolve(terrain: str | None = None, config: str | None = None, **overrides) 
         raise ConfigError(str(exc)) from None
     if cfg["gait"] is None:          # record the gait actually used, so the run carries it
         cfg["gait"] = cfg["task"]["gait"]
+    cfg["action_bounds"] = action_range(cfg["action_bounds"], f"{config or 'config'}: 'action_bounds'")
     cfg["meta"] = {"family": family, "family_file": str(family_file(family)), "config_file": config,
                    "task_file": base.source}
     return cfg
+
+
+def action_range(ranges: dict | None, source: str = "action_bounds") -> dict:
+    """A run's action range, resolved: {rho, theta, frequency: {low, high}}, the table's
+    (config/action_bounds.yaml) where `ranges` names no other; ConfigError if it leaves the limits."""
+    from nermo_policy.decoder import ActionBounds, ActionBoundsError
+    try:
+        return action_range_of(ActionBounds.load().with_range(ranges, source))
+    except ActionBoundsError as exc:
+        raise ConfigError(str(exc)) from None
+
+
+def action_range_of(bounds) -> dict:
+    """{rho, theta, frequency: {low, high}} of an ActionBounds' range (as config.yaml records it)."""
+    from nermo_policy.decoder import PARAMETERS
+    return {name: {"low": float(bounds.low[4 * k]), "high": float(bounds.high[4 * k])}
+            for k, name in enumerate(PARAMETERS)}
 
 
 def task_of(cfg: dict):
@@ -219,7 +239,8 @@ def git_commit() -> str:
 
 
 # ---------------------------------------------------------------------------- envs
-def make_env(terrain, seed: int, max_strides, monitor_file: str | None, gait: str | None = None, task=None):
+def make_env(terrain, seed: int, max_strides, monitor_file: str | None, gait: str | None = None, task=None,
+             action_bounds: dict | None = None):
     """A picklable thunk for SubprocVecEnv: one env, one torch thread, Monitor CSV.
     terrain: a spec, or a list of specs (a terrain mix: the monitor then also records each
     episode's terrain). task: a RewardTask (None = the terrain family's task file)."""
@@ -230,7 +251,8 @@ def make_env(terrain, seed: int, max_strides, monitor_file: str | None, gait: st
         from stable_baselines3.common.monitor import Monitor
         import nermo_policy  # noqa: F401  (registers the env)
         torch.set_num_threads(1)
-        env = gym.make("NermoTerrain-v0", terrain=terrain, seed=seed, max_strides=max_strides, gait=gait, task=task)
+        env = gym.make("NermoTerrain-v0", terrain=terrain, seed=seed, max_strides=max_strides, gait=gait, task=task,
+                       action_bounds=action_bounds)
         env = _EpisodeKeys(env)
         env = Monitor(env, filename=monitor_file, info_keywords=keys)
         env.reset(seed=seed)
@@ -265,7 +287,7 @@ def build_vec_env(cfg: dict, out: Path | None):
         mon.mkdir(parents=True, exist_ok=True)
     task = task_of(cfg)
     fns = [make_env(cfg["terrain_mix"] or cfg["terrain"], cfg["seed"] + i, cfg["max_strides"], None if mon is None else str(mon / f"env{i}"),
-                    cfg.get("gait"), task) for i in range(n)]
+                    cfg.get("gait"), task, cfg.get("action_bounds")) for i in range(n)]
     venv = SubprocVecEnv(fns) if n > 1 else DummyVecEnv(fns)
     venv.seed(cfg["seed"])
     norm = cfg["normalize"]
@@ -294,7 +316,35 @@ def init_state(source):
         raise ConfigError(f"init_from: {exc}") from None
 
 
-def init_from_run(model, venv, source, reset_log_std: float | None = None) -> None:
+def remap_action_range(state, parent, child):
+    """`state` (a TrainState) with its action outputs re-expressed in another action range.
+
+    parent, child: the ActionBounds of the parent's run and of the new one. The normalised
+    action a of the parent means the physical low + (a + 1) (high - low) / 2; the same physical
+    action in the child's range is a' = s a + c. Scaling the action head's rows and shifting its
+    biases (and the previous action's observation statistics, the same affine map, so the network
+    sees the same normalised input) starts the stage with the parent's physical actions wherever
+    the parent's mean lay inside [-1, 1]; where it pressed beyond a bound, the child's wider
+    range now gives what it pressed for. The noise std scales by s. Same ranges: `state` itself."""
+    import dataclasses
+    from nermo_policy.protocol import FEATURE_SIZE
+    if np.array_equal(parent.low, child.low) and np.array_equal(parent.high, child.high):
+        return state
+    span = child.high - child.low
+    s = (parent.high - parent.low) / span
+    c = s - 1.0 + 2.0 * (parent.low - child.low) / span
+    params = dict(state.params)
+    params["action_net.weight"] = state.params["action_net.weight"] * s[:, None].astype(np.float32)
+    params["action_net.bias"] = (state.params["action_net.bias"] * s + c).astype(np.float32)
+    params["log_std"] = (state.params["log_std"] + np.log(s)).astype(np.float32)
+    mean, var = state.obs_mean.copy(), state.obs_var.copy()
+    tail = slice(FEATURE_SIZE, FEATURE_SIZE + s.size)
+    mean[tail] = s * mean[tail] + c
+    var[tail] = s * s * var[tail]
+    return dataclasses.replace(state, params=params, obs_mean=mean, obs_var=var)
+
+
+def init_from_run(model, venv, source, reset_log_std: float | None = None, action_bounds=None) -> None:
     """Curriculum start: copy another run's policy/value weights and observation statistics.
 
     source: a TrainState or what init_state() reads. The optimiser, the learning-rate
@@ -306,11 +356,18 @@ def init_from_run(model, venv, source, reset_log_std: float | None = None) -> No
     that way: docs/training.md, "Seeds of a stage".)
     reset_log_std: set every action's noise log std to this after the copy (a stage on a new
     task explores again; a long chain narrows the parent's noise to std ~0.1); None = keep it.
+    action_bounds: this run's ActionBounds; if the parent (its config.yaml) had another action
+    range, its outputs are re-expressed in this one first (remap_action_range). None = the table's.
     """
     import torch
     from stable_baselines3.common.running_mean_std import RunningMeanStd
     from nermo_policy import policy_io
     state = source if isinstance(source, policy_io.TrainState) else init_state(source)
+    try:
+        parent = policy_io.trained_action_bounds(state.source)
+    except ValueError as exc:
+        raise ConfigError(f"init_from {state.source}: {exc}") from None
+    state = remap_action_range(state, parent, action_bounds or policy_io.ActionBounds.load())
     try:
         model.policy.load_state_dict({k: torch.as_tensor(v) for k, v in state.params.items()})
     except RuntimeError as exc:
@@ -371,7 +428,8 @@ def train(cfg: dict, out, *, command: str | None = None, progress_bar: bool = Tr
     try:
         model = build_model(cfg, venv)
         if start is not None:
-            init_from_run(model, venv, start, cfg["policy"]["reset_log_std"])
+            init_from_run(model, venv, start, cfg["policy"]["reset_log_std"],
+                          policy_io.config_action_bounds(cfg))
         model.set_logger(configure(str(out / "logs"), ["csv", "tensorboard"]))
         ckpt = CheckpointCallback(save_freq=max(cfg["checkpoint_every"] // cfg["n_envs"], 1),
                                   save_path=str(out / "checkpoints"), name_prefix="model", save_vecnormalize=True)

@@ -175,11 +175,15 @@ def test_bounds_allow_the_sweep_and_lift_the_tasks_need_and_stay_in_joint_limits
     sweep = 2 * R0 * math.sin(theta_max)
     assert sweep >= 0.05                    # >= 5 cm per stride (3 m in 60 strides)
     assert rho_max >= 0.015                 # >= 15 mm lift (the highest step)
+    # the whole envelope (the limits a run's range may widen to) stays inside the joint limits, in every gait
+    for gait in GAITS:
+        dec = Decoder(start_mode="open_loop", gait=gait)
+        for extreme in (PolarAction.from_vector(b.high), PolarAction.from_vector(b.limit_high)):
+            for phase in np.linspace(0, 2 * math.pi, 200, endpoint=False):
+                q, clipped = dec.targets_at(phase, extreme)
+                assert clipped == 0, f"extreme action {extreme} needs joint clipping at phase {phase} ({gait})"
     dec = Decoder(start_mode="open_loop")
     extreme = PolarAction.from_vector(b.high)
-    for phase in np.linspace(0, 2 * math.pi, 200, endpoint=False):
-        q, clipped = dec.targets_at(phase, extreme)
-        assert clipped == 0, f"extreme action needs joint clipping at phase {phase}"
     # the foot really sweeps that far: FK of the extreme stance
     o = dec.phase_offsets[0]                                   # LF: its stance starts at clock phase -o
     q_front, _ = dec.targets_at(-o, extreme)
@@ -205,7 +209,9 @@ def test_bad_actions_are_clipped_or_rejected_and_counted():
     assert dec.submit(v)
     assert dec.counters.action_values_clipped == 2
     dec.tick(0.0)
-    assert dec.action.theta[0] == pytest.approx(0.7) and dec.action.frequency[0] == pytest.approx(0.5)
+    # clipped to the physical limits (the envelope), not to the policy range
+    assert dec.action.theta[0] == pytest.approx(dec.bounds.limit_high[4]) and dec.bounds.limit_high[4] > dec.bounds.high[4]
+    assert dec.action.frequency[0] == pytest.approx(0.5)
     bad = OPEN_LOOP_TROT.as_vector()
     bad[2] = np.nan
     assert not dec.submit(bad)
@@ -213,7 +219,7 @@ def test_bad_actions_are_clipped_or_rejected_and_counted():
     assert not dec.submit(np.zeros(5))
     assert dec.counters.actions_rejected == 3
     dec.tick(0.01)
-    assert dec.action.theta[0] == pytest.approx(0.7)       # the rejected ones changed nothing
+    assert dec.action.theta[0] == pytest.approx(dec.bounds.limit_high[4])   # the rejected ones changed nothing
 
 
 def test_action_takes_effect_one_tick_later_and_frequency_at_the_boundary():
@@ -275,6 +281,30 @@ def test_bounds_file_errors_name_file_and_key(tmp_path):
     p.write_text("rho: {low: 0, high: x}\ntheta: {low: 0, high: 0.7}\nfrequency: {low: 0.5, high: 2}\n")
     with pytest.raises(ActionBoundsError, match=r"'rho'"):
         ActionBounds.load(p)
+
+
+def test_limits_contain_the_range_and_a_run_range_must_lie_inside_them(tmp_path):
+    b = ActionBounds.load()
+    assert np.all(b.limit_low <= b.low) and np.all(b.limit_high >= b.high)
+    wide = b.with_range({"theta": {"low": 0.0, "high": 0.85}})
+    assert wide.high[4:8] == pytest.approx([0.85] * 4) and np.array_equal(wide.high[:4], b.high[:4])
+    assert np.array_equal(wide.limit_high, b.limit_high)
+    assert wide.to_physical(np.ones(12))[4] == pytest.approx(0.85)
+    assert b.with_range(None) is b and b.with_range({}) is b
+    with pytest.raises(ActionBoundsError, match=r"'theta' \[0, 1\.5\] is outside the limits \[0, 1\]"):
+        b.with_range({"theta": {"low": 0.0, "high": 1.5}})
+    with pytest.raises(ActionBoundsError, match=r"rho.*theta.*frequency"):
+        b.with_range({"sweep": {"low": 0.0, "high": 0.5}})
+    with pytest.raises(ActionBoundsError, match=r"'theta' needs numbers with low < high"):
+        b.with_range({"theta": {"low": 0.5, "high": 0.5}})
+    p = tmp_path / "b.yaml"
+    p.write_text("rho: {low: 0, high: 0.02}\ntheta: {low: 0, high: 0.7}\nfrequency: {low: 0.5, high: 2}\n"
+                 "limits: {theta: {low: 0, high: 0.6}}\n")
+    with pytest.raises(ActionBoundsError, match=r"'limits\.theta' \[0\.0, 0\.6\] must contain the range"):
+        ActionBounds.load(p)
+    p.write_text("rho: {low: 0, high: 0.02}\ntheta: {low: 0, high: 0.7}\nfrequency: {low: 0.5, high: 2}\n")
+    plain = ActionBounds.load(p)                      # no limits: each parameter is limited to its range
+    assert np.array_equal(plain.limit_high, plain.high) and np.array_equal(plain.limit_low, plain.low)
 
 
 def test_tick_targets_equal_the_direct_computation_across_action_and_period_changes():

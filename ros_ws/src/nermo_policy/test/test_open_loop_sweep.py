@@ -1,6 +1,7 @@
 """The open-loop sweep of docs/decoder.md ("Limit: 15 mm steps"): it ranks what it measures."""
 import pytest
 
+from nermo_policy.decoder import ActionBounds
 from nermo_policy.open_loop_sweep import main, run_setting, sweep
 
 
@@ -26,7 +27,20 @@ def test_cli_rejects_a_bad_terrain_and_out_of_bounds_values(capsys):
     assert exc.value.code == 2 and "step_height" in capsys.readouterr().err
     with pytest.raises(SystemExit) as exc:
         main(["--terrain", "flat", "--rho", "0.05"])
-    assert exc.value.code == 2 and "outside the action bounds" in capsys.readouterr().err
+    assert exc.value.code == 2 and "outside the action limits" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exc:
+        main(["--terrain", "flat", "--theta", "1.2"])
+    assert exc.value.code == 2 and "--theta [1.2] outside the action limits [0.0, 1.0]" in capsys.readouterr().err
+
+
+def test_a_fixed_action_may_use_the_limits_beyond_the_policy_range():
+    from nermo_policy.env import NermoTerrainEnv
+    from nermo_policy.open_loop_sweep import _envelope, _normalised_action
+    b = ActionBounds.load()
+    assert b.high[4] < 0.9 <= b.limit_high[4]
+    env = NermoTerrainEnv("flat", seed=0, gait="walk", action_bounds=_envelope())
+    a = _normalised_action(env, 0.02, 0.02, 0.9, 1.0)
+    assert env.bounds.to_physical(a)[4:8] == pytest.approx([0.9] * 4)
 
 
 def test_cli_prints_the_ranking(capsys):

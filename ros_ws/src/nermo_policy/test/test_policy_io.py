@@ -207,3 +207,33 @@ def test_eval_cli_refuses_a_nan_policy_in_one_line(tmp_path, capsys):
     rc = main(["eval", "--policy", str(bad), "--terrain", "flat", "--episodes", "1", "--no-progress"])
     err = capsys.readouterr().err.strip().splitlines()
     assert rc == 2 and len(err) == 1 and "w0 holds 1 non-finite value" in err[0]
+
+
+def test_a_policy_acts_in_the_action_range_it_was_trained_with(tmp_path, capsys):
+    """evaluate, walked_line, fall_report (evaluation_env) and policy_node map a policy's
+    normalised action with its run's range (config.yaml 'action_bounds'); a bad one is one line."""
+    import shutil
+    from pathlib import Path
+
+    import yaml
+    from nermo_cli.__main__ import main
+    from nermo_policy.evaluate import evaluation_env
+    root = Path(__file__).resolve().parents[4]
+    table = ActionBounds.load()
+    shipped = root / "policies" / "ramp5"
+    assert np.array_equal(io.trained_action_bounds(shipped).high, table.high)      # no key: the table's range
+    wide = tmp_path / "wide"
+    shutil.copytree(shipped, wide)
+    cfg = yaml.safe_load((wide / "config.yaml").read_text())
+    cfg["action_bounds"] = {"theta": {"low": 0.0, "high": 0.9}}
+    (wide / "config.yaml").write_text(yaml.safe_dump(cfg))
+    policy = io.load_policy(wide)
+    assert io.trained_action_bounds(wide).high[4] == pytest.approx(0.9)
+    env = evaluation_env(policy, "flat", seed=0)
+    assert env.bounds.to_physical(np.ones(12))[4:8] == pytest.approx([0.9] * 4)
+    assert evaluation_env(io.load_policy(shipped), "flat", seed=0).bounds.high[4] == pytest.approx(table.high[4])
+    cfg["action_bounds"] = {"theta": {"low": 0.0, "high": 3.0}}
+    (wide / "config.yaml").write_text(yaml.safe_dump(cfg))
+    rc = main(["eval", "--policy", str(wide), "--terrain", "flat", "--episodes", "1", "--no-progress"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1 and "outside the limits" in err[0] and str(wide / "config.yaml") in err[0]

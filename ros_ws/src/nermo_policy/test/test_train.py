@@ -333,3 +333,69 @@ def test_terrain_mix_is_validated_and_reaches_the_envs(tmp_path):
     assert seen == set(mix)
     header = (tmp_path / "run/monitor/env0.monitor.csv").read_text().splitlines()[1]
     assert header.split(",")[-1] == "terrain"
+
+
+WIDE = {"theta": {"low": 0.0, "high": 0.85}}
+
+
+def test_action_bounds_is_validated_written_resolved_and_reaches_the_envs():
+    from nermo_policy.decoder import ActionBounds
+    table = ActionBounds.load()
+    cfg = T.resolve("flat", None)
+    assert cfg["action_bounds"]["theta"] == {"low": float(table.low[4]), "high": float(table.high[4])}
+    assert set(cfg["action_bounds"]) == {"rho", "theta", "frequency"}           # written in full
+    wide = T.resolve("flat", None, n_envs=1, action_bounds=WIDE)
+    assert wide["action_bounds"]["theta"] == {"low": 0.0, "high": 0.85}
+    assert wide["action_bounds"]["rho"] == cfg["action_bounds"]["rho"]
+    venv = T.build_vec_env(wide, None)
+    try:
+        env = venv.venv.envs[0].unwrapped
+        assert env.bounds.high[4] == pytest.approx(0.85) and env.bounds.to_physical(np.ones(12))[5] == pytest.approx(0.85)
+    finally:
+        venv.close()
+    with pytest.raises(T.ConfigError, match=r"'theta' \[0, 1\.6\] is outside the limits \[0, 1\]"):
+        T.resolve("flat", None, action_bounds={"theta": {"low": 0.0, "high": 1.6}})
+    with pytest.raises(T.ConfigError, match=r"'action_bounds' must be dict or null"):
+        T.validate({"action_bounds": [0.0, 0.85]})
+
+
+def test_init_from_another_action_range_starts_with_the_parents_physical_actions(run_dir):
+    """A stage with a wider range re-expresses the parent's action head in it: wherever the
+    parent's mean lay inside its bounds, the child commands the same physical action."""
+    import pickle
+
+    import torch
+    from stable_baselines3 import PPO
+    from nermo_policy.decoder import ActionBounds
+    from nermo_policy.protocol import FEATURE_SIZE
+    parent_b = ActionBounds.load()
+    cfg = T.resolve("flat", None, n_envs=1, init_from=str(run_dir),
+                    action_bounds={**WIDE, "frequency": {"low": 0.5, "high": 1.5}})
+    child_b = parent_b.with_range(cfg["action_bounds"])
+    parent = PPO.load(run_dir / "model.zip", device="cpu")
+    stats = pickle.loads((run_dir / "vecnormalize.pkl").read_bytes())
+    venv = T.build_vec_env(cfg, None)
+    try:
+        model = T.build_model(cfg, venv, tensorboard=False)
+        T.init_from_run(model, venv, cfg["init_from"], action_bounds=child_b)
+        rng = np.random.default_rng(3)
+        compared = 0
+        for _ in range(200):
+            feats = rng.normal(0.0, 1.0, FEATURE_SIZE)
+            prev_physical = parent_b.to_physical(rng.uniform(-0.9, 0.9, 12))
+            o_parent = np.concatenate([feats, parent_b.to_normalised(prev_physical)])
+            o_child = np.concatenate([feats, child_b.to_normalised(prev_physical)])
+            norm = lambda o, rms: np.clip((o - rms.mean) / np.sqrt(rms.var + 1e-8), -10, 10)
+            with torch.no_grad():
+                a_p = parent.policy.get_distribution(torch.as_tensor(norm(o_parent, stats.obs_rms)[None], dtype=torch.float32)).distribution.mean.numpy()[0]
+                a_c = model.policy.get_distribution(torch.as_tensor(norm(o_child, venv.obs_rms)[None], dtype=torch.float32)).distribution.mean.numpy()[0]
+            inside = np.abs(a_p) < 0.999
+            compared += int(inside.sum())
+            assert np.allclose(parent_b.to_physical(a_p)[inside], child_b.to_physical(a_c)[inside], rtol=0, atol=1e-4)
+        assert compared > 1000
+        std_p = np.exp(parent.policy.log_std.detach().numpy())
+        std_c = np.exp(model.policy.log_std.detach().numpy())
+        s = (parent_b.high - parent_b.low) / (child_b.high - child_b.low)
+        assert np.allclose(std_c, std_p * s, rtol=1e-5) and not np.allclose(s, 1.0)
+    finally:
+        venv.close()

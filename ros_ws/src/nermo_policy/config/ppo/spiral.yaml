@@ -13,6 +13,7 @@ checkpoint_every: 25000       # [timesteps] model + VecNormalize statistics
 max_strides: null             # null = the task file's 60 (the evaluation protocol)
 terrain_mix: null             # training terrains, each episode draws one (one family); null = the run's terrain
 gait: null                 # footfall pattern (decoder.GAITS); null = the task file's (config/tasks), written resolved
+action_bounds: null          # the action range {theta: {low, high}, ...} inside config/action_bounds.yaml's limits; null = its range (written resolved)
 init_from: null               # a run dir to start from (curriculum); null = a fresh policy
 task: null                    # reward/episode constants merged over config/tasks/<family>.yaml; null = that file (written resolved)
 normalize:                    # VecNormalize
