@@ -6,7 +6,9 @@ and the path to the platform is longer outside. This runs a policy's evaluation 
 (from the first riser to the last riser up, along the centre line). It prints the quantiles
 of the lateral offset there and, for each, the tread under that line, the length of the path
 from the start zone's centre to the goal along it, and the mean speed that path needs within
-the protocol's strides, beside the speed the policy walks on the climb.
+the protocol's strides, beside the speed the policy walks on the climb. Then the progress per
+stride (the protocol's measure, along the centre line) on the approach and on the climb, and
+the strides the path takes at those paces: the pace budget.
 
     python -m nermo_policy.walked_line --policy policies/spiral15 --terrain spiral:step_height=0.015
     python -m nermo_policy.walked_line --policy policies/stairs15 --terrain spiral:step_height=0.015 --seed 2000 --episodes 40
@@ -30,6 +32,8 @@ class WalkedLine:
     offsets: tuple            # [m] lateral offset (+ = left) at every stride boundary on the climb
     strides: tuple            # [m] horizontal trunk travel of every stride that ended on the climb
     successful_strides: tuple  # [m] the same, in the episodes that reached the goal
+    approach_progress: tuple = ()  # [m] progress (along the centre line) of every stride wholly before the first riser
+    climb_progress: tuple = ()     # [m] progress of every stride that ended on the climb
 
 
 @dataclass(frozen=True)
@@ -50,7 +54,7 @@ def walked_line(policy, terrain: str, seeds) -> WalkedLine:
     if flight is None:
         raise ValueError(f"terrain {terrain!r} has no steps up; walked_line reads stairs and spirals")
     first, tread, steps = flight
-    offsets, travel, successful = [], [], []
+    offsets, travel, successful, approach, climb = [], [], [], [], []
     for seed in seeds:
         obs, _ = env.reset(seed=seed)
         before = env.sim.base_position()[:2].copy()
@@ -58,16 +62,20 @@ def walked_line(policy, terrain: str, seeds) -> WalkedLine:
         while True:
             obs, _, terminated, truncated, info = env.step(policy.act(obs))
             now = env.sim.base_position()[:2].copy()
-            if first <= t.progress(now) <= first + steps * tread:
+            p_before, p_now = t.progress(before), t.progress(now)
+            if first <= p_now <= first + steps * tread:
                 offsets.append(t.lateral_offset(now))
                 episode.append(float(math.hypot(*(now - before))))
+                climb.append(float(p_now - p_before))
+            elif p_now < first and not (terminated or truncated):
+                approach.append(float(p_now - p_before))
             before = now
             if terminated or truncated:
                 break
         travel += episode
         if info.get("success"):
             successful += episode
-    return WalkedLine(len(seeds), tuple(offsets), tuple(travel), tuple(successful))
+    return WalkedLine(len(seeds), tuple(offsets), tuple(travel), tuple(successful), tuple(approach), tuple(climb))
 
 
 def line_demand(terrain, task, lateral: float) -> LineDemand:
@@ -95,7 +103,30 @@ def report(line: WalkedLine, terrain, task) -> str:
         if travel:
             rows.append(f"speed on the climb, {label}: {1000 * np.mean(travel):.1f} mm/stride on average over "
                         f"{len(travel)} strides (median {1000 * np.median(travel):.1f})")
+    rows += pace_budget(line, terrain, task)
     return "\n".join(rows)
+
+
+def pace_budget(line: WalkedLine, terrain, task) -> list[str]:
+    """Progress per stride along the centre line (the protocol's measure) on the approach and on
+    the climb, and the strides the whole path takes at those two paces, against the protocol's."""
+    if not (line.approach_progress and line.climb_progress):
+        return []
+    first, tread, steps = terrain.flight_up()
+    flat, up = float(np.mean(line.approach_progress)), float(np.mean(line.climb_progress))
+    goal = first + steps * tread if task.goal == "platform" else task.success_progress
+    rows = [f"progress along the centre line: approach {1000 * flat:.1f} mm/stride on average over "
+            f"{len(line.approach_progress)} strides (median {1000 * np.median(line.approach_progress):.1f}), climb "
+            f"{1000 * up:.1f} mm/stride over {len(line.climb_progress)} (median {1000 * np.median(line.climb_progress):.1f}); "
+            f"the goal at {goal:.2f} m in {task.max_strides} strides needs {1000 * goal / task.max_strides:.1f} on average"]
+    if flat > 0 and up > 0:
+        flight = min(steps * tread, max(goal - first, 0.0))
+        rest = goal - flight                      # the approach and (stairs) what lies past the flight up
+        need = rest / flat + flight / up
+        rows.append(f"at these paces the goal takes {need:.0f} strides without a fall ({flight:.2f} m of flight up "
+                    f"at the climb pace in {flight / up:.0f}, the other {rest:.2f} m at the approach pace in "
+                    f"{rest / flat:.0f}); the whole path at the approach pace: {goal / flat:.0f}")
+    return rows
 
 
 def main(argv=None) -> int:

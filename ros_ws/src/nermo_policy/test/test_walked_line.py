@@ -34,3 +34,19 @@ def test_cli_rejects_a_terrain_without_steps(capsys):
     with pytest.raises(SystemExit) as exc:
         main(["--policy", "policies/ramp5", "--terrain", "ramp:slope_deg=5", "--episodes", "1"])
     assert exc.value.code == 2 and "has no steps up" in capsys.readouterr().err
+
+
+def test_the_pace_budget_counts_the_strides_the_path_takes_at_the_measured_paces():
+    from nermo_policy.walked_line import WalkedLine, pace_budget
+    spiral, task = Terrain("spiral:step_height=0.015"), RewardTask.for_terrain("spiral")
+    first, tread, steps = spiral.flight_up()                        # 0.75 m, then 24 x 0.10 m up to the platform
+    line = WalkedLine(1, (0.0,), (0.03,), (), approach_progress=(0.05, 0.05), climb_progress=(0.02, 0.03))
+    rows = pace_budget(line, spiral, task)
+    # 0.75 m at 50 mm/stride = 15 strides, 2.40 m at 25 mm/stride = 96: 111; the whole 3.15 m at 50: 63
+    assert "approach 50.0 mm/stride" in rows[0] and "climb 25.0 mm/stride" in rows[0] and "needs 52.5" in rows[0]
+    assert rows[1].startswith("at these paces the goal takes 111 strides") and "in 96" in rows[1] and "in 15" in rows[1]
+    assert rows[1].endswith("approach pace: 63")
+    assert pace_budget(WalkedLine(1, (), (), ()), spiral, task) == []    # nothing measured: no budget
+    measured = walked_line(load_policy("policies/stairs10"), "stairs:step_height=0.01", range(2000, 2001))
+    assert measured.approach_progress and measured.climb_progress
+    assert 0.02 < sum(measured.approach_progress) / len(measured.approach_progress) < 0.09
