@@ -21,6 +21,9 @@ neutral_angle: 0.0                   # [rad] psi0, the sweep centre (0 = foot un
 #   test_decoder.py); sweep 2 * 0.052 * sin(1.0) = 88 mm per stride.
 #   The hip servo's no-load speed (10 rad/s) is the price: the swing's peak rate is
 #   pi * theta / swing time, 12.6 rad/s at theta 1.0 in the walk at 1 Hz (0.7 rad: 8.8 rad/s).
+#   rho 30 mm (r = 22 mm at full lift) -> knee 2.56 rad (< 2.6), hip >= -2.11 (> -2.15) with
+#   theta 1.0 in walk_step; r = 20 mm would need a knee of 2.62.
 limits:
+  rho:     {low: 0.0, high: 0.030}   # [m]
   theta:   {low: 0.0, high: 1.0}     # [rad]
 # The footfall pattern (decoder.GAITS) is chosen per task family (config/tasks/*.yaml 'gait') or per run (training config 'gait').
