@@ -202,3 +202,50 @@ def test_main_reports_a_bad_parameter_in_one_line_and_exits_2(capsys):
     assert main(["policy_node", "--ros-args", "-p", "use_sim_time:=5"]) == 2      # rclpy's own check
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 3 and all(line.startswith("policy_node: error:") for line in err), err
+
+
+def _wide_copy(tmp_path, theta_high):
+    """policies/ramp5 with its config.yaml claiming a run range of theta [0, theta_high]."""
+    import shutil
+    from pathlib import Path
+
+    import yaml
+    src = Path(__file__).resolve().parents[4] / "policies" / "ramp5"
+    dst = tmp_path / "wide"
+    shutil.copytree(src, dst)
+    cfg = yaml.safe_load((dst / "config.yaml").read_text())
+    cfg["action_bounds"] = {"theta": {"low": 0.0, "high": theta_high}}
+    (dst / "config.yaml").write_text(yaml.safe_dump(cfg))
+    return dst
+
+
+def test_the_node_maps_a_policy_with_the_action_range_it_was_trained_with(ros_context, tmp_path):
+    wide = _wide_copy(tmp_path, 0.9)
+    node = PolicyNode(context=ros_context, parameter_overrides=[Parameter("policy", value=str(wide))])
+    try:
+        assert node.core.bounds.high[4] == pytest.approx(0.9)
+        assert node.core.bounds.to_physical(np.ones(12))[4:8] == pytest.approx([0.9] * 4)
+    finally:
+        node.destroy_node()
+
+
+def test_online_training_refuses_to_continue_a_policy_in_another_range(ros_context, tmp_path):
+    import subprocess
+    from pathlib import Path
+
+    from nermo_policy import train as T
+    run = tmp_path / "run"
+    root = Path(__file__).resolve().parents[4]
+    tiny = tmp_path / "tiny.yaml"
+    tiny.write_text("ppo: {n_steps: 64, batch_size: 64, n_epochs: 1}\ncheckpoint_every: 128\n")
+    r = subprocess.run([str(root / "nermo"), "train", "--terrain", "flat", "--steps", "128", "--seed", "1", "--envs", "1",
+                        "--out", str(run), "--config", str(tiny), "--no-progress"], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr[-1500:]
+    cfg = tmp_path / "wide.yaml"
+    cfg.write_text("action_bounds: {theta: {low: 0.0, high: 0.9}}\n")
+    assert T.resolve("flat", str(cfg))["action_bounds"]["theta"]["high"] == 0.9
+    with pytest.raises(ValueError, match="was trained with the action range .*set the config's 'action_bounds'"):
+        PolicyNode(context=ros_context, parameter_overrides=[
+            Parameter("mode", value="train"), Parameter("terrain", value="flat"), Parameter("policy", value=str(run)),
+            Parameter("config", value=str(cfg)), Parameter("out", value=str(tmp_path / "online"))])
+    assert not (tmp_path / "online").exists()
