@@ -232,6 +232,9 @@ def test_a_policy_acts_in_the_action_range_it_was_trained_with(tmp_path, capsys)
     env = evaluation_env(policy, "flat", seed=0)
     assert env.bounds.to_physical(np.ones(12))[4:8] == pytest.approx([0.9] * 4)
     assert evaluation_env(io.load_policy(shipped), "flat", seed=0).bounds.high[4] == pytest.approx(table.high[4])
+    from nermo_policy.evaluate import evaluate
+    res = evaluate(policy, "flat", episodes=1, progress=False, max_strides=2)
+    assert res["action_bounds"]["theta"] == {"low": 0.0, "high": 0.9}          # the result says what it ran with
     cfg["action_bounds"] = {"theta": {"low": 0.0, "high": 3.0}}
     (wide / "config.yaml").write_text(yaml.safe_dump(cfg))
     rc = main(["eval", "--policy", str(wide), "--terrain", "flat", "--episodes", "1", "--no-progress"])
