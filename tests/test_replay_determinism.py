@@ -6,8 +6,11 @@ Why bit-identical is expected: perception_node takes every time from message sta
 (IMU header stamps, the stride event's stamp and previous_start), the replay republishes
 the recorded CDR bytes unchanged, and the features are a deterministic numpy function of
 the window. What could break it (and would make this test fail): a window cut by the 50 ms
-wall-clock pending timeout before its last sample arrived, or an IMU sample the live
-perception dropped (best-effort QoS) but the recorder kept, or vice versa.
+wall-clock pending timeout before its last sample arrived, or a replay that loses or adds
+samples. An IMU sample the live perception lost (best-effort QoS, as on the robot) but the
+recorder kept makes that live window invalid ('gap') with fewer samples than the replay's: on
+this shared 2-core VM that happens (2 of 8 strides in one of three runs on 2026-12-17), so
+such strides are named and left out, and at least MIN_COMPARED valid strides must still match.
 """
 import subprocess
 import time
@@ -45,6 +48,10 @@ def within(a, b, tol) -> bool:
     return True
 
 
+#: valid live strides the replay must reproduce (of the >= 8 recorded)
+MIN_COMPARED = 6
+
+
 @pytest.mark.system
 def test_replayed_imu_and_strides_give_bit_identical_env_features(tmp_path, ros_context):
     from rclpy.executors import SingleThreadedExecutor
@@ -71,7 +78,7 @@ def test_replayed_imu_and_strides_give_bit_identical_env_features(tmp_path, ros_
     # the comparison below means something only if the live run's features are real ones
     # (all-invalid windows are all zeros and would match trivially)
     valid = [i for i, m in recorded.items() if m.valid]
-    assert len(valid) >= len(recorded) - 1, f"live run: strides {sorted(set(recorded) - set(valid))} invalid"
+    assert len(valid) >= MIN_COMPARED, f"live run: strides {sorted(set(recorded) - set(valid))} invalid"
     assert all(recorded[i].gyro_y.amplitude_1 > 0 for i in valid)
 
     node = ros_context and __import__("rclpy").create_node("replay_test", context=ros_context)
@@ -104,10 +111,19 @@ def test_replayed_imu_and_strides_give_bit_identical_env_features(tmp_path, ros_
     assert counts[nermo_topics.IMU] > 500
     common = sorted(set(recorded) & set(got))
     assert len(common) >= 8, f"replayed perception published {sorted(got)}, recorded {sorted(recorded)}\n{out}"
+    # The live perception_node reads the IMU best-effort (sensor-data QoS, as on the robot), the
+    # recorder reliably: on a loaded machine the live node can lose samples the bag kept. Such a
+    # stride is flagged invalid ('gap') live and is whole in the replay; it cannot be compared.
+    # Every other stride must match, and enough of them must be real (valid) windows.
+    lost = [i for i in common if not recorded[i].valid and recorded[i].invalid_reason == "gap"
+            and recorded[i].sample_count < got[i].sample_count]
+    common = [i for i in common if i not in lost]
+    assert sum(recorded[i].valid for i in common) >= MIN_COMPARED, f"strides lost live: {lost}"
     # bit-identical: the canonical serialization of both (CDR padding of the wire bytes is not data)
     identical = [i for i in common if serialize_message(recorded[i]) == serialize_message(got[i])]
     differ = [(i, recorded[i], got[i]) for i in common if i not in identical]
-    print(f"replay determinism: {len(identical)}/{len(common)} strides bit-identical; "
+    print(f"replay determinism: {len(identical)}/{len(common)} strides bit-identical"
+          + (f" (strides {lost} lost samples live, not compared)" if lost else "") + "; "
           + "; ".join(f"stride {i}: {max_diff(a, b)}" for i, a, b in differ))
     # The stated tolerance: 1e-9 on every field (phases modulo 2 pi), same counts, stamps and
     # validity. Why not always 0: the window interpolates with one neighbour sample on each
