@@ -224,6 +224,21 @@ class ActionBounds:
             low[4 * k:4 * k + 4], high[4 * k:4 * k + 4] = lo, hi
         return dataclasses.replace(self, low=low, high=high)
 
+    @staticmethod
+    def of(spec: "ActionBounds | dict | None", source: str = "action_bounds") -> "ActionBounds":
+        """The bounds an env maps its actions with: an ActionBounds as it is, else the table's
+        (load) with the range `spec` ({parameter: {low, high}}; None = the table's range)."""
+        return spec if isinstance(spec, ActionBounds) else ActionBounds.load().with_range(spec, source)
+
+    def ranges(self) -> dict:
+        """The range as config.yaml records it: {rho, theta, frequency: {low, high}}."""
+        return {name: {"low": float(self.low[4 * k]), "high": float(self.high[4 * k])}
+                for k, name in enumerate(PARAMETERS)}
+
+    def same_range(self, other: "ActionBounds") -> bool:
+        """Do both map the normalised action to the same physical one?"""
+        return bool(np.array_equal(self.low, other.low) and np.array_equal(self.high, other.high))
+
     # -- the one affine map, both ways -------------------------------------------------
     def to_physical(self, normalised) -> np.ndarray:
         """[-1, 1]^12 -> physical (12,) (values outside [-1, 1] are clipped first)."""

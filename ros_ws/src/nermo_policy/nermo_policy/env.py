@@ -65,8 +65,7 @@ class NermoTerrainEnv(gym.Env):
         self.stop_on_success = bool(stop_on_success)
         # action_bounds: what the normalised action means: None = config/action_bounds.yaml's
         # range; a run's own range {parameter: {low, high}} inside its limits; or ActionBounds
-        self.bounds = (action_bounds if isinstance(action_bounds, ActionBounds)
-                       else ActionBounds.load().with_range(action_bounds))
+        self.bounds = ActionBounds.of(action_bounds)
         # gait: None = the task's footfall pattern (config/tasks/*.yaml 'gait'); a name of
         # decoder.GAITS, or a decoder.Gait (a measured variant: open_loop_sweep --duty ...)
         self.gait = self.task.gait if gait is None else gait

@@ -93,7 +93,7 @@ def evaluate(policy, terrain: str, episodes: int = 100, seed: int = 0, progress:
     trained with (its config.yaml), else the task's footfall pattern."""
     if episodes < 1:
         raise ValueError(f"episodes must be >= 1, got {episodes}")
-    from nermo_policy.train import action_range_of, git_commit
+    from nermo_policy.train import git_commit
     cfg = _policy_config(policy)                # read once: the gait and the terrain it was trained on
     env = evaluation_env(policy, terrain, seed=seed, max_strides=max_strides, gait=gait, cfg=cfg)
     it = range(episodes)
@@ -107,7 +107,7 @@ def evaluate(policy, terrain: str, episodes: int = 100, seed: int = 0, progress:
         "terrain": terrain, "policy": getattr(policy, "source", ""), "policy_kind": policy.kind,
         "trained_on": _text(cfg, "terrain"),
         "gait": env.gait, "task_gait": env.task.gait,
-        "action_bounds": action_range_of(env.bounds),   # what the policy's normalised action meant
+        "action_bounds": env.bounds.ranges(),   # what the policy's normalised action meant
         "n": len(eps), "seed": int(seed), "max_strides": env.max_strides,
         "success_progress_m": env.task.success_progress, "goal": env.task.goal,
         "successes": len(ok), "success_rate": len(ok) / len(eps),

@@ -220,7 +220,7 @@ def trained_gait(source) -> str | None:
 def config_action_bounds(cfg: dict, where: str = "config.yaml") -> ActionBounds:
     """The action bounds a training config.yaml records: the table's, with the run's own range
     ('action_bounds') if it sets one. ActionBoundsError (a ValueError) if that range is bad."""
-    return ActionBounds.load().with_range((cfg or {}).get("action_bounds"), source=f"{where}: 'action_bounds'")
+    return ActionBounds.of((cfg or {}).get("action_bounds"), source=f"{where}: 'action_bounds'")
 
 
 def trained_action_bounds(source) -> ActionBounds:

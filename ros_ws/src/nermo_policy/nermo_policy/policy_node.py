@@ -286,9 +286,9 @@ class PolicyNode(Node):
         bounds = config_action_bounds(cfg)
         if continue_from:            # SB3 continues the policy as it is: its actions must keep their meaning
             theirs = trained_action_bounds(continue_from)
-            if not (np.array_equal(theirs.low, bounds.low) and np.array_equal(theirs.high, bounds.high)):
+            if not theirs.same_range(bounds):
                 raise ValueError(f"policy {continue_from} was trained with the action range "
-                                 f"{T.action_range_of(theirs)}; the config's is {cfg['action_bounds']}: "
+                                 f"{theirs.ranges()}; the config's is {cfg['action_bounds']}: "
                                  "set the config's 'action_bounds' to the policy's")
         env = TopicEnv(cfg["terrain"], seed=cfg["seed"], task=T.task_of(cfg), max_strides=cfg["max_strides"],
                        features_timeout=timeout, action_bounds=bounds)

@@ -103,8 +103,7 @@ class TopicEnv(gym.Env):
         self.max_timeouts = int(max_timeouts)
         # action_bounds: as NermoTerrainEnv's (None = the table's range, a {parameter: {low, high}}
         # range, or ActionBounds)
-        self.bounds = (action_bounds if isinstance(action_bounds, ActionBounds)
-                       else ActionBounds.load().with_range(action_bounds))
+        self.bounds = ActionBounds.of(action_bounds)
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(ACTION_SIZE,), dtype=np.float32)
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(OBS_SIZE,), dtype=np.float32)
         self._init_seed = seed

@@ -209,16 +209,9 @@ def action_range(ranges: dict | None, source: str = "action_bounds") -> dict:
     (config/action_bounds.yaml) where `ranges` names no other; ConfigError if it leaves the limits."""
     from nermo_policy.decoder import ActionBounds, ActionBoundsError
     try:
-        return action_range_of(ActionBounds.load().with_range(ranges, source))
+        return ActionBounds.of(ranges, source).ranges()
     except ActionBoundsError as exc:
         raise ConfigError(str(exc)) from None
-
-
-def action_range_of(bounds) -> dict:
-    """{rho, theta, frequency: {low, high}} of an ActionBounds' range (as config.yaml records it)."""
-    from nermo_policy.decoder import PARAMETERS
-    return {name: {"low": float(bounds.low[4 * k]), "high": float(bounds.high[4 * k])}
-            for k, name in enumerate(PARAMETERS)}
 
 
 def task_of(cfg: dict):
@@ -328,7 +321,7 @@ def remap_action_range(state, parent, child):
     range now gives what it pressed for. The noise std scales by s. Same ranges: `state` itself."""
     import dataclasses
     from nermo_policy.protocol import FEATURE_SIZE
-    if np.array_equal(parent.low, child.low) and np.array_equal(parent.high, child.high):
+    if parent.same_range(child):
         return state
     span = child.high - child.low
     s = (parent.high - parent.low) / span
