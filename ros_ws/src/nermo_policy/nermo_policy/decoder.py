@@ -40,6 +40,18 @@ class Gait:
     spine_sway: float = 0.0     # [rad] lateral spine flexion spine_flex = A sin(clock phase + spine_phase)
     spine_phase: float = 0.0    # [rad]
     lift_profile: tuple | None = None   # (rise, fall) fractions of the swing; None = half sine (foot_polar)
+    surge: float = 0.0          # [rad] fore-aft body surge: every foot's sweep centre psi0 - A sin(2 clock phase + surge_phase)
+    surge_phase: float = 0.0    # [rad]
+
+    def surge_offset(self, phases) -> np.ndarray:
+        """[rad] the shift of every leg's sweep centre at clock phases (0 without surge). Twice
+        per stride, as the walk swings a hind and a front foot in turn: with A > 0 and phase 0 the
+        feet are behind the hips (the body forward, towards the front feet) while a hind foot swings
+        in the walk's order (clock fractions [0, 1/4) and [1/2, 3/4)), and ahead while a front one does."""
+        phases = np.asarray(phases, dtype=float)
+        if not self.surge:
+            return np.zeros_like(phases)
+        return -self.surge * np.sin(2.0 * phases + self.surge_phase)
 
     @property
     def phase_offsets(self) -> np.ndarray:
@@ -62,18 +74,26 @@ class Gait:
 #: still high where a riser stands (the half sine has lost most of its lift there). It is
 #: the first shape with which one fixed action climbs the five 15 mm steps (docs/decoder.md,
 #: "Limit: 15 mm steps"); the 15 mm stairs runs choose it (training config key 'gait').
+#: walk_step_surge: walk_step with a fore-aft body surge twice per stride (Gait.surge_offset,
+#: 0.08 rad at phase pi/2): every foot's sweep centre moves back and forth by ~4 mm under the
+#: hips, so the body's mass is not left on the edge of the support triangle while a foot swings.
+#: Open loop on 15 mm steps with the spiral's 10 cm treads it is the first fixed action that
+#: climbs them (docs/decoder.md, "The body surge"). Experimental: chosen per run ('gait').
 GAITS = {
     "trot": Gait("trot", (0.5, 0.0, 0.0, 0.5), 0.5),
     "walk": Gait("walk", (0.25, 0.75, 0.0, 0.5), 0.75),
     "walk_sway": Gait("walk_sway", (0.25, 0.75, 0.0, 0.5), 0.75, spine_sway=0.15, spine_phase=1.75 * math.pi),
     "walk_step": Gait("walk_step", (0.25, 0.75, 0.0, 0.5), 0.75, lift_profile=(0.4, 0.15)),
+    "walk_step_surge": Gait("walk_step_surge", (0.25, 0.75, 0.0, 0.5), 0.75, lift_profile=(0.4, 0.15),
+                            surge=0.08, surge_phase=0.5 * math.pi),
 }
 #: The gait of the no-learning baseline OPEN_LOOP_TROT (Decoder(gait=BASELINE_GAIT)).
 BASELINE_GAIT = "trot"
 
 
 def gait_variant(base: str, duty: float | None = None, spine_sway: float | None = None,
-                 spine_phase: float | None = None, lift_profile: tuple | None = None) -> Gait:
+                 spine_phase: float | None = None, lift_profile: tuple | None = None,
+                 surge: float | None = None, surge_phase: float | None = None) -> Gait:
     """The named gait `base` with some of its parameters changed (None = the base's), for
     measurements such as `open_loop_sweep --duty/--sway/--lift-rise`; the footfall order stays
     the base's. Its name lists what changed, e.g. 'walk_step[duty=0.85]'. A policy runs only
@@ -101,6 +121,13 @@ def gait_variant(base: str, duty: float | None = None, spine_sway: float | None 
                              f"got ({rise:g}, {fall:g})")
         g = dataclasses.replace(g, lift_profile=(rise, fall))
         changes.append(f"lift={rise:g}/{fall:g}")
+    if surge is not None or surge_phase is not None:
+        amp = g.surge if surge is None else surge
+        phase = g.surge_phase if surge_phase is None else surge_phase
+        if not (math.isfinite(amp) and amp >= 0.0 and math.isfinite(phase)):
+            raise ValueError(f"a body surge needs an amplitude >= 0 rad and a finite phase [rad], got {amp!r}, {phase!r}")
+        g = dataclasses.replace(g, surge=float(amp), surge_phase=float(phase))
+        changes.append(f"surge={amp:g}@{phase:.3g}")
     return dataclasses.replace(g, name=f"{base}[{','.join(changes)}]") if changes else g
 
 
@@ -404,6 +431,8 @@ class Decoder:
             if name not in GAITS:
                 raise ValueError(f"gait must be one of {sorted(GAITS)}, got {name!r}")
             self.gait = GAITS[name]
+        if self.gait.surge:
+            self.bounds = self._less_sweep_for_surge(self.bounds, self.gait)
         self.phase_offsets = self.gait.phase_offsets
         self.description = description or load_description()
         self.kin = LegKinematics(self.description)
@@ -422,6 +451,18 @@ class Decoder:
         self.counters = DecoderCounters()
         self.dt = float(dt)
         self.reset()
+
+    @staticmethod
+    def _less_sweep_for_surge(bounds: ActionBounds, gait: Gait) -> ActionBounds:
+        """The limits bound the foot's angle from the hip's neutral line (checked against the joint
+        limits for the gaits without surge); a surge moves the sweep centre by up to gait.surge, so
+        theta's limit is that much lower in this gait. A policy range beyond it is an error."""
+        high = bounds.limit_high.copy()
+        high[4:8] = np.minimum(high[4:8], bounds.limit_high[4:8] - gait.surge)
+        if np.any(bounds.high[4:8] > high[4:8] + 1e-12):
+            raise ActionBoundsError(f"gait {gait.name!r} moves the sweep centre by up to {gait.surge:g} rad, so theta "
+                                    f"may reach {high[4]:g} rad in it; the action range asks for {bounds.high[4]:g}")
+        return dataclasses.replace(bounds, limit_high=high)
 
     def reset(self) -> None:
         """Back to the start mode and stride -1 (the next tick starts stride 0); counters are kept."""
@@ -472,8 +513,9 @@ class Decoder:
 
     def _targets_for(self, phases: np.ndarray, action: PolarAction) -> tuple[np.ndarray, np.ndarray]:
         """Foot paths -> IK -> clipped targets at clock phases (n,): ((n, 13), clips per row)."""
+        psi0 = self.bounds.neutral_angle + self.gait.surge_offset(phases)[:, None]
         r, psi = foot_polar(phases[:, None] + self.phase_offsets[None, :], action.rho, action.theta, self.r0,
-                            self.bounds.neutral_angle, self.gait.duty_factor, self.gait.lift_profile)
+                            psi0, self.gait.duty_factor, self.gait.lift_profile)
         q1, q2 = self.kin.inverse(r, psi)
         q = np.tile(self.standing_targets, (phases.size, 1))
         q[:, self.hip_idx] = q1

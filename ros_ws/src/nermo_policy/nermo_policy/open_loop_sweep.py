@@ -152,19 +152,21 @@ def trace_setting(terrain: str, gait: str | Gait, rho_front: float, rho_hind: fl
     return rows
 
 
-def gait_grid(gaits, duties=None, sways=None, sway_phases=None, lift_rises=None, lift_falls=None) -> list:
+def gait_grid(gaits, duties=None, sways=None, sway_phases=None, lift_rises=None, lift_falls=None,
+              surges=None, surge_phases=None) -> list:
     """Every named gait x every variant of it the lists ask for (None or empty = the gait's own value):
     names for the plain gaits, decoder.Gait objects for the variants. Raises ValueError."""
     if bool(lift_rises) != bool(lift_falls):
         raise ValueError("a lift profile needs both --lift-rise and --lift-fall")
     lifts = list(itertools.product(lift_rises, lift_falls)) if lift_rises else [None]
     out = []
-    for name, duty, amp, phase, lift in itertools.product(gaits, duties or [None], sways or [None],
-                                                          sway_phases or [None], lifts):
-        if (duty, amp, phase, lift) == (None, None, None, None):
+    for name, duty, amp, phase, lift, surge, surge_phase in itertools.product(
+            gaits, duties or [None], sways or [None], sway_phases or [None], lifts, surges or [None], surge_phases or [None]):
+        if (duty, amp, phase, lift, surge, surge_phase) == (None,) * 6:
             out.append(name)
         else:
-            out.append(gait_variant(name, duty=duty, spine_sway=amp, spine_phase=phase, lift_profile=lift))
+            out.append(gait_variant(name, duty=duty, spine_sway=amp, spine_phase=phase, lift_profile=lift,
+                                    surge=surge, surge_phase=surge_phase))
     return out
 
 
@@ -188,6 +190,8 @@ def main(argv=None) -> int:
     p.add_argument("--lift-rise", type=float, nargs="+", default=None,
                    help="fractions of the swing to full lift (with --lift-fall; default: the gait's profile)")
     p.add_argument("--lift-fall", type=float, nargs="+", default=None, help="fractions of the swing to land in")
+    p.add_argument("--surge", type=float, nargs="+", default=None, help="[rad] fore-aft body surge amplitudes (default: the gait's)")
+    p.add_argument("--surge-phase", type=float, nargs="+", default=None, help="[rad] body surge phases (default: the gait's)")
     p.add_argument("--rho", type=float, nargs="+", default=[0.015, 0.025], help="[m] lift (front, or all legs)")
     p.add_argument("--rho-hind", type=float, nargs="+", default=None, help="[m] hind lift (default: = --rho)")
     p.add_argument("--theta", type=float, nargs="+", default=[0.45, 0.7], help="[rad] sweep half-amplitude")
@@ -207,7 +211,7 @@ def main(argv=None) -> int:
         if bad:
             p.error(f"{name} {bad} outside the action limits [{lo}, {hi}] (config/action_bounds.yaml)")
     try:
-        gaits = gait_grid(a.gaits, a.duty, a.sway, a.sway_phase, a.lift_rise, a.lift_fall)
+        gaits = gait_grid(a.gaits, a.duty, a.sway, a.sway_phase, a.lift_rise, a.lift_fall, a.surge, a.surge_phase)
     except ValueError as exc:
         p.error(str(exc))
     from nermo_sim.terrain import TerrainSpecError
@@ -215,7 +219,8 @@ def main(argv=None) -> int:
         many = [n for n, v in (("--gaits", a.gaits), ("--rho", a.rho), ("--rho-hind", a.rho_hind or [0]),
                                ("--theta", a.theta), ("--frequency", a.frequency), ("--duty", a.duty or [0]),
                                ("--sway", a.sway or [0]), ("--sway-phase", a.sway_phase or [0]),
-                               ("--lift-rise", a.lift_rise or [0]), ("--lift-fall", a.lift_fall or [0])) if len(v) != 1]
+                               ("--lift-rise", a.lift_rise or [0]), ("--lift-fall", a.lift_fall or [0]),
+                               ("--surge", a.surge or [0]), ("--surge-phase", a.surge_phase or [0])) if len(v) != 1]
         if many:
             p.error(f"--trace runs one setting: give one value for {', '.join(many)}")
         try:

@@ -49,6 +49,7 @@ def test_ik_round_trip_through_the_decoder(gait):
         assert clipped == 0
         r, psi = leg_feet(dec, q)
         r_cmd, psi_cmd = foot_polar(phase + GAITS[gait].phase_offsets, action.rho, action.theta, R0,
+                                    psi0=GAITS[gait].surge_offset(phase),
                                     duty=GAITS[gait].duty_factor, lift_profile=GAITS[gait].lift_profile)
         assert np.allclose(r, r_cmd, atol=1e-9) and np.allclose(psi, psi_cmd, atol=1e-9)
         others = np.setdiff1d(np.arange(13), np.r_[dec.hip_idx, dec.knee_idx])
@@ -175,10 +176,12 @@ def test_bounds_allow_the_sweep_and_lift_the_tasks_need_and_stay_in_joint_limits
     sweep = 2 * R0 * math.sin(theta_max)
     assert sweep >= 0.05                    # >= 5 cm per stride (3 m in 60 strides)
     assert rho_max >= 0.015                 # >= 15 mm lift (the highest step)
-    # the whole envelope (the limits a run's range may widen to) stays inside the joint limits, in every gait
+    # the whole envelope (the limits a run's range may widen to, less a gait's surge) stays inside the
+    # joint limits, in every gait
     for gait in GAITS:
         dec = Decoder(start_mode="open_loop", gait=gait)
-        for extreme in (PolarAction.from_vector(b.high), PolarAction.from_vector(b.limit_high)):
+        assert dec.bounds.limit_high[4] == pytest.approx(b.limit_high[4] - GAITS[gait].surge)
+        for extreme in (PolarAction.from_vector(b.high), PolarAction.from_vector(dec.bounds.limit_high)):
             for phase in np.linspace(0, 2 * math.pi, 200, endpoint=False):
                 q, clipped = dec.targets_at(phase, extreme)
                 assert clipped == 0, f"extreme action {extreme} needs joint clipping at phase {phase} ({gait})"
