@@ -365,3 +365,49 @@ def test_a_gait_variant_changes_only_what_it_names():
     assert abs(np.mean(r < R0 - 1e-9) - 0.15) < 0.01
     with pytest.raises(ValueError, match="gait must be one of"):
         gait_variant("gallop", duty=0.8)
+
+
+def test_the_body_surge_moves_every_sweep_centre_together_twice_per_stride():
+    from nermo_policy.decoder import gait_variant
+    surge, plain = Decoder(start_mode="open_loop", gait="walk_step_surge"), Decoder(start_mode="open_loop", gait="walk_step")
+    g = surge.gait
+    assert (g.surge, g.surge_phase) == (0.08, pytest.approx(0.5 * math.pi))
+    assert g.swing_start == plain.gait.swing_start and g.lift_profile == plain.gait.lift_profile
+    action = PolarAction(np.array([0.02, 0.01, 0.015, 0.005]), np.array([0.6, 0.3, 0.5, 0.1]), np.full(4, 1.0))
+    phases = np.linspace(0, 2 * math.pi, 64, endpoint=False)
+    shifts = []
+    for phase in phases:
+        (r_s, psi_s), (r_p, psi_p) = (leg_feet(d, d.targets_at(phase, action)[0]) for d in (surge, plain))
+        np.testing.assert_allclose(r_s, r_p, atol=1e-9)                     # the lift is walk_step's
+        d_psi = psi_s - psi_p
+        np.testing.assert_allclose(d_psi, d_psi[0], atol=1e-9)              # all four feet shift alike
+        shifts.append(d_psi[0])
+    shifts = np.array(shifts)
+    np.testing.assert_allclose(shifts, -0.08 * np.cos(2 * phases), atol=1e-9)   # -A sin(2 phi + pi/2)
+    # the feet furthest behind the hips (the body forward) as LH and RH lift off (clock 0 and 1/2),
+    # furthest ahead as LF and RF do (1/4, 3/4); no net shift over a stride
+    lift_off = {leg: int(round(f * 64)) for leg, f in zip(("LF", "RF", "LH", "RH"), g.swing_start)}
+    assert shifts[lift_off["LH"]] == pytest.approx(-0.08) and shifts[lift_off["RH"]] == pytest.approx(-0.08)
+    assert shifts[lift_off["LF"]] == pytest.approx(0.08) and shifts[lift_off["RF"]] == pytest.approx(0.08)
+    assert abs(shifts.mean()) < 1e-12
+    assert not np.any(GAITS["walk_step"].surge_offset(phases))                # no surge: no shift
+    v = gait_variant("walk_step", surge=0.05, surge_phase=0.0)
+    assert v.name == "walk_step[surge=0.05@0]" and v.surge_offset(math.pi / 4) == pytest.approx(-0.05)
+    with pytest.raises(ValueError, match="amplitude >= 0 rad"):
+        gait_variant("walk_step", surge=-0.1)
+
+
+def test_a_surge_gait_keeps_the_feet_inside_the_sweep_limit():
+    b = ActionBounds.load()
+    dec = Decoder(gait="walk_step_surge")
+    assert dec.bounds.limit_high[4:8] == pytest.approx(b.limit_high[4:8] - 0.08)
+    assert np.array_equal(dec.bounds.high, b.high) and np.array_equal(dec.bounds.low, b.low)   # the range is the policy's
+    assert Decoder(gait="walk_step").bounds.limit_high[4] == b.limit_high[4]
+    wide = PolarAction.uniform(0.02, 1.0, 1.0).as_vector()            # past the surge gait's limit: clipped to it
+    clipped, n = dec.bounds.clip(wide)
+    assert n == 4 and clipped[4:8] == pytest.approx(np.full(4, b.limit_high[4] - 0.08))
+    dec.submit(wide)
+    assert dec.counters.action_values_clipped == 4
+    # a run whose range reaches past that limit cannot use the gait
+    with pytest.raises(ActionBoundsError, match="walk_step_surge.*0.92"):
+        Decoder(bounds=b.with_range({"theta": {"low": 0.0, "high": 0.95}}), gait="walk_step_surge")

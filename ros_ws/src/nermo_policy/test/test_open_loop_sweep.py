@@ -87,6 +87,8 @@ def test_gait_variants_are_a_further_axis_of_the_grid_and_are_what_the_robot_wal
     assert [g.name for g in grid] == ["walk_step[duty=0.85,lift=0.3/0.1]", "walk_step[duty=0.85,lift=0.3/0.2]",
                                       "walk_step[duty=0.9,lift=0.3/0.1]", "walk_step[duty=0.9,lift=0.3/0.2]"]
     assert gait_grid(["walk", "trot"]) == ["walk", "trot"]          # no variant asked: the named gaits
+    surges = gait_grid(["walk_step"], surges=[0.05, 0.1], surge_phases=[1.5708])
+    assert [(g.name, g.surge) for g in surges] == [("walk_step[surge=0.05@1.57]", 0.05), ("walk_step[surge=0.1@1.57]", 0.1)]
     # a slower stance changes the walk: the same fixed action on flat ground covers another distance
     plain, slow = (run_setting("flat", g, 0.025, 0.025, 0.6, 1.0, episodes=1)
                    for g in ("walk_step", gait_grid(["walk_step"], duties=[0.9])[0]))
@@ -101,7 +103,8 @@ def test_cli_rejects_bad_gait_variants(capsys):
     for args, said in ((["--duty", "1.0"], "strictly between 0 and 1"),
                        (["--lift-rise", "0.5"], "both --lift-rise and --lift-fall"),
                        (["--lift-rise", "0.7", "--lift-fall", "0.5"], "rise + fall <= 1"),
-                       (["--sway", "-0.1"], "amplitude >= 0")):
+                       (["--sway", "-0.1"], "amplitude >= 0"),
+                       (["--surge", "-0.1"], "amplitude >= 0 rad")):
         with pytest.raises(SystemExit) as exc:
             main(["--terrain", "flat", "--gaits", "walk", "--episodes", "1", *args])
         assert exc.value.code == 2 and said in capsys.readouterr().err, args
