@@ -321,6 +321,17 @@ def foot_polar(phase, rho, theta, r0: float, psi0: float = 0.0, duty: float = 0.
     return r, psi
 
 
+def limits_in_gait(bounds: ActionBounds, gait: Gait) -> ActionBounds:
+    """`bounds` with the limits a gait leaves: the limits bound the foot's angle from the hip's
+    neutral line (checked against the joint limits for the gaits without surge); a body surge moves
+    the sweep centre by up to gait.surge, so theta's limit is that much lower in such a gait."""
+    if not gait.surge:
+        return bounds
+    high = bounds.limit_high.copy()
+    high[4:8] = high[4:8] - gait.surge
+    return dataclasses.replace(bounds, limit_high=high)
+
+
 class GaitClock:
     """The one clock of the gait: owns the stride boundaries.
 
@@ -431,8 +442,12 @@ class Decoder:
             if name not in GAITS:
                 raise ValueError(f"gait must be one of {sorted(GAITS)}, got {name!r}")
             self.gait = GAITS[name]
-        if self.gait.surge:
-            self.bounds = self._less_sweep_for_surge(self.bounds, self.gait)
+        # what every action is clipped to: the limits, less a body surge's share of theta
+        self.limits = limits_in_gait(self.bounds, self.gait)
+        if np.any(self.bounds.high[4:8] > self.limits.limit_high[4:8] + 1e-12):
+            raise ActionBoundsError(f"gait {self.gait.name!r} moves the sweep centre by up to {self.gait.surge:g} rad, "
+                                    f"so theta may reach {self.limits.limit_high[4]:g} rad in it; the action range asks "
+                                    f"for {self.bounds.high[4]:g}")
         self.phase_offsets = self.gait.phase_offsets
         self.description = description or load_description()
         self.kin = LegKinematics(self.description)
@@ -451,18 +466,6 @@ class Decoder:
         self.counters = DecoderCounters()
         self.dt = float(dt)
         self.reset()
-
-    @staticmethod
-    def _less_sweep_for_surge(bounds: ActionBounds, gait: Gait) -> ActionBounds:
-        """The limits bound the foot's angle from the hip's neutral line (checked against the joint
-        limits for the gaits without surge); a surge moves the sweep centre by up to gait.surge, so
-        theta's limit is that much lower in this gait. A policy range beyond it is an error."""
-        high = bounds.limit_high.copy()
-        high[4:8] = np.minimum(high[4:8], bounds.limit_high[4:8] - gait.surge)
-        if np.any(bounds.high[4:8] > high[4:8] + 1e-12):
-            raise ActionBoundsError(f"gait {gait.name!r} moves the sweep centre by up to {gait.surge:g} rad, so theta "
-                                    f"may reach {high[4]:g} rad in it; the action range asks for {bounds.high[4]:g}")
-        return dataclasses.replace(bounds, limit_high=high)
 
     def reset(self) -> None:
         """Back to the start mode and stride -1 (the next tick starts stride 0); counters are kept."""
@@ -488,7 +491,7 @@ class Decoder:
         if vec.shape != (ACTION_SIZE,) or not np.all(np.isfinite(vec)):
             self.counters.actions_rejected += 1
             return False
-        clipped, n = self.bounds.clip(vec)
+        clipped, n = self.limits.clip(vec)
         self.counters.action_values_clipped += n
         self._pending = PolarAction.from_vector(clipped)
         return True

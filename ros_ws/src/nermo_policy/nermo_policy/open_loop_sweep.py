@@ -33,7 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from nermo_policy.decoder import GAITS, ActionBounds, Gait, PolarAction, gait_variant
+from nermo_policy.decoder import GAITS, ActionBounds, Gait, PolarAction, gait_variant, limits_in_gait
 
 
 @dataclass(frozen=True)
@@ -61,11 +61,13 @@ class _FixedAction:
         return self.normalised
 
 
-def _envelope() -> ActionBounds:
-    """The bounds with the limits as the range: a fixed action may be anywhere the robot allows
-    (config/action_bounds.yaml 'limits'), also beyond the policies' default range."""
+def _envelope(gait: str | Gait) -> ActionBounds:
+    """The bounds with the gait's limits as the range: a fixed action may be anywhere the robot
+    allows (config/action_bounds.yaml 'limits', less a body surge's share of theta), also beyond
+    the policies' default range."""
     b = ActionBounds.load()
-    return dataclasses.replace(b, low=b.limit_low.copy(), high=b.limit_high.copy())
+    in_gait = limits_in_gait(b, GAITS[gait] if isinstance(gait, str) else gait)
+    return dataclasses.replace(b, low=b.limit_low.copy(), high=in_gait.limit_high.copy())
 
 
 def _normalised_action(env, rho_front, rho_hind, theta, frequency) -> np.ndarray:
@@ -81,7 +83,7 @@ def run_setting(terrain: str, gait: str | Gait, rho_front: float, rho_hind: floa
     gait: a name of decoder.GAITS or a variant (decoder.gait_variant)."""
     from nermo_policy.env import NermoTerrainEnv
     from nermo_policy.evaluate import run_episode
-    env = NermoTerrainEnv(terrain, seed=seed, gait=gait, action_bounds=_envelope())
+    env = NermoTerrainEnv(terrain, seed=seed, gait=gait, action_bounds=_envelope(gait))
     policy = _FixedAction(_normalised_action(env, rho_front, rho_hind, theta, frequency))
     eps = [run_episode(env, policy, seed + k) for k in range(episodes)]
     progress = [e["progress_m"] for e in eps]
@@ -125,7 +127,7 @@ def trace_setting(terrain: str, gait: str | Gait, rho_front: float, rho_hind: fl
     import math
 
     from nermo_policy.env import NermoTerrainEnv
-    env = NermoTerrainEnv(terrain, seed=seed, gait=gait, action_bounds=_envelope())
+    env = NermoTerrainEnv(terrain, seed=seed, gait=gait, action_bounds=_envelope(gait))
     a = _normalised_action(env, rho_front, rho_hind, theta, frequency)
     env.reset(seed=seed)
     sim = env.sim
@@ -214,6 +216,11 @@ def main(argv=None) -> int:
         gaits = gait_grid(a.gaits, a.duty, a.sway, a.sway_phase, a.lift_rise, a.lift_fall, a.surge, a.surge_phase)
     except ValueError as exc:
         p.error(str(exc))
+    for gait in gaits:                      # a body surge takes its share of theta's limit
+        top = _envelope(gait).high[4]
+        if max(a.theta) > top:
+            p.error(f"--theta {max(a.theta)} beyond {top:g} rad, the limit in gait "
+                    f"{gait if isinstance(gait, str) else gait.name} (its body surge moves the sweep centre)")
     from nermo_sim.terrain import TerrainSpecError
     if a.trace:
         many = [n for n, v in (("--gaits", a.gaits), ("--rho", a.rho), ("--rho-hind", a.rho_hind or [0]),

@@ -8,7 +8,7 @@ from nermo_sim.kinematics import LegKinematics, standing_pose
 from nermo_sim.robot import LEG_ORDER, load_description
 from nermo_policy.decoder import (ACTION_SIZE, BASELINE_GAIT, GAITS, OPEN_LOOP_TROT, STAND, TROT_PHASE_OFFSETS, ActionBounds,
                                   ActionBoundsError, Decoder, GaitClock, PolarAction, foot_polar,
-                                  swing_lift)
+                                  limits_in_gait, swing_lift)
 
 DESC = load_description()
 KIN = LegKinematics(DESC)
@@ -180,8 +180,8 @@ def test_bounds_allow_the_sweep_and_lift_the_tasks_need_and_stay_in_joint_limits
     # joint limits, in every gait
     for gait in GAITS:
         dec = Decoder(start_mode="open_loop", gait=gait)
-        assert dec.bounds.limit_high[4] == pytest.approx(b.limit_high[4] - GAITS[gait].surge)
-        for extreme in (PolarAction.from_vector(b.high), PolarAction.from_vector(dec.bounds.limit_high)):
+        assert dec.limits.limit_high[4] == pytest.approx(b.limit_high[4] - GAITS[gait].surge)
+        for extreme in (PolarAction.from_vector(b.high), PolarAction.from_vector(dec.limits.limit_high)):
             for phase in np.linspace(0, 2 * math.pi, 200, endpoint=False):
                 q, clipped = dec.targets_at(phase, extreme)
                 assert clipped == 0, f"extreme action {extreme} needs joint clipping at phase {phase} ({gait})"
@@ -400,11 +400,13 @@ def test_the_body_surge_moves_every_sweep_centre_together_twice_per_stride():
 def test_a_surge_gait_keeps_the_feet_inside_the_sweep_limit():
     b = ActionBounds.load()
     dec = Decoder(gait="walk_step_surge")
-    assert dec.bounds.limit_high[4:8] == pytest.approx(b.limit_high[4:8] - 0.08)
-    assert np.array_equal(dec.bounds.high, b.high) and np.array_equal(dec.bounds.low, b.low)   # the range is the policy's
-    assert Decoder(gait="walk_step").bounds.limit_high[4] == b.limit_high[4]
+    assert dec.limits.limit_high[4:8] == pytest.approx(b.limit_high[4:8] - 0.08)
+    assert np.array_equal(dec.limits.high, b.high) and np.array_equal(dec.limits.low, b.low)   # the range is the policy's
+    assert dec.bounds is not dec.limits and dec.bounds.limit_high[4] == b.limit_high[4]
+    assert Decoder(gait="walk_step").limits.limit_high[4] == b.limit_high[4]
+    assert limits_in_gait(b, GAITS["walk_step"]) is b
     wide = PolarAction.uniform(0.02, 1.0, 1.0).as_vector()            # past the surge gait's limit: clipped to it
-    clipped, n = dec.bounds.clip(wide)
+    clipped, n = dec.limits.clip(wide)
     assert n == 4 and clipped[4:8] == pytest.approx(np.full(4, b.limit_high[4] - 0.08))
     dec.submit(wide)
     assert dec.counters.action_values_clipped == 4

@@ -38,9 +38,12 @@ def test_a_fixed_action_may_use_the_limits_beyond_the_policy_range():
     from nermo_policy.open_loop_sweep import _envelope, _normalised_action
     b = ActionBounds.load()
     assert b.high[4] < 0.9 <= b.limit_high[4]
-    env = NermoTerrainEnv("flat", seed=0, gait="walk", action_bounds=_envelope())
+    env = NermoTerrainEnv("flat", seed=0, gait="walk", action_bounds=_envelope("walk"))
     a = _normalised_action(env, 0.02, 0.02, 0.9, 1.0)
     assert env.bounds.to_physical(a)[4:8] == pytest.approx([0.9] * 4)
+    # in a gait with a body surge the envelope is the surge's share of theta smaller, and the env runs
+    surge = NermoTerrainEnv("flat", seed=0, gait="walk_step_surge", action_bounds=_envelope("walk_step_surge"))
+    assert surge.bounds.high[4] == pytest.approx(b.limit_high[4] - 0.08)
 
 
 def test_cli_prints_the_ranking(capsys):
@@ -104,7 +107,8 @@ def test_cli_rejects_bad_gait_variants(capsys):
                        (["--lift-rise", "0.5"], "both --lift-rise and --lift-fall"),
                        (["--lift-rise", "0.7", "--lift-fall", "0.5"], "rise + fall <= 1"),
                        (["--sway", "-0.1"], "amplitude >= 0"),
-                       (["--surge", "-0.1"], "amplitude >= 0 rad")):
+                       (["--surge", "-0.1"], "amplitude >= 0 rad"),
+                       (["--surge", "0.1", "--theta", "0.95"], "beyond 0.9 rad, the limit in gait walk[surge=0.1@0]")):
         with pytest.raises(SystemExit) as exc:
             main(["--terrain", "flat", "--gaits", "walk", "--episodes", "1", *args])
         assert exc.value.code == 2 and said in capsys.readouterr().err, args
