@@ -16,3 +16,5 @@ done
     --json results/baseline_walk_step_stairs_step_height_0.015.json
 ./nermo eval --policy open-loop --gait walk_step --terrain spiral:step_height=0.015 --episodes 100 --no-progress \
     --json results/baseline_walk_step_spiral_step_height_0.015.json
+./nermo eval --policy open-loop --gait walk_step_surge --terrain stairs:step_height=0.015 --episodes 100 --no-progress \
+    --json results/baseline_walk_step_surge_stairs_step_height_0.015.json

@@ -59,7 +59,7 @@ def test_launch_parameters_are_declared_by_the_nodes():
 
 
 def test_the_decoder_gets_the_policy_so_it_runs_the_policys_gait():
-    """policies/stairs15 was trained with gait walk_step, the stairs task walks 'walk': with the
+    """policies/stairs15 was trained with gait walk_step_surge, the stairs task walks 'walk': with the
     default gait:='' the decoder must take the policy's (as ./nermo up does), so it needs the policy."""
     nodes = {exe: params for _, exe, params in _nodes(ast.parse(LAUNCH.read_text()))}
     assert {"gait", "policy", "terrain"} <= nodes["decoder_node"]

@@ -1,13 +1,24 @@
 # nermo train: the resolved config of this run (family defaults < --config < CLI flags).
 # Reproduce: ./nermo train --config THIS_FILE --out NEW_DIR   ('meta' is recorded, not read)
-seed: 26
+seed: 45
 n_envs: 2
 total_timesteps: 100000
 checkpoint_every: 25000
 max_strides: null
-gait: walk_step
-# init_from edited by hand: the parent (policies/stairs15 when this ran, candidate 18) moved to results/unshipped/stairs15_margin5 when this run was shipped in its place.
-init_from: results/unshipped/stairs15_margin5
+terrain_mix: null
+gait: walk_step_surge
+action_bounds:
+  rho:
+    low: 0.0
+    high: 0.025
+  theta:
+    low: 0.0
+    high: 0.7
+  frequency:
+    low: 0.5
+    high: 2.0
+# init_from edited by hand: the parent (policies/stairs15 when this ran, candidate 19) moved to results/unshipped/stairs15_margin5_more when this run was shipped in its place.
+init_from: results/unshipped/stairs15_margin5_more
 task:
   name: stairs
   gait: walk
@@ -71,14 +82,14 @@ terrain: stairs:step_height=0.015
 meta:
   family: stairs
   family_file: /work/main/ros_ws/src/nermo_policy/config/ppo/stairs.yaml
-  config_file: runs/stairs15_margin5.yaml
+  config_file: policies/stairs15/config.yaml
   task_file: /work/main/ros_ws/src/nermo_policy/config/tasks/stairs.yaml
-  git_commit: 5d68e54e906d95b81e6c257aa5d0486511c0d0f9-dirty
-  command: ./nermo train --terrain stairs:step_height=0.015 --steps 100000 --seed
-    26 --envs 2 --init-from policies/stairs15 --config runs/stairs15_margin5.yaml
-    --out runs/stairs15_margin5_more
-  created: '2026-12-15T20:47:28+00:00'
-  reproduce: ./nermo train --config runs/stairs15_margin5_more/config.yaml --out NEW_DIR
+  git_commit: 157e6b0cac3dec568ec78cb1c39550649a312b54
+  command: ./nermo train --config policies/stairs15/config.yaml --gait walk_step_surge
+    --seed 45 --steps 100000 --init-from policies/stairs15 --out runs/stairs15_surge
+    --no-progress
+  created: '2026-12-17T16:13:10+00:00'
+  reproduce: ./nermo train --config runs/stairs15_surge/config.yaml --out NEW_DIR
   versions:
     stable_baselines3: 2.9.2
     torch: 2.13.0+cpu

@@ -6,7 +6,8 @@ total_timesteps: 100000
 checkpoint_every: 25000
 max_strides: null
 gait: walk_step
-init_from: policies/stairs15
+# init_from edited by hand: the parent (policies/stairs15 when this ran, stairs candidate 19) moved to results/unshipped/stairs15_margin5_more when stairs candidate 23 was shipped in its place.
+init_from: results/unshipped/stairs15_margin5_more
 task:
   name: stairs
   gait: walk

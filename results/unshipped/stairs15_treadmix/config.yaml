@@ -10,7 +10,8 @@ terrain_mix:
 - stairs:step_height=0.015,tread=0.11
 - stairs:step_height=0.015,tread=0.12
 gait: walk_step
-init_from: policies/stairs15
+# init_from edited by hand: the parent (policies/stairs15 when this ran, stairs candidate 19) moved to results/unshipped/stairs15_margin5_more when stairs candidate 23 was shipped in its place.
+init_from: results/unshipped/stairs15_margin5_more
 task:
   name: stairs
   gait: walk

@@ -104,7 +104,7 @@ def test_stamps_carry_into_the_second():
 
 
 def test_gait_comes_from_the_policy_as_nermo_up_gives_it(ros_context, monkeypatch):
-    """policies/stairs15 was trained with walk_step, the stairs task walks 'walk': with gait ''
+    """policies/stairs15 was trained with walk_step_surge, the stairs task walks 'walk': with gait ''
     and the policy given (the launch file passes it), the decoder runs the policy's gait, the
     one `./nermo up` gives it; a gait given that differs from it is warned about."""
     from types import SimpleNamespace
@@ -120,13 +120,13 @@ def test_gait_comes_from_the_policy_as_nermo_up_gives_it(ros_context, monkeypatc
     common = [Parameter("terrain", value=terrain), Parameter("policy", value=policy)]
     node = DecoderNode(context=ros_context, parameter_overrides=common)
     try:
-        assert node.gait == node.decoder.gait.name == up_gait == "walk_step" and not warnings
+        assert node.gait == node.decoder.gait.name == up_gait == "walk_step_surge" and not warnings
     finally:
         node.destroy_node()
     node = DecoderNode(context=ros_context, parameter_overrides=common + [Parameter("gait", value="walk")])
     try:
-        assert node.gait == "walk" and node.trained_gait == "walk_step"
-        assert len(warnings) == 1 and "gait walk differs from the gait walk_step" in warnings[0]
+        assert node.gait == "walk" and node.trained_gait == "walk_step_surge"
+        assert len(warnings) == 1 and "gait walk differs from the gait walk_step_surge" in warnings[0]
     finally:
         node.destroy_node()
     node = DecoderNode(context=ros_context, parameter_overrides=[Parameter("terrain", value=terrain),

@@ -152,7 +152,7 @@ def test_evaluation_uses_the_gait_the_policy_was_trained_with(tmp_path):
 
 
 def test_evaluation_uses_the_policys_gait_but_the_task_files_protocol(monkeypatch):
-    """policies/stairs15 trained with gait walk_step and a `task` section (fall penalty -30,
+    """policies/stairs15 trained with gait walk_step_surge and a `task` section (fall penalty -30,
     another forward reward): it is evaluated in its gait, but judged by the task file."""
     import nermo_policy.env as env_module
     from nermo_policy.policy_io import load_policy
@@ -168,7 +168,7 @@ def test_evaluation_uses_the_policys_gait_but_the_task_files_protocol(monkeypatc
     shipped = Path(__file__).resolve().parents[4] / "policies" / "stairs15"
     r = ev.evaluate(load_policy(shipped), "stairs:step_height=0.015", episodes=1, seed=1000, progress=False)
     (env,) = made
-    assert env.gait == "walk_step" and r["gait"] == "walk_step"
+    assert env.gait == "walk_step_surge" and r["gait"] == "walk_step_surge"
     file_task = RewardTask.resolve(None, "stairs")
     assert env.task == file_task and env.task.fall_penalty == -10.0
     assert env.task.fall_roll_rate == file_task.fall_roll_rate and env.max_strides == file_task.max_strides

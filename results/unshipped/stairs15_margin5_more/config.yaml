@@ -1,0 +1,86 @@
+# nermo train: the resolved config of this run (family defaults < --config < CLI flags).
+# Reproduce: ./nermo train --config THIS_FILE --out NEW_DIR   ('meta' is recorded, not read)
+seed: 26
+n_envs: 2
+total_timesteps: 100000
+checkpoint_every: 25000
+max_strides: null
+gait: walk_step
+# init_from edited by hand: the parent (policies/stairs15 when this ran, candidate 18) moved to results/unshipped/stairs15_margin5 when this run was shipped in its place.
+init_from: results/unshipped/stairs15_margin5
+task:
+  name: stairs
+  gait: walk
+  sub_rewards:
+    forward_velocity:
+      k: 2.0
+      alpha: 60.0
+      beta: -0.05
+      gamma: 0.5
+    upward_velocity:
+      k: 1.0
+      alpha: 300.0
+      beta: 0.0
+      gamma: 0.5
+  fall:
+    roll_rate: 5.0
+    tilt: 1.0
+    penalty: -30.0
+  heading:
+    threshold: 0.3
+    loss: -1.0
+  drift:
+    k: 5.0
+    delta: 0.0
+    alpha: 2.0
+    beta: 0.0
+  episode:
+    success_progress: 3.0
+    max_lateral_offset: 0.3
+    max_strides: 60
+    goal: progress
+  rocking:
+    onset: 4.0
+    k: 0.5
+normalize:
+  obs: true
+  reward: true
+  clip_obs: 10.0
+  clip_reward: 10.0
+ppo:
+  learning_rate: 5.0e-05
+  n_steps: 256
+  batch_size: 64
+  n_epochs: 10
+  gamma: 0.99
+  gae_lambda: 0.95
+  clip_range: 0.2
+  ent_coef: 0.0
+  vf_coef: 0.5
+  max_grad_norm: 0.5
+  target_kl: null
+policy:
+  net_arch:
+  - 64
+  - 64
+  activation: tanh
+  log_std_init: -0.5
+  ortho_init: true
+  reset_log_std: -2.0
+terrain: stairs:step_height=0.015
+meta:
+  family: stairs
+  family_file: /work/main/ros_ws/src/nermo_policy/config/ppo/stairs.yaml
+  config_file: runs/stairs15_margin5.yaml
+  task_file: /work/main/ros_ws/src/nermo_policy/config/tasks/stairs.yaml
+  git_commit: 5d68e54e906d95b81e6c257aa5d0486511c0d0f9-dirty
+  command: ./nermo train --terrain stairs:step_height=0.015 --steps 100000 --seed
+    26 --envs 2 --init-from policies/stairs15 --config runs/stairs15_margin5.yaml
+    --out runs/stairs15_margin5_more
+  created: '2026-12-15T20:47:28+00:00'
+  reproduce: ./nermo train --config runs/stairs15_margin5_more/config.yaml --out NEW_DIR
+  versions:
+    stable_baselines3: 2.9.2
+    torch: 2.13.0+cpu
+    gymnasium: 1.4.0
+    numpy: 2.4.6
