@@ -78,7 +78,7 @@ class Gait:
 #: 0.08 rad at phase pi/2): every foot's sweep centre moves back and forth by ~4 mm under the
 #: hips, so the body's mass is not left on the edge of the support triangle while a foot swings.
 #: Open loop on 15 mm steps with the spiral's 10 cm treads it is the first fixed action that
-#: climbs them (docs/decoder.md, "The body surge"). Experimental: chosen per run ('gait').
+#: climbs them (docs/decoder.md, "The body surge"). Chosen per run ('gait'); policies/stairs15's last stage.
 GAITS = {
     "trot": Gait("trot", (0.5, 0.0, 0.0, 0.5), 0.5),
     "walk": Gait("walk", (0.25, 0.75, 0.0, 0.5), 0.75),
