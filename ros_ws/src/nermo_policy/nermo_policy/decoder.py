@@ -321,6 +321,17 @@ def foot_polar(phase, rho, theta, r0: float, psi0: float = 0.0, duty: float = 0.
     return r, psi
 
 
+def resolve_gait(gait: "str | Gait | None") -> Gait:
+    """A Gait as it is (a measured variant, gait_variant), a name of GAITS, or None = BASELINE_GAIT.
+    ValueError for an unknown name."""
+    if isinstance(gait, Gait):
+        return gait
+    name = BASELINE_GAIT if gait is None else gait
+    if name not in GAITS:
+        raise ValueError(f"gait must be one of {sorted(GAITS)}, got {name!r}")
+    return GAITS[name]
+
+
 def limits_in_gait(bounds: ActionBounds, gait: Gait) -> ActionBounds:
     """`bounds` with the limits a gait leaves: the limits bound the foot's angle from the hip's
     neutral line (checked against the joint limits for the gaits without surge); a body surge moves
@@ -435,13 +446,7 @@ class Decoder:
         if start_mode not in self.START_MODES:
             raise ValueError(f"start_mode must be one of {self.START_MODES}, got {start_mode!r}")
         self.bounds = bounds or ActionBounds.load()
-        if isinstance(gait, Gait):                  # a measured variant (gait_variant)
-            self.gait = gait
-        else:
-            name = BASELINE_GAIT if gait is None else gait
-            if name not in GAITS:
-                raise ValueError(f"gait must be one of {sorted(GAITS)}, got {name!r}")
-            self.gait = GAITS[name]
+        self.gait = resolve_gait(gait)
         # what every action is clipped to: the limits, less a body surge's share of theta
         self.limits = limits_in_gait(self.bounds, self.gait)
         if np.any(self.bounds.high[4:8] > self.limits.limit_high[4:8] + 1e-12):
@@ -514,11 +519,17 @@ class Decoder:
         """targets_at() for every tick of a `ticks`-tick stride at once: ((ticks, 13), clips per tick)."""
         return self._targets_for(2.0 * math.pi * np.arange(ticks) / ticks, action)   # phases as GaitClock.phase
 
+    def foot_paths(self, phases: np.ndarray, action: PolarAction) -> tuple[np.ndarray, np.ndarray]:
+        """The commanded foot positions (r, psi) of the four legs at clock phases (n,): ((n, 4), (n, 4)),
+        in this gait (its footfall offsets, lift profile and body surge)."""
+        phases = np.asarray(phases, dtype=float)
+        psi0 = self.bounds.neutral_angle + self.gait.surge_offset(phases)[:, None]
+        return foot_polar(phases[:, None] + self.phase_offsets[None, :], action.rho, action.theta, self.r0,
+                          psi0, self.gait.duty_factor, self.gait.lift_profile)
+
     def _targets_for(self, phases: np.ndarray, action: PolarAction) -> tuple[np.ndarray, np.ndarray]:
         """Foot paths -> IK -> clipped targets at clock phases (n,): ((n, 13), clips per row)."""
-        psi0 = self.bounds.neutral_angle + self.gait.surge_offset(phases)[:, None]
-        r, psi = foot_polar(phases[:, None] + self.phase_offsets[None, :], action.rho, action.theta, self.r0,
-                            psi0, self.gait.duty_factor, self.gait.lift_profile)
+        r, psi = self.foot_paths(phases, action)
         q1, q2 = self.kin.inverse(r, psi)
         q = np.tile(self.standing_targets, (phases.size, 1))
         q[:, self.hip_idx] = q1

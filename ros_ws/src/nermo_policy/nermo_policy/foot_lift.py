@@ -70,15 +70,13 @@ def plot_swing(out, gaits=("walk", "walk_step"), rho: float = 0.025, theta: floa
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from nermo_policy.decoder import foot_polar
     from nermo_policy.evaluate import save_figure
-    dec = Decoder(gait=gaits[0])
     lh = LEGS.index("lh")
     phases = np.linspace(0.0, 2.0 * math.pi, 400)
     fig, ax = plt.subplots(1, 2, figsize=(11, 4))
     for gait in gaits:
-        g = GAITS[gait]
-        r, psi = foot_polar(phases, rho, theta, dec.r0, dec.bounds.neutral_angle, g.duty_factor, g.lift_profile)
+        r, psi = Decoder(gait=gait).foot_paths(phases, PolarAction.uniform(rho, theta, frequency))   # over one stride
+        r, psi = r[:, lh], psi[:, lh]
         ax[0].plot(1000 * r * np.sin(psi), -1000 * r * np.cos(psi), label=gait)
         m = measure(gait, rho, theta, frequency)
         order = np.argsort(m["last_stride_clock"])

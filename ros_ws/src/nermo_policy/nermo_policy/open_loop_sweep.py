@@ -33,7 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from nermo_policy.decoder import GAITS, ActionBounds, Gait, PolarAction, gait_variant, limits_in_gait
+from nermo_policy.decoder import GAITS, ActionBounds, Gait, PolarAction, gait_variant, limits_in_gait, resolve_gait
 
 
 @dataclass(frozen=True)
@@ -61,12 +61,12 @@ class _FixedAction:
         return self.normalised
 
 
-def _envelope(gait: str | Gait) -> ActionBounds:
+def _envelope(gait: str | Gait, table: ActionBounds | None = None) -> ActionBounds:
     """The bounds with the gait's limits as the range: a fixed action may be anywhere the robot
     allows (config/action_bounds.yaml 'limits', less a body surge's share of theta), also beyond
-    the policies' default range."""
-    b = ActionBounds.load()
-    in_gait = limits_in_gait(b, GAITS[gait] if isinstance(gait, str) else gait)
+    the policies' default range. table: the loaded config/action_bounds.yaml, if at hand."""
+    b = table or ActionBounds.load()
+    in_gait = limits_in_gait(b, resolve_gait(gait))
     return dataclasses.replace(b, low=b.limit_low.copy(), high=in_gait.limit_high.copy())
 
 
@@ -217,10 +217,10 @@ def main(argv=None) -> int:
     except ValueError as exc:
         p.error(str(exc))
     for gait in gaits:                      # a body surge takes its share of theta's limit
-        top = _envelope(gait).high[4]
+        top = _envelope(gait, bounds).high[4]
         if max(a.theta) > top:
             p.error(f"--theta {max(a.theta)} beyond {top:g} rad, the limit in gait "
-                    f"{gait if isinstance(gait, str) else gait.name} (its body surge moves the sweep centre)")
+                    f"{resolve_gait(gait).name} (its body surge moves the sweep centre)")
     from nermo_sim.terrain import TerrainSpecError
     if a.trace:
         many = [n for n, v in (("--gaits", a.gaits), ("--rho", a.rho), ("--rho-hind", a.rho_hind or [0]),
@@ -235,7 +235,7 @@ def main(argv=None) -> int:
                                   a.seed)
         except TerrainSpecError as exc:
             p.error(str(exc))
-        gait_name = gaits[0] if isinstance(gaits[0], str) else gaits[0].name
+        gait_name = resolve_gait(gaits[0]).name
         print(f"{a.terrain}, {gait_name}, rho {a.rho[0] * 1000:g}/{(a.rho_hind or a.rho)[0] * 1000:g} mm, theta "
               f"{a.theta[0]:g}, f' {a.frequency[0]:g} Hz, reset seed {a.seed}: per stride, base x y z [m], yaw [deg], "
               "control ticks pressing on a vertical face (top 3)")
