@@ -38,7 +38,7 @@ for d in policies/*/; do
 done
 runs+=(results/unshipped/stairs12/ results/unshipped/stairs15/ results/unshipped/spiral15/)
 ./nermo figures --runs "${runs[@]}" --out results/fig6_training.png
-# The tread window of candidate 19 (policies/stairs15 since 2026-12-15; results/spiral15_selection.md,
-# after candidate 6, gives the eval commands that made these JSONs)
-./nermo eval --summary results/stairs15_selection/treads/candidate19_tread{0.10,0.11,0.115,0.12,0.125,0.13,0.135,0.14}_seed2000.json \
+# The tread window of stairs candidate 23 (policies/stairs15 since 2026-12-17; the eval commands are
+# in results/stairs15_selection.md after candidate 23; candidate 19's JSONs lie beside them)
+./nermo eval --summary results/stairs15_selection/treads/candidate23_tread{0.10,0.11,0.115,0.12,0.125,0.13,0.135,0.14}_seed2000.json \
   --plot results/stairs15_tread_window.png > /dev/null
