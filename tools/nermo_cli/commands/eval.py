@@ -1,4 +1,4 @@
-"""`nermo eval --policy PATH --terrain SPEC [--episodes N] [--seed S] [--json OUT] [--plot PNG]`: the paper's
+"""`nermo eval --policy PATH --terrain SPEC [--episodes N] [--seed S] [--max-strides N] [--json OUT] [--plot PNG]`: the paper's
 evaluation protocol (nermo_policy.evaluate); `--policy open-loop` is the baseline.
 `nermo eval --summary A.json B.json ... [--plot PNG] [--markdown MD]`: the results table and Fig. 8."""
 from __future__ import annotations
@@ -23,6 +23,9 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--gait", default=None, choices=sorted(GAITS),
                    help="footfall pattern (default: the policy's training gait, else the task's); "
                         "e.g. --policy open-loop --gait trot")
+    p.add_argument("--max-strides", type=int, default=None, metavar="N",
+                   help="end an episode after N strides instead of the task file's (a diagnostic, not the "
+                        "protocol: such a result is marked and kept out of --summary tables)")
     p.add_argument("--json", default=None, help="write the result JSON here")
     p.add_argument("--plot", default=None, help="write a Fig. 8-style PNG (success rate bars, time-cost boxes)")
     p.add_argument("--summary", nargs="+", default=None, metavar="JSON", help="gather result JSON files instead")
@@ -36,7 +39,7 @@ def run(args: argparse.Namespace) -> int:
         if args.policy or args.terrain:
             raise CliError("--summary gathers JSON files; it takes no --policy/--terrain")
         try:
-            results = ev.load_results(args.summary)
+            results = ev.load_results(args.summary, protocol_only=True)
         except ev.ResultFileError as exc:
             raise CliError(str(exc)) from None
         md = ev.markdown_table(results, command="./nermo " + shlex.join(sys.argv[1:]))
@@ -55,6 +58,8 @@ def run(args: argparse.Namespace) -> int:
         raise CliError("need --policy PATH|open-loop and --terrain SPEC (or --summary JSON ...)")
     if args.episodes < 1:
         raise CliError(f"--episodes must be >= 1, got {args.episodes}")
+    if args.max_strides is not None and args.max_strides < 1:
+        raise CliError(f"--max-strides must be >= 1 (or left out for the task file's), got {args.max_strides}")
     from nermo_sim.terrain import TerrainSpecError, parse_terrain
     from nermo_policy.decoder import ActionBoundsError
     from nermo_policy.policy_io import PolicyFileError, load_policy, trained_action_bounds
@@ -67,7 +72,8 @@ def run(args: argparse.Namespace) -> int:
         trained_action_bounds(args.policy)      # its config's action range, checked before any episode
     except (PolicyFileError, ActionBoundsError) as exc:
         raise CliError(str(exc)) from None
-    res = ev.evaluate(policy, args.terrain, args.episodes, args.seed, progress=not args.no_progress, gait=args.gait)
+    res = ev.evaluate(policy, args.terrain, args.episodes, args.seed, progress=not args.no_progress, gait=args.gait,
+                      max_strides=args.max_strides)
     res["command"] = "./nermo " + shlex.join(sys.argv[1:])
     print(ev.format_table(res))
     if args.json:

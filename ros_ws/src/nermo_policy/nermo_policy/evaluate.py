@@ -109,6 +109,7 @@ def evaluate(policy, terrain: str, episodes: int = 100, seed: int = 0, progress:
         "gait": env.gait, "task_gait": env.task.gait,
         "action_bounds": env.bounds.ranges(),   # what the policy's normalised action meant
         "n": len(eps), "seed": int(seed), "max_strides": env.max_strides,
+        "protocol_max_strides": env.task.max_strides,     # the task file's; another max_strides is a diagnostic
         "success_progress_m": env.task.success_progress, "goal": env.task.goal,
         "successes": len(ok), "success_rate": len(ok) / len(eps),
         "time_cost_s": _stats([e["time_s"] for e in ok]),
@@ -126,7 +127,10 @@ def format_table(res: dict) -> str:
     f = res["failures"]
     tc = "-" if t["n"] == 0 else f"{t['median']:.1f} s (IQR {t['q1']:.1f}-{t['q3']:.1f}, {t['min']:.1f}-{t['max']:.1f})"
     rows = [("terrain", res["terrain"]), ("policy", f"{res['policy_kind']} {res['policy']}"),
-            ("episodes", str(res["n"])), ("success rate", f"{res['success_rate'] * 100:.0f} % ({res['successes']}/{res['n']})"),
+            ("episodes", str(res["n"])),
+            *([("max strides", f"{res['max_strides']} (NOT the protocol's {res['protocol_max_strides']}: a diagnostic)")]
+              if not is_protocol(res) else []),
+            ("success rate", f"{res['success_rate'] * 100:.0f} % ({res['successes']}/{res['n']})"),
             ("time cost (successes)", tc),
             ("progress", "-" if p["n"] == 0 else f"median {p['median']:.2f} m, min {p['min']:.2f}, max {p['max']:.2f}"),
             ("failures", ", ".join(f"{k} {v}" for k, v in f.items()))]
@@ -145,7 +149,14 @@ class ResultFileError(ValueError):
     pass
 
 
-def load_results(paths) -> list[dict]:
+def is_protocol(res: dict) -> bool:
+    """False for a result run with another stride limit than its task file's (`--max-strides`).
+    Results written before the key existed were all run with the task file's limit."""
+    return res.get("protocol_max_strides") in (None, res.get("max_strides"))
+
+
+def load_results(paths, protocol_only: bool = False) -> list[dict]:
+    """./nermo eval JSONs; protocol_only: refuse one run with another stride limit (results tables)."""
     out = []
     for p in paths:
         p = Path(p)
@@ -157,6 +168,9 @@ def load_results(paths) -> list[dict]:
             raise ResultFileError(f"no result file {p}") from None
         except (ValueError, KeyError, TypeError) as exc:
             raise ResultFileError(f"{p}: not a ./nermo eval JSON result ({type(exc).__name__}: {exc})") from None
+        if protocol_only and not is_protocol(d):
+            raise ResultFileError(f"{p}: run with --max-strides {d['max_strides']}, not the protocol's "
+                                  f"{d['protocol_max_strides']} strides; a results table takes protocol results only")
         d["_file"] = str(p)
         out.append(d)
     if not out:

@@ -33,11 +33,11 @@ def test_open_loop_two_episodes_json_and_summary(tmp_path):
     if t["n"]:
         assert t["min"] <= t["q1"] <= t["median"] <= t["q3"] <= t["max"]
     assert (tmp_path / "one.png").stat().st_size > 1000
-    # a second result (timeout-limited) to gather
-    short = ev.evaluate(OpenLoopPolicy(), "ramp:slope_deg=5", episodes=1, seed=0, progress=False, max_strides=3)
-    assert short["failures"]["timeout"] == 1 and short["success_rate"] == 0.0
-    short["policy_kind"] = "sb3"                         # pretend a learned one, for the table layout
-    ev.write_json(short, tmp_path / "ramp.json")
+    # a second result, by the protocol, to gather
+    ramp = ev.evaluate(OpenLoopPolicy(), "ramp:slope_deg=5", episodes=1, seed=0, progress=False)
+    assert ramp["max_strides"] == ramp["protocol_max_strides"] == 60 and ev.is_protocol(ramp)
+    ramp["policy_kind"] = "sb3"                          # pretend a learned one, for the table layout
+    ev.write_json(ramp, tmp_path / "ramp.json")
     md = tmp_path / "README.md"
     r = subprocess.run([sys.executable, "-m", "nermo_cli", "eval", "--summary", str(out), str(tmp_path / "ramp.json"),
                         "--plot", str(tmp_path / "fig8.png"), "--markdown", str(md)], capture_output=True, text=True,
@@ -46,6 +46,26 @@ def test_open_loop_two_episodes_json_and_summary(tmp_path):
     text = md.read_text()
     assert "| `flat` |" in text and "| `ramp:slope_deg=5` |" in text and "Regenerate:" in text
     assert f"{d['success_rate'] * 100:.0f} %" in text and (tmp_path / "fig8.png").stat().st_size > 1000
+
+
+def test_max_strides_is_a_marked_diagnostic_kept_out_of_tables(tmp_path):
+    out = tmp_path / "short.json"
+    r = subprocess.run([sys.executable, "-m", "nermo_cli", "eval", "--policy", "open-loop", "--terrain",
+                        "ramp:slope_deg=5", "--episodes", "1", "--seed", "0", "--max-strides", "3", "--json", str(out),
+                        "--no-progress"], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stderr
+    line = next(x for x in r.stdout.splitlines() if x.startswith("max strides"))
+    assert line.split(None, 2)[2].startswith("3 (NOT the protocol's 60")
+    d = json.loads(out.read_text())
+    assert d["max_strides"] == 3 and d["protocol_max_strides"] == 60 and not ev.is_protocol(d)
+    # open loop succeeds on this ramp in ~30 strides by the protocol: 3 strides end it in a time-out
+    assert d["failures"]["timeout"] == 1 and d["episodes"][0]["strides"] == 3
+    r = subprocess.run([sys.executable, "-m", "nermo_cli", "eval", "--summary", str(out)],
+                       capture_output=True, text=True, timeout=60)
+    err = r.stderr.strip().splitlines()
+    assert r.returncode == 2 and len(err) == 1 and "run with --max-strides 3, not the protocol's 60" in err[0]
+    # tools that read episodes, not tables, still take it
+    assert ev.load_results([out])[0]["max_strides"] == 3
 
 
 def test_stats_quartiles():
@@ -59,6 +79,7 @@ def test_stats_quartiles():
     (["--policy", "/nonexistent/run", "--terrain", "flat"], "no policy at"),
     (["--policy", "open-loop"], "need --policy"),
     (["--summary", "/nonexistent.json"], "no result file"),
+    (["--policy", "open-loop", "--terrain", "flat", "--max-strides", "0"], "--max-strides must be >= 1"),
 ])
 def test_bad_input_one_line_nonzero(args, needle, capsys):
     from nermo_cli.__main__ import main
