@@ -1,16 +1,26 @@
 # nermo train: the resolved config of this run (family defaults < --config < CLI flags).
 # Reproduce: ./nermo train --config THIS_FILE --out NEW_DIR   ('meta' is recorded, not read)
-seed: 40
+seed: 47
 n_envs: 2
 total_timesteps: 100000
 checkpoint_every: 25000
-max_strides: null
+max_strides: 200
 terrain_mix:
 - spiral:step_height=0.015,radius=0.72,tread=0.12,steps=12
 - spiral:step_height=0.015,radius=0.66,tread=0.11,steps=18
 - spiral:step_height=0.015
 gait: walk_step
-init_from: results/unshipped/spiral15_mix_fall200_fwd6   # trained from policies/spiral15 of then (candidate 15), whose files are now there
+action_bounds:
+  rho:
+    low: 0.0
+    high: 0.025
+  theta:
+    low: 0.0
+    high: 0.7
+  frequency:
+    low: 0.5
+    high: 2.0
+init_from: results/unshipped/spiral15_cand16   # trained from policies/spiral15 of then (candidate 16), whose files are now there
 task:
   name: spiral
   gait: walk
@@ -79,14 +89,15 @@ terrain: spiral:step_height=0.015
 meta:
   family: spiral
   family_file: /work/main/ros_ws/src/nermo_policy/config/ppo/spiral.yaml
-  config_file: runs/spiral15_mix_fall200_fwd6.yaml
+  config_file: runs/spiral15_long_episodes.yaml
   task_file: /work/main/ros_ws/src/nermo_policy/config/tasks/spiral.yaml
-  git_commit: ab29b6346272dafe2a1c57651b0f90bc32a35a3b-dirty
+  git_commit: 06418ddd5cc8a8c98961ee78cb5823ba8847fccc
   command: ./nermo train --terrain spiral:step_height=0.015 --steps 100000 --seed
-    40 --envs 2 --init-from policies/spiral15 --config runs/spiral15_mix_fall200_fwd6.yaml
-    --out runs/spiral15_cand16 --no-progress
-  created: '2026-12-17T10:01:16+00:00'
-  reproduce: ./nermo train --config runs/spiral15_cand16/config.yaml --out NEW_DIR
+    47 --envs 2 --init-from policies/spiral15 --config runs/spiral15_long_episodes.yaml
+    --out runs/spiral15_long_episodes --no-progress
+  created: '2026-12-17T20:43:14+00:00'
+  reproduce: ./nermo train --config runs/spiral15_long_episodes/config.yaml --out
+    NEW_DIR
   versions:
     stable_baselines3: 2.9.2
     torch: 2.13.0+cpu

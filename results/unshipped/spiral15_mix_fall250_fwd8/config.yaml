@@ -10,7 +10,7 @@ terrain_mix:
 - spiral:step_height=0.015,radius=0.66,tread=0.11,steps=18
 - spiral:step_height=0.015
 gait: walk_step
-init_from: policies/spiral15
+init_from: results/unshipped/spiral15_cand16   # trained from policies/spiral15 of then (candidate 16), whose files are now there
 task:
   name: spiral
   gait: walk

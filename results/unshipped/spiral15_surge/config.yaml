@@ -20,7 +20,7 @@ action_bounds:
   frequency:
     low: 0.5
     high: 2.0
-init_from: policies/spiral15
+init_from: results/unshipped/spiral15_cand16   # trained from policies/spiral15 of then (candidate 16), whose files are now there
 task:
   name: spiral
   gait: walk
