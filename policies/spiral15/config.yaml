@@ -1,6 +1,6 @@
 # nermo train: the resolved config of this run (family defaults < --config < CLI flags).
 # Reproduce: ./nermo train --config THIS_FILE --out NEW_DIR   ('meta' is recorded, not read)
-seed: 47
+seed: 48
 n_envs: 2
 total_timesteps: 100000
 checkpoint_every: 25000
@@ -20,7 +20,7 @@ action_bounds:
   frequency:
     low: 0.5
     high: 2.0
-init_from: results/unshipped/spiral15_cand16   # trained from policies/spiral15 of then (candidate 16), whose files are now there
+init_from: results/unshipped/spiral15_long_episodes   # trained from policies/spiral15 of then (candidate 22), whose files are now there
 task:
   name: spiral
   gait: walk
@@ -91,12 +91,12 @@ meta:
   family_file: /work/main/ros_ws/src/nermo_policy/config/ppo/spiral.yaml
   config_file: runs/spiral15_long_episodes.yaml
   task_file: /work/main/ros_ws/src/nermo_policy/config/tasks/spiral.yaml
-  git_commit: 06418ddd5cc8a8c98961ee78cb5823ba8847fccc
+  git_commit: bda5b2d980add1a247d8d339ef8e17ba762ba5f4
   command: ./nermo train --terrain spiral:step_height=0.015 --steps 100000 --seed
-    47 --envs 2 --init-from policies/spiral15 --config runs/spiral15_long_episodes.yaml
-    --out runs/spiral15_long_episodes --no-progress
-  created: '2026-12-17T20:43:14+00:00'
-  reproduce: ./nermo train --config runs/spiral15_long_episodes/config.yaml --out
+    48 --envs 2 --init-from policies/spiral15 --config runs/spiral15_long_episodes.yaml
+    --out runs/spiral15_long_episodes_more --no-progress
+  created: '2026-12-17T21:37:43+00:00'
+  reproduce: ./nermo train --config runs/spiral15_long_episodes_more/config.yaml --out
     NEW_DIR
   versions:
     stable_baselines3: 2.9.2
