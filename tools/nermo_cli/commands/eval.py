@@ -7,7 +7,7 @@ import argparse
 import shlex
 import sys
 
-from nermo_cli import CliError
+from nermo_cli import CliError, check_number
 
 HELP = "evaluate a policy by the paper's protocol (success rate, time cost), or --summary JSON files into a table"
 
@@ -58,8 +58,8 @@ def run(args: argparse.Namespace) -> int:
         raise CliError("need --policy PATH|open-loop and --terrain SPEC (or --summary JSON ...)")
     if args.episodes < 1:
         raise CliError(f"--episodes must be >= 1, got {args.episodes}")
-    if args.max_strides is not None and args.max_strides < 1:
-        raise CliError(f"--max-strides must be >= 1 (or left out for the task file's), got {args.max_strides}")
+    if args.max_strides is not None:
+        check_number("--max-strides", args.max_strides, 1, note=" (or left out for the task file's)")
     from nermo_sim.terrain import TerrainSpecError, parse_terrain
     from nermo_policy.decoder import ActionBoundsError
     from nermo_policy.policy_io import PolicyFileError, load_policy, trained_action_bounds
