@@ -146,8 +146,10 @@ def plot_runs(runs, out, window: int = 50, title: str | None = None) -> Path:
     ax[0].set_ylabel("reward per episode")
     ax[0].set_title(title or f"training reward (moving average over {window} episodes; faint: raw)")
     if many:
+        # one column beside both panels, laid out by hand: tight_layout would shrink the upper
+        # panel to the legend's height
         ax[0].legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
-        fig.subplots_adjust(left=0.06, right=0.56, top=0.95, bottom=0.08)
+        fig.subplots_adjust(left=0.05, right=0.55, top=0.95, bottom=0.08, hspace=0.08)
     else:
         ax[0].legend(fontsize=8)
     ax[1].set_ylabel("success [%]")
@@ -155,4 +157,4 @@ def plot_runs(runs, out, window: int = 50, title: str | None = None) -> Path:
     ax[1].set_xlabel("timesteps (strides; a curriculum stage starts where its plotted parent ended)")
     for a in ax:
         a.grid(alpha=0.3)
-    return save_figure(fig, out)
+    return save_figure(fig, out, tight=not many)

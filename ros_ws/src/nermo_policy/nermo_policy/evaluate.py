@@ -218,10 +218,14 @@ def _by_terrain(results):
     return terrains, table
 
 
-def save_figure(fig, out) -> Path:
-    """Lay out, write (creating the folder) and close a matplotlib figure; returns the path."""
+def save_figure(fig, out, tight: bool = True) -> Path:
+    """Lay out, write (creating the folder) and close a matplotlib figure; returns the path.
+
+    tight=False keeps the caller's own `subplots_adjust` (tight_layout would shrink the axes
+    to make room for a legend placed beside them)."""
     import matplotlib.pyplot as plt
-    fig.tight_layout()
+    if tight:
+        fig.tight_layout()
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=100)

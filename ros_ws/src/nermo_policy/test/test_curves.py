@@ -49,3 +49,23 @@ def test_plot_and_the_errors(tmp_path):
     (bad / "monitor" / "env0.monitor.csv").write_text("#{}\nr,l,t\nx,1,1\n")
     with pytest.raises(RunDirError, match="malformed"):
         read_episodes(bad)
+
+
+def test_fig6_legend_beside_the_panels_keeps_their_heights(tmp_path, monkeypatch):
+    """With many runs the legend is a column beside both panels; the layout must not shrink the
+    reward panel to make room for it (as tight_layout did: a blank band between the panels)."""
+    import nermo_policy.curves as curves
+    saved = []
+    real = curves.save_figure
+    monkeypatch.setattr(curves, "save_figure", lambda fig, out, **kw: saved.append(fig) or real(fig, out, **kw))
+    runs = [make_run(tmp_path, f"stage_with_a_long_descriptive_name_{i}", [10, 20]) for i in range(30)]
+    out = plot_runs(runs, tmp_path / "fig6.png", window=2)
+    assert out.stat().st_size > 1000
+    reward, success = saved[0].axes
+    top, bottom = reward.get_position(), success.get_position()
+    assert top.height == pytest.approx(2 * bottom.height, rel=0.05)       # height_ratios 2:1
+    assert top.y0 - bottom.y1 < 0.1                                        # no blank band between
+    from matplotlib.backends.backend_agg import FigureCanvasAgg               # the saved figure is closed
+    renderer = FigureCanvasAgg(saved[0]).get_renderer()
+    legend = reward.get_legend().get_window_extent(renderer)
+    assert legend.x0 > reward.get_window_extent(renderer).x1                       # beside, not over, the curves
