@@ -73,3 +73,17 @@ def test_help_lists_verbs():
     r = nermo("--help")
     assert r.returncode == 0
     assert "run" in r.stdout
+
+
+def test_readme_results_tables_are_the_committed_results():
+    """The README shows the results tables that `./nermo eval --summary results/*.json` makes
+    (results/make_results.sh copies them in with --readme); a table edited by hand, or a result
+    file re-run without the copy, fails here."""
+    from nermo_policy import evaluate as ev
+    files = sorted(str(p) for p in (ROOT / "results").glob("*.json"))
+    blocks = ev.readme_blocks(ev.load_results(files, protocol_only=True))
+    readme = (ROOT / "README.md").read_text()
+    generated = (ROOT / "results" / "README.md").read_text()
+    for name, body in blocks.items():
+        assert body and body in generated, f"results/README.md is not what --summary makes of results/*.json ({name})"
+        assert ev.read_marked_block(readme, name, "README.md") == body, f"README.md's {name} differs from results/*.json"

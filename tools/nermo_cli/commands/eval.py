@@ -1,6 +1,6 @@
 """`nermo eval --policy PATH --terrain SPEC [--episodes N] [--seed S] [--max-strides N] [--json OUT] [--plot PNG]`: the paper's
 evaluation protocol (nermo_policy.evaluate); `--policy open-loop` is the baseline.
-`nermo eval --summary A.json B.json ... [--plot PNG] [--markdown MD]`: the results table and Fig. 8."""
+`nermo eval --summary A.json B.json ... [--plot PNG] [--markdown MD] [--readme README.md]`: the results table and Fig. 8."""
 from __future__ import annotations
 
 import argparse
@@ -30,6 +30,9 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--plot", default=None, help="write a Fig. 8-style PNG (success rate bars, time-cost boxes)")
     p.add_argument("--summary", nargs="+", default=None, metavar="JSON", help="gather result JSON files instead")
     p.add_argument("--markdown", default=None, help="with --summary: write the results table (Markdown) here")
+    p.add_argument("--readme", default=None, metavar="MD",
+                   help="with --summary: replace the tables between the results-table and results-cross-checks "
+                        "markers of this file (the top-level README) with the same tables")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -42,18 +45,31 @@ def run(args: argparse.Namespace) -> int:
             results = ev.load_results(args.summary, protocol_only=True)
         except ev.ResultFileError as exc:
             raise CliError(str(exc)) from None
+        from pathlib import Path
+        readme = None
+        if args.readme:         # read and checked before anything is written
+            try:
+                old = Path(args.readme).read_text()
+            except OSError as exc:
+                raise CliError(f"--readme {args.readme}: cannot read it ({exc.strerror})") from None
+            try:
+                readme = ev.fill_marked_blocks(old, ev.readme_blocks(results), where=args.readme)
+            except ev.ResultFileError as exc:
+                raise CliError(str(exc)) from None
         md = ev.markdown_table(results, command="./nermo " + shlex.join(sys.argv[1:]))
         print(md)
         if args.markdown:
-            from pathlib import Path
             Path(args.markdown).parent.mkdir(parents=True, exist_ok=True)
             Path(args.markdown).write_text(md)
             print(f"wrote {args.markdown}")
+        if readme is not None:
+            Path(args.readme).write_text(readme)
+            print(f"wrote the tables into {args.readme}")
         if args.plot:
             print(f"wrote {ev.plot_fig8(results, args.plot)}")
         return 0
-    if args.markdown:
-        raise CliError("--markdown needs --summary JSON ...")
+    if args.markdown or args.readme:
+        raise CliError("--markdown and --readme need --summary JSON ...")
     if not args.policy or not args.terrain:
         raise CliError("need --policy PATH|open-loop and --terrain SPEC (or --summary JSON ...)")
     if args.episodes < 1:

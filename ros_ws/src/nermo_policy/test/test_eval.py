@@ -210,3 +210,37 @@ def test_a_plot_of_cross_checks_only_draws_one_bar_each_in_the_order_given(monke
     ev.plot_fig8([sweep[1], twin], tmp_path / "twin.png")
     labels = [t.get_text() for t in figures[1].axes[0].get_xticklabels()]
     assert len(set(labels)) == 2 and labels[1].endswith("other")
+
+
+def test_readme_tables_are_filled_between_their_markers_and_the_prose_kept(tmp_path, capsys):
+    from nermo_cli.__main__ import main
+    own = _result("ramp:slope_deg=5", trained_on="ramp:slope_deg=5", successes=2)
+    cross = _result("ramp:slope_deg=5", trained_on="ramp:slope_deg=10", successes=1)
+    files = []
+    for i, r in enumerate((own, cross)):
+        files.append(str(ev.write_json(r, tmp_path / f"r{i}.json")))
+    b1, e1 = ev._markers("results-table")
+    b2, e2 = ev._markers("results-cross-checks")
+    readme = tmp_path / "README.md"
+    readme.write_text(f"# Intro\n\n{b1}\n| an old row |\n{e1}\n\nProse between.\n\n{b2}\n{e2}\nEnd.\n")
+    md = tmp_path / "results.md"
+    assert main(["eval", "--summary", *files, "--markdown", str(md), "--readme", str(readme)]) == 0
+    text = readme.read_text()
+    assert "| an old row |" not in text and text.startswith("# Intro\n\n") and text.endswith(f"{e2}\nEnd.\n")
+    assert "\n\nProse between.\n\n" in text
+    blocks = ev.readme_blocks(ev.load_results(files, protocol_only=True))
+    assert ev.read_marked_block(text, "results-table") == blocks["results-table"]
+    assert ev.read_marked_block(text, "results-cross-checks") == blocks["results-cross-checks"]
+    assert "100 % (2/2)" in blocks["results-table"] and "50 % (1/2)" in blocks["results-cross-checks"]
+    for body in blocks.values():                       # the same tables as the results file
+        assert body in md.read_text()
+    # a README without the markers: one clear error, and neither file is written
+    capsys.readouterr()
+    readme.write_text("# no markers\n")
+    md.unlink()
+    assert main(["eval", "--summary", *files, "--markdown", str(md), "--readme", str(readme)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "has no block 'results-table'" in err[0] and b1 in err[0]
+    assert readme.read_text() == "# no markers\n" and not md.exists()
+    assert main(["eval", "--policy", "open-loop", "--terrain", "flat", "--readme", str(readme)]) == 2
+    assert "--readme need --summary" in capsys.readouterr().err
