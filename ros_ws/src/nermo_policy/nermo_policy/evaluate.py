@@ -341,7 +341,7 @@ README_BLOCKS = ("results-table", "results-cross-checks")
 
 def readme_blocks(results) -> dict[str, str]:
     """The text of each README block (README_BLOCKS) for these results."""
-    return {"results-table": "\n".join(_main_table(results)), "results-cross-checks": "\n".join(_cross_table(results))}
+    return dict(zip(README_BLOCKS, ("\n".join(_main_table(results)), "\n".join(_cross_table(results)))))
 
 
 def _markers(name: str) -> tuple[str, str]:

@@ -65,7 +65,7 @@ def test_fig6_legend_beside_the_panels_keeps_their_heights(tmp_path, monkeypatch
     top, bottom = reward.get_position(), success.get_position()
     assert top.height == pytest.approx(2 * bottom.height, rel=0.05)       # height_ratios 2:1
     assert top.y0 - bottom.y1 < 0.1                                        # no blank band between
-    from matplotlib.backends.backend_agg import FigureCanvasAgg               # the saved figure is closed
+    from matplotlib.backends.backend_agg import FigureCanvasAgg           # the saved figure is closed
     renderer = FigureCanvasAgg(saved[0]).get_renderer()
     legend = reward.get_legend().get_window_extent(renderer)
-    assert legend.x0 > reward.get_window_extent(renderer).x1                       # beside, not over, the curves
+    assert legend.x0 > reward.get_window_extent(renderer).x1              # beside, not over, the curves
