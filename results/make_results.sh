@@ -18,7 +18,7 @@ ev policies/stairs10 stairs:step_height=0.015  # cross-check: the 10 mm policy o
 ev policies/stairs10 spiral:step_height=0.015   # cross-check: the 10 mm policy on the spiral
 ev policies/stairs15 stairs:step_height=0.015
 ev policies/stairs15 spiral:step_height=0.015   # cross-check: the 15 mm policy on the spiral
-ev policies/spiral15 spiral:step_height=0.015    # candidate 23 of results/spiral15_selection.md (a mix of three spirals, training episodes of 200 strides)
+ev policies/spiral15 spiral:step_height=0.015    # candidate 25 of results/spiral15_selection.md (a mix of three spirals, training episodes of 200 strides)
 ./nermo eval --summary results/*.json --plot results/fig8.png --markdown results/README.md --readme README.md
 # Fig. 6: the shipped policies, their parents in results/unshipped/ (followed through each config's
 # init_from, so a newly shipped stage needs no edit here), the earlier shipped stairs10 policies and

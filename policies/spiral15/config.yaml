@@ -1,6 +1,6 @@
 # nermo train: the resolved config of this run (family defaults < --config < CLI flags).
 # Reproduce: ./nermo train --config THIS_FILE --out NEW_DIR   ('meta' is recorded, not read)
-seed: 48
+seed: 50
 n_envs: 2
 total_timesteps: 100000
 checkpoint_every: 25000
@@ -20,7 +20,7 @@ action_bounds:
   frequency:
     low: 0.5
     high: 2.0
-init_from: results/unshipped/spiral15_long_episodes   # trained from policies/spiral15 of then (candidate 22), whose files are now there
+init_from: results/unshipped/spiral15_long_episodes_more   # trained from policies/spiral15 of then (candidate 23), whose files are now there
 task:
   name: spiral
   gait: walk
@@ -66,7 +66,7 @@ normalize:
   clip_obs: 10.0
   clip_reward: 10.0
 ppo:
-  learning_rate: 0.0001
+  learning_rate: 5.0e-05
   n_steps: 256
   batch_size: 64
   n_epochs: 10
@@ -89,15 +89,15 @@ terrain: spiral:step_height=0.015
 meta:
   family: spiral
   family_file: /work/main/ros_ws/src/nermo_policy/config/ppo/spiral.yaml
-  config_file: runs/spiral15_long_episodes.yaml
+  config_file: runs/spiral15_long_episodes_lr5e-5.yaml
   task_file: /work/main/ros_ws/src/nermo_policy/config/tasks/spiral.yaml
-  git_commit: bda5b2d980add1a247d8d339ef8e17ba762ba5f4
+  git_commit: 6b6420b08b8bc700932d99e38f7781a5cc399776
   command: ./nermo train --terrain spiral:step_height=0.015 --steps 100000 --seed
-    48 --envs 2 --init-from policies/spiral15 --config runs/spiral15_long_episodes.yaml
-    --out runs/spiral15_long_episodes_more --no-progress
-  created: '2026-12-17T21:37:43+00:00'
-  reproduce: ./nermo train --config runs/spiral15_long_episodes_more/config.yaml --out
-    NEW_DIR
+    50 --envs 2 --init-from policies/spiral15 --config runs/spiral15_long_episodes_lr5e-5.yaml
+    --out runs/spiral15_long_episodes_lr5e-5 --no-progress
+  created: '2026-12-18T01:12:45+00:00'
+  reproduce: ./nermo train --config runs/spiral15_long_episodes_lr5e-5/config.yaml
+    --out NEW_DIR
   versions:
     stable_baselines3: 2.9.2
     torch: 2.13.0+cpu

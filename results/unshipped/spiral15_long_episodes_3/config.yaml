@@ -20,7 +20,7 @@ action_bounds:
   frequency:
     low: 0.5
     high: 2.0
-init_from: policies/spiral15   # candidate 23, shipped when this ran (and still); edit this if it is replaced
+init_from: results/unshipped/spiral15_long_episodes_more   # trained from policies/spiral15 of then (candidate 23), whose files are now there
 task:
   name: spiral
   gait: walk
