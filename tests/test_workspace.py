@@ -1,6 +1,7 @@
 """The workspace is a normal colcon workspace: `ros2 run` would find every console script,
 and `./nermo run` behaves like it, with one-line errors for bad input."""
 import ast
+import re
 import os
 import subprocess
 from pathlib import Path
@@ -87,3 +88,42 @@ def test_readme_results_tables_are_the_committed_results():
     for name, body in blocks.items():
         assert body and body in generated, f"results/README.md is not what --summary makes of results/*.json ({name})"
         assert ev.read_marked_block(readme, name, "README.md") == body, f"README.md's {name} differs from results/*.json"
+
+
+MARKDOWN_LINK = re.compile(r"!?\[[^\]]*\]\(([^)\s]+)\)")
+
+
+def github_anchor(heading: str) -> str:
+    """The anchor GitHub gives a heading: lower case, punctuation but '-' and '_' dropped,
+    spaces to '-'."""
+    text = re.sub(r"[`*]", "", heading.strip().lower())
+    return re.sub(r"[^\w\- ]", "", text).replace(" ", "-")
+
+
+def markdown_files() -> list[Path]:
+    files = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md")), *sorted((ROOT / "results").rglob("*.md")),
+             *sorted(SRC.glob("*/README.md")), *sorted((ROOT / "docker").glob("*.md"))]
+    return [f for f in files if f.is_file()]
+
+
+def test_every_relative_link_in_the_docs_resolves():
+    """Every relative link and image in the README, docs/, results/ and the package READMEs
+    names a file that exists, and a '#anchor' into a markdown file names one of its headings:
+    a doc moved or renamed without its links fails here."""
+    broken = []
+    for md in markdown_files():
+        text = md.read_text()
+        text = re.sub(r"```.*?```", "", text, flags=re.S)          # code blocks are not links
+        for target in MARKDOWN_LINK.findall(text):
+            if re.match(r"[a-z][a-z0-9+.-]*:", target):             # http:, https:, mailto:
+                continue
+            path, _, anchor = target.partition("#")
+            dest = (md.parent / path).resolve() if path else md
+            where = f"{md.relative_to(ROOT)}: ({target})"
+            if not dest.exists():
+                broken.append(f"{where}: no such file")
+            elif anchor and dest.suffix == ".md":
+                headings = re.findall(r"^#+ (.+)$", re.sub(r"```.*?```", "", dest.read_text(), flags=re.S), flags=re.M)
+                if anchor not in {github_anchor(h) for h in headings}:
+                    broken.append(f"{where}: no heading gives #{anchor}")
+    assert not broken, "broken links:\n" + "\n".join(broken)
