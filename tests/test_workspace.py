@@ -102,12 +102,12 @@ def github_anchor(heading: str) -> str:
 
 def markdown_files() -> list[Path]:
     files = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md")), *sorted((ROOT / "results").rglob("*.md")),
-             *sorted(SRC.glob("*/README.md")), *sorted((ROOT / "docker").glob("*.md"))]
+             *sorted((ROOT / "policies").rglob("*.md")), *sorted(SRC.rglob("*.md")), *sorted((ROOT / "docker").glob("*.md"))]
     return [f for f in files if f.is_file()]
 
 
 def test_every_relative_link_in_the_docs_resolves():
-    """Every relative link and image in the README, docs/, results/ and the package READMEs
+    """Every relative link and image in the README, docs/, results/, policies/ and ros_ws/src
     names a file that exists, and a '#anchor' into a markdown file names one of its headings:
     a doc moved or renamed without its links fails here."""
     broken = []
