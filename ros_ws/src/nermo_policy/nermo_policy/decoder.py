@@ -42,6 +42,8 @@ class Gait:
     lift_profile: tuple | None = None   # (rise, fall) fractions of the swing; None = half sine (foot_polar)
     surge: float = 0.0          # [rad] fore-aft body surge: every foot's sweep centre psi0 - A sin(2 clock phase + surge_phase)
     surge_phase: float = 0.0    # [rad]
+    rho_limit: float | None = None     # [m] a lower lift limit than the table's in this gait (None: the table's)
+    theta_limit: float | None = None   # [rad] a lower sweep limit than the table's less the surge (None: that)
 
     def surge_offset(self, phases) -> np.ndarray:
         """[rad] the shift of every leg's sweep centre at clock phases (0 without surge). Twice
@@ -79,6 +81,12 @@ class Gait:
 #: hips, so the body's mass is not left on the edge of the support triangle while a foot swings.
 #: Open loop on 15 mm steps with the spiral's 10 cm treads it is the first fixed action that
 #: climbs them (docs/decoder.md, "The body surge"). Chosen per run ('gait'); policies/stairs15's last stage.
+#: walk_step_surge_early: walk_step_surge with the foot fully lifted after the first 25 % of its
+#: swing instead of 40 %, so that it is up before it reaches a riser it would catch (spiral
+#: candidate 28, results/spiral15_selection.md: candidate 27 put into it untrained climbs the
+#: 5 mm spiral at 41.5 mm/stride against 39.8 in its own gait). Lifting early at the back of a
+#: long sweep needs the hip beyond its limit, so its envelope is rho <= 25 mm, theta <= 0.88 rad
+#: (the policies' range, 25 mm and 0.7 rad, lies inside). Experimental; chosen per run ('gait').
 GAITS = {
     "trot": Gait("trot", (0.5, 0.0, 0.0, 0.5), 0.5),
     "walk": Gait("walk", (0.25, 0.75, 0.0, 0.5), 0.75),
@@ -86,6 +94,8 @@ GAITS = {
     "walk_step": Gait("walk_step", (0.25, 0.75, 0.0, 0.5), 0.75, lift_profile=(0.4, 0.15)),
     "walk_step_surge": Gait("walk_step_surge", (0.25, 0.75, 0.0, 0.5), 0.75, lift_profile=(0.4, 0.15),
                             surge=0.08, surge_phase=0.5 * math.pi),
+    "walk_step_surge_early": Gait("walk_step_surge_early", (0.25, 0.75, 0.0, 0.5), 0.75, lift_profile=(0.25, 0.15),
+                                  surge=0.08, surge_phase=0.5 * math.pi, rho_limit=0.025, theta_limit=0.88),
 }
 #: The gait of the no-learning baseline OPEN_LOOP_TROT (Decoder(gait=BASELINE_GAIT)).
 BASELINE_GAIT = "trot"
@@ -335,11 +345,16 @@ def resolve_gait(gait: "str | Gait | None") -> Gait:
 def limits_in_gait(bounds: ActionBounds, gait: Gait) -> ActionBounds:
     """`bounds` with the limits a gait leaves: the limits bound the foot's angle from the hip's
     neutral line (checked against the joint limits for the gaits without surge); a body surge moves
-    the sweep centre by up to gait.surge, so theta's limit is that much lower in such a gait."""
-    if not gait.surge:
+    the sweep centre by up to gait.surge, so theta's limit is that much lower in such a gait; a gait
+    may lower the lift and sweep limits further (Gait.rho_limit, theta_limit: an early lift)."""
+    if not (gait.surge or gait.rho_limit is not None or gait.theta_limit is not None):
         return bounds
     high = bounds.limit_high.copy()
     high[4:8] = high[4:8] - gait.surge
+    if gait.theta_limit is not None:
+        high[4:8] = np.minimum(high[4:8], gait.theta_limit)
+    if gait.rho_limit is not None:
+        high[0:4] = np.minimum(high[0:4], gait.rho_limit)
     return dataclasses.replace(bounds, limit_high=high)
 
 
@@ -450,9 +465,13 @@ class Decoder:
         # what every action is clipped to: the limits, less a body surge's share of theta
         self.limits = limits_in_gait(self.bounds, self.gait)
         if np.any(self.bounds.high[4:8] > self.limits.limit_high[4:8] + 1e-12):
-            raise ActionBoundsError(f"gait {self.gait.name!r} moves the sweep centre by up to {self.gait.surge:g} rad, "
-                                    f"so theta may reach {self.limits.limit_high[4]:g} rad in it; the action range asks "
-                                    f"for {self.bounds.high[4]:g}")
+            why = (f"moves the sweep centre by up to {self.gait.surge:g} rad" if self.gait.theta_limit is None
+                   else "lifts the foot early at the back of its sweep")
+            raise ActionBoundsError(f"gait {self.gait.name!r} {why}, so theta may reach {self.limits.limit_high[4]:g} rad "
+                                    f"in it; the action range asks for {self.bounds.high[4]:g}")
+        if np.any(self.bounds.high[0:4] > self.limits.limit_high[0:4] + 1e-12):
+            raise ActionBoundsError(f"gait {self.gait.name!r} lifts the foot early at the back of its sweep, so rho may "
+                                    f"reach {self.limits.limit_high[0]:g} m in it; the action range asks for {self.bounds.high[0]:g}")
         self.phase_offsets = self.gait.phase_offsets
         self.description = description or load_description()
         self.kin = LegKinematics(self.description)

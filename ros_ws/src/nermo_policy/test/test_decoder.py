@@ -180,7 +180,9 @@ def test_bounds_allow_the_sweep_and_lift_the_tasks_need_and_stay_in_joint_limits
     # joint limits, in every gait
     for gait in GAITS:
         dec = Decoder(start_mode="open_loop", gait=gait)
-        assert dec.limits.limit_high[4] == pytest.approx(b.limit_high[4] - GAITS[gait].surge)
+        g = GAITS[gait]
+        assert dec.limits.limit_high[4] == pytest.approx(min(b.limit_high[4] - g.surge, g.theta_limit or math.inf))
+        assert dec.limits.limit_high[0] == pytest.approx(min(b.limit_high[0], g.rho_limit or math.inf))
         for extreme in (PolarAction.from_vector(b.high), PolarAction.from_vector(dec.limits.limit_high)):
             for phase in np.linspace(0, 2 * math.pi, 200, endpoint=False):
                 q, clipped = dec.targets_at(phase, extreme)
@@ -413,3 +415,15 @@ def test_a_surge_gait_keeps_the_feet_inside_the_sweep_limit():
     # a run whose range reaches past that limit cannot use the gait
     with pytest.raises(ActionBoundsError, match="walk_step_surge.*0.92"):
         Decoder(bounds=b.with_range({"theta": {"low": 0.0, "high": 0.95}}), gait="walk_step_surge")
+
+
+def test_the_early_lift_gait_keeps_its_own_envelope_and_rejects_a_range_beyond_it():
+    b = ActionBounds.load()
+    dec = Decoder(gait="walk_step_surge_early")                      # the policies' range (25 mm, 0.7 rad) fits
+    assert dec.limits.limit_high[0] == pytest.approx(0.025) and dec.limits.limit_high[4] == pytest.approx(0.88)
+    clipped, n = dec.limits.clip(PolarAction.uniform(0.03, 0.92, 1.0).as_vector())
+    assert n == 8 and clipped[0] == pytest.approx(0.025) and clipped[4] == pytest.approx(0.88)
+    with pytest.raises(ActionBoundsError, match="walk_step_surge_early.*rho may reach 0.025 m.*asks for 0.03"):
+        Decoder(bounds=b.with_range({"rho": {"low": 0.0, "high": 0.03}}), gait="walk_step_surge_early")
+    with pytest.raises(ActionBoundsError, match="walk_step_surge_early.*theta may reach 0.88 rad.*asks for 0.9"):
+        Decoder(bounds=b.with_range({"theta": {"low": 0.0, "high": 0.9}}), gait="walk_step_surge_early")

@@ -95,7 +95,7 @@ def test_task_file_errors_name_the_file_the_key_and_the_allowed_keys(tmp_path):
     with pytest.raises(TaskFileError, match=r"unknown key 'bonus'; allowed keys: name, description, gait, sub_rewards"):
         RewardTask.load(p)
     p = write_task(tmp_path, lambda r: r.update(gait="gallop"))
-    with pytest.raises(TaskFileError, match=r"key 'gait' must be one of trot, walk, walk_sway, walk_step, walk_step_surge, got 'gallop'"):
+    with pytest.raises(TaskFileError, match=r"key 'gait' must be one of trot, walk, walk_sway, walk_step, walk_step_surge, walk_step_surge_early, got 'gallop'"):
         RewardTask.load(p)
     p = write_task(tmp_path, lambda r: r["sub_rewards"].update(sideways={"k": 1, "alpha": 1, "beta": 0, "gamma": 0}))
     with pytest.raises(TaskFileError, match=r"unknown key 'sub_rewards\.sideways'.*forward_velocity, upward_velocity, yaw_rate"):
