@@ -466,11 +466,11 @@ class Decoder:
         self.limits = limits_in_gait(self.bounds, self.gait)
         if np.any(self.bounds.high[4:8] > self.limits.limit_high[4:8] + 1e-12):
             why = (f"moves the sweep centre by up to {self.gait.surge:g} rad" if self.gait.theta_limit is None
-                   else "lifts the foot early at the back of its sweep")
+                   else "limits the sweep (Gait.theta_limit)")
             raise ActionBoundsError(f"gait {self.gait.name!r} {why}, so theta may reach {self.limits.limit_high[4]:g} rad "
                                     f"in it; the action range asks for {self.bounds.high[4]:g}")
         if np.any(self.bounds.high[0:4] > self.limits.limit_high[0:4] + 1e-12):
-            raise ActionBoundsError(f"gait {self.gait.name!r} lifts the foot early at the back of its sweep, so rho may "
+            raise ActionBoundsError(f"gait {self.gait.name!r} limits the lift (Gait.rho_limit), so rho may "
                                     f"reach {self.limits.limit_high[0]:g} m in it; the action range asks for {self.bounds.high[0]:g}")
         self.phase_offsets = self.gait.phase_offsets
         self.description = description or load_description()
