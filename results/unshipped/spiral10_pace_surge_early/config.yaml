@@ -20,7 +20,7 @@ action_bounds:
   frequency:
     low: 0.5
     high: 2.0
-init_from: runs/spiral5_pace_surge_early
+init_from: results/unshipped/spiral5_pace_surge_early
 task:
   name: spiral
   gait: walk
