@@ -1,22 +1,13 @@
 """scratch: does putting each terrain geom on its own static body change mj_step's cost or its numbers?"""
-import sys, time, xml.etree.ElementTree as ET
+import sys, time
 import mujoco, numpy as np
 from nermo_sim.simulation import Simulation
 from nermo_policy.decoder import Decoder, PolarAction
+from terrain_bodies import split_terrain_geoms   # this folder (on sys.path as the script's own)
 
 spec = sys.argv[1] if len(sys.argv) > 1 else "stairs:step_height=0.01"
 sim = Simulation(terrain=spec, seed=0)
-root = ET.fromstring(sim.xml)
-wb = root.find("worldbody")
-moved = 0
-for i, g in enumerate(list(wb)):
-    if g.tag == "geom" and g.get("type", "sphere") != "plane":
-        wb.remove(g)
-        b = ET.Element("body", {"name": f"terrain_body_{moved}"})
-        b.append(g)
-        wb.insert(i, b)
-        moved += 1
-split_xml = ET.tostring(root, encoding="unicode")
+split_xml, moved = split_terrain_geoms(sim.xml)
 
 def rollout(xml, n=3000):
     m = mujoco.MjModel.from_xml_string(xml)
