@@ -21,3 +21,20 @@ def test_the_breakdown_times_the_block_path_on_the_same_stream():
     from nermo_cli.benchmarks.env import breakdown
     b = breakdown(strides=2)
     assert b["block_same"] and b["block_ms"] > 0 and b["sim_ms"] > 0, b
+
+
+def test_the_workers_benchmark_keeps_the_strides_per_update_and_counts_the_workers_cpu(tmp_path):
+    import io
+    import pytest
+    from nermo_cli.benchmarks.train_workers import compare, n_steps_for
+    cfg = {"n_envs": 2, "ppo": {"n_steps": 16}}
+    assert [n_steps_for(cfg, k) for k in (1, 2, 4, 8)] == [32, 16, 8, 4]
+    with pytest.raises(ValueError, match="3 workers do not divide the config's 32 strides per update"):
+        n_steps_for(cfg, 3)
+    config = tmp_path / "tiny.yaml"
+    config.write_text("terrain: flat\nn_envs: 2\nppo: {n_steps: 16, batch_size: 16, n_epochs: 1}\n")
+    out = io.StringIO()
+    r = compare(config, [1, 2], 32, 1, out=out)
+    assert [(x["workers"], x["n_steps"], x["strides"]) for x in r["runs"]] == [(1, 32, 32), (2, 16, 32)]
+    assert all(x["worker_cores"] > 0 and x["strides_per_s"] > 0 for x in r["runs"]), r
+    assert "2 workers: median" in out.getvalue()
