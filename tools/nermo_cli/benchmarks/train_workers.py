@@ -71,12 +71,7 @@ def one_run(cfg: dict, workers: int, steps: int) -> dict:
     cfg = copy.deepcopy(cfg)
     cfg["ppo"]["n_steps"] = n_steps_for(cfg, workers)
     cfg["n_envs"] = workers
-    make_env = T.make_env
-    T.make_env = lambda *a, **k: _cpu_timed(make_env(*a, **k))
-    try:
-        venv = T.build_vec_env(cfg, None)
-    finally:
-        T.make_env = make_env
+    venv = T.build_vec_env(cfg, None, wrap=_cpu_timed)
     try:
         model = T.build_model(cfg, venv)
         if cfg.get("init_from"):

@@ -272,7 +272,9 @@ def _EpisodeKeys(env):
     return _episode_keys_wrapper()(env)
 
 
-def build_vec_env(cfg: dict, out: Path | None):
+def build_vec_env(cfg: dict, out: Path | None, wrap=None):
+    """The run's VecNormalize(SubprocVecEnv) of cfg['n_envs'] workers (DummyVecEnv for one).
+    wrap: an optional function applied to each worker's env thunk (a benchmark's timing wrapper)."""
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecNormalize
     n = cfg["n_envs"]
     mon = None if out is None else out / "monitor"
@@ -281,6 +283,8 @@ def build_vec_env(cfg: dict, out: Path | None):
     task = task_of(cfg)
     fns = [make_env(cfg["terrain_mix"] or cfg["terrain"], cfg["seed"] + i, cfg["max_strides"], None if mon is None else str(mon / f"env{i}"),
                     cfg.get("gait"), task, cfg.get("action_bounds")) for i in range(n)]
+    if wrap is not None:
+        fns = [wrap(fn) for fn in fns]
     venv = SubprocVecEnv(fns) if n > 1 else DummyVecEnv(fns)
     venv.seed(cfg["seed"])
     norm = cfg["normalize"]
