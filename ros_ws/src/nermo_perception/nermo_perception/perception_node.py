@@ -28,12 +28,12 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, qos_profile_sensor_data
 from sensor_msgs.msg import Imu
 
 import nermo_topics
+from nermo_topics.shutdown import spin_until_shutdown
 from nermo_topics.params import checked
 from nermo_msgs.msg import EnvFeatures, StrideEvent
 from nermo_perception.messages import fill_env_features
@@ -248,9 +248,7 @@ def main(args=None) -> int:
     node = None
     try:
         node = PerceptionNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        spin_until_shutdown(node)
     except (ValueError, ParameterException) as exc:   # bad parameters: one line, not a traceback
         print(f"perception_node: error: {exc}", file=sys.stderr)
         return 2

@@ -48,6 +48,7 @@ from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 
 import nermo_topics
+from nermo_topics.shutdown import is_shutdown, spin_until_shutdown
 from nermo_perception import features_from_msg
 from nermo_policy.decoder import ACTION_SIZE, STAND, ActionBounds, PolarAction
 from nermo_policy.params import param
@@ -380,7 +381,7 @@ class PolicyNode(Node):
 
 def _spin_training(node: PolicyNode) -> int:
     """Spin the node in this thread while PPO runs in the trainer's; Ctrl-C stops and saves."""
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.executors import SingleThreadedExecutor
     trainer = node.trainer
     executor = SingleThreadedExecutor()
     executor.add_node(node)
@@ -389,7 +390,9 @@ def _spin_training(node: PolicyNode) -> int:
     try:
         while trainer.thread.is_alive():
             executor.spin_once(timeout_sec=0.1)
-    except (KeyboardInterrupt, ExternalShutdownException):
+    except BaseException as exc:            # noqa: B036 - Ctrl-C is one of the stops (is_shutdown)
+        if not is_shutdown(exc, node.context):
+            raise
         interrupted = True
         print("policy_node: interrupted: stopping the training and saving what was learned", file=sys.stderr, flush=True)
     finally:
@@ -426,9 +429,7 @@ def main(args=None) -> int:
             node.destroy_node()
             rclpy.try_shutdown()
     try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
-        pass
+        spin_until_shutdown(node)
     finally:
         node.destroy_node()
         rclpy.try_shutdown()

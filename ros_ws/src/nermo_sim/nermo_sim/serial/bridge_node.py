@@ -29,6 +29,7 @@ from rclpy.qos import QoSProfile
 from sensor_msgs.msg import Imu, JointState
 
 import nermo_topics
+from nermo_topics.shutdown import spin_until_shutdown
 from nermo_sim.robot import load_description
 from nermo_sim.serial import protocol as P
 from nermo_sim.serial.bridge_core import CommandFilter, SensorClock, imu_covariances, imu_to_si
@@ -401,9 +402,7 @@ def main(argv=None) -> int:
         rclpy.try_shutdown()
         return 2
     try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
-        pass
+        spin_until_shutdown(node)
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
