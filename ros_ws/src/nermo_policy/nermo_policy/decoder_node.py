@@ -31,7 +31,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 import nermo_topics
-from nermo_topics.shutdown import spin_until_shutdown
+from nermo_topics.shutdown import spin_then_close
 from nermo_topics.stamps import to_msg_parts
 from nermo_policy.decoder import CONTROL_DT, Decoder, PolarAction, StrideInfo
 from nermo_policy.params import param
@@ -173,12 +173,7 @@ def main(args=None) -> int:
         print(f"decoder_node: error: {exc}", file=sys.stderr)
         rclpy.try_shutdown()
         return 2
-    try:
-        spin_until_shutdown(node)
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return spin_then_close(node)
 
 
 if __name__ == "__main__":

@@ -48,7 +48,7 @@ from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 
 import nermo_topics
-from nermo_topics.shutdown import is_shutdown, spin_until_shutdown
+from nermo_topics.shutdown import is_shutdown, spin_then_close
 from nermo_perception import features_from_msg
 from nermo_policy.decoder import ACTION_SIZE, STAND, ActionBounds, PolarAction
 from nermo_policy.params import param
@@ -428,12 +428,7 @@ def main(args=None) -> int:
         finally:
             node.destroy_node()
             rclpy.try_shutdown()
-    try:
-        spin_until_shutdown(node)
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return spin_then_close(node)
 
 
 if __name__ == "__main__":

@@ -32,3 +32,15 @@ def spin_until_shutdown(node) -> None:
     except BaseException as exc:            # noqa: B036 - KeyboardInterrupt is one of the stops
         if not is_shutdown(exc, node.context):
             raise
+
+
+def spin_then_close(node) -> int:
+    """A node's main loop: `spin_until_shutdown(node)`, then destroy the node and shut rclpy's
+    default context down (also when spinning failed). Returns the exit code of a clean stop, 0."""
+    import rclpy
+    try:
+        spin_until_shutdown(node)
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0

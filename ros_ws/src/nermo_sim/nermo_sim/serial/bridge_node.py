@@ -29,7 +29,7 @@ from rclpy.qos import QoSProfile
 from sensor_msgs.msg import Imu, JointState
 
 import nermo_topics
-from nermo_topics.shutdown import spin_until_shutdown
+from nermo_topics.shutdown import spin_then_close
 from nermo_sim.robot import load_description
 from nermo_sim.serial import protocol as P
 from nermo_sim.serial.bridge_core import CommandFilter, SensorClock, imu_covariances, imu_to_si
@@ -401,12 +401,7 @@ def main(argv=None) -> int:
         print(exc if isinstance(exc, SystemExit) else f"serial_bridge: {exc}", file=sys.stderr)
         rclpy.try_shutdown()
         return 2
-    try:
-        spin_until_shutdown(node)
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return spin_then_close(node)
 
 
 if __name__ == "__main__":
