@@ -38,6 +38,9 @@ for d in policies/*/; do
 done
 runs+=(results/unshipped/stairs12/ results/unshipped/stairs15/ results/unshipped/spiral15/)
 ./nermo figures --runs "${runs[@]}" --out results/fig6_training.png
+# Fig. 6 as the paper lays it out: a column per terrain family, each shipped policy with its whole chain
+./nermo figures --policies policies/ramp5 policies/ramp10 policies/stairs5 policies/stairs10 policies/stairs15 \
+  policies/spiral15 --out results/fig6_policies.png
 # The tread window of stairs candidate 23 (policies/stairs15 since 2026-12-17; the eval commands are
 # in results/stairs15_selection.md after candidate 23; candidate 19's JSONs lie beside them)
 ./nermo eval --summary results/stairs15_selection/treads/candidate23_tread{0.10,0.11,0.115,0.12,0.125,0.13,0.135,0.14}_seed2000.json \

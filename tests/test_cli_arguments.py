@@ -43,3 +43,15 @@ def test_figures_with_a_stride_period_longer_than_the_bag(tmp_path):
     assert one_line_error(r, "less than one --stride-period of 1000 s"), r.stderr       # was an IndexError
     r = nermo("figures", "--bag", tmp_path / "syn", "--stride-period", "nan", "--out", tmp_path / "fig", timeout=120)
     assert one_line_error(r, "--stride-period must be > 0"), r.stderr
+
+
+@pytest.mark.parametrize("args, text", [
+    (["--policies", "/nonexistent/policy"], "--policies: no directory /nonexistent/policy"),
+    (["--runs", "policies/ramp5", "--policies", "policies/ramp5"], "give one of --bag, --runs and --policies"),
+    (["--runs", "policies/ramp5", "--search", "policies"], "--search goes with --policies"),
+    (["--policies", "policies/ramp5", "--window", "0"], "--window must be >= 1"),
+])
+def test_figures_of_training_curves_check_their_options(tmp_path, args, text):
+    r = nermo("figures", *args, "--out", tmp_path / "fig6.png")
+    assert one_line_error(r, text), r.stderr
+    assert not (tmp_path / "fig6.png").exists()

@@ -1,7 +1,10 @@
 """`nermo figures --bag BAG --out DIR`: the paper's Fig. 3 panels for one stride and channel,
 and a Fig. 4-style plot of the Env parameters over the strides of a recorded bag.
 `nermo figures --runs RUN_DIR [RUN_DIR ...] --out PNG`: training curves like the paper's
-Fig. 6 from `./nermo train` run directories (nermo_policy.curves)."""
+Fig. 6 from `./nermo train` run directories (nermo_policy.curves), one line per run.
+`nermo figures --policies DIR [DIR ...] --out PNG`: Fig. 6 laid out as the paper's, one column
+per terrain family, each policy with its whole curriculum chain (its stages' run directories
+found through their `init_from` in --search)."""
 from __future__ import annotations
 
 import argparse
@@ -17,8 +20,14 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--bag", default=None, help="rosbag2 bag directory (mcap or sqlite3) with /imu/data_raw")
     p.add_argument("--runs", nargs="+", default=None, metavar="RUN_DIR",
                    help="instead of --bag: ./nermo train run directories -> training curves PNG at --out")
-    p.add_argument("--window", type=int, default=50, help="with --runs: moving-average window [episodes]")
-    p.add_argument("--out", required=True, help="directory for the PNGs (created); with --runs: the PNG file")
+    p.add_argument("--policies", nargs="+", default=None, metavar="DIR",
+                   help="instead of --bag: trained policy/run directories -> one column per terrain family, "
+                        "each with its curriculum chain")
+    p.add_argument("--search", nargs="+", default=None, metavar="DIR",
+                   help="with --policies: folders whose run directories may hold the chains' stages "
+                        "(default: the policies' own folders and results/unshipped)")
+    p.add_argument("--window", type=int, default=50, help="with --runs/--policies: moving-average window [episodes]")
+    p.add_argument("--out", required=True, help="directory for the PNGs (created); with --runs/--policies: the PNG file")
     p.add_argument("--stride", type=int, default=None, help="stride index for Fig. 3 (default: the first one)")
     p.add_argument("--channel", default="gyro_y",
                    help="gyro_x, gyro_y, gyro_z or accel_x (default gyro_y: the paper's gyro_x, pitch rate)")
@@ -56,12 +65,23 @@ def windows_of(bag, stride_period):
 
 
 def run_curves(args: argparse.Namespace) -> int:
-    from nermo_policy.curves import RunDirError, plot_runs
-    if args.bag:
-        raise CliError("give either --bag or --runs, not both")
+    from nermo_policy.curves import RunDirError, plot_policies, plot_runs
+    if sum(bool(x) for x in (args.bag, args.runs, args.policies)) > 1:
+        raise CliError("give one of --bag, --runs and --policies")
+    if args.search and not args.policies:
+        raise CliError("--search goes with --policies")
     check_number("--window", args.window, 1)
     try:
-        out = plot_runs(args.runs, args.out, window=args.window)
+        if args.runs:
+            out = plot_runs(args.runs, args.out, window=args.window)
+        else:
+            for d in args.policies:
+                if not Path(d).is_dir():
+                    raise CliError(f"--policies: no directory {d}")
+            search = args.search or sorted({str(Path(d).parent) for d in args.policies} | {"results/unshipped"})
+            pool = [d for s in search if Path(s).is_dir() for d in sorted(Path(s).iterdir())
+                    if (d / "config.yaml").is_file()]
+            out = plot_policies(args.policies, args.out, pool=pool, window=args.window)
     except RunDirError as exc:
         raise CliError(str(exc)) from None
     print(f"wrote {out}")
@@ -69,10 +89,10 @@ def run_curves(args: argparse.Namespace) -> int:
 
 
 def run(args: argparse.Namespace) -> int:
-    if args.runs:
+    if args.runs or args.policies:
         return run_curves(args)
     if not args.bag:
-        raise CliError("need --bag BAG (perception figures) or --runs RUN_DIR ... (training curves)")
+        raise CliError("need --bag BAG (perception figures), or --runs RUN_DIR ... or --policies DIR ... (training curves)")
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt

@@ -158,3 +158,109 @@ def plot_runs(runs, out, window: int = 50, title: str | None = None) -> Path:
     for a in ax:
         a.grid(alpha=0.3)
     return save_figure(fig, out, tight=not many)
+
+
+#: The column order of plot_policies: the paper's Fig. 6 panels (ramps, stairs, spiral stairs).
+FAMILY_ORDER = ("flat", "ramp", "stairs", "spiral")
+
+
+def _family(cfg: dict) -> str:
+    from nermo_sim.terrain import TerrainSpecError, parse_terrain
+    try:
+        return parse_terrain(str(cfg.get("terrain"))).name
+    except TerrainSpecError:
+        return "?"
+
+
+def lineage(run_dir, pool=()) -> list[Path]:
+    """The training chain that ends in `run_dir`, oldest stage first: each stage's `init_from`
+    followed while it names a run directory with monitor files, found as the path itself or as
+    the recorded `--out` of a directory in `pool` (a run moved after training, e.g. into
+    results/unshipped/, or a parent trained as runs/X and shipped as policies/Y). Stops at a
+    parent that is not found, and at a loop."""
+    by_out = {}
+    for d in pool:
+        out = _trained_as(_config(d))
+        if out:
+            by_out.setdefault(out, Path(d))
+    chain = [Path(run_dir)]
+    while True:
+        parent = _config(chain[-1]).get("init_from")
+        if not parent:
+            break
+        p = Path(str(parent))
+        if not list((p / "monitor").glob("*.monitor.csv")):
+            p = by_out.get(p.as_posix().rstrip("/"))
+        if p is None or any(p.resolve() == c.resolve() for c in chain):
+            break
+        chain.append(p)
+    return chain[::-1]
+
+
+def plot_policies(policies, out, pool=(), window: int = 50) -> Path:
+    """Fig. 6 as the paper lays it out: one column per terrain family (ramps, stairs, spiral),
+    reward per episode above, training success beneath, one colour per policy. Each policy is
+    drawn with its whole training chain (`lineage`), stage after stage on one strides axis; a
+    stage shared by two policies of a column is drawn once, in the colour of the policy it is
+    (stairs5 in stairs10's chain) or else of the first that has it, and the stages a policy
+    trained on another family's terrain (the spiral chain starts on stairs) are grey."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.ticker import EngFormatter
+    policies = [Path(p) for p in policies]
+    if not policies:
+        raise RunDirError("no policy directories given")
+    chains = {p: lineage(p, pool) for p in policies}
+    episodes = {}
+
+    def data(run: Path) -> dict:
+        key = run.resolve()
+        if key not in episodes:
+            episodes[key] = read_episodes(run)
+        return episodes[key]
+
+    fam = {p: _family(_config(p)) for p in policies}
+    columns = sorted(set(fam.values()), key=lambda f: FAMILY_ORDER.index(f) if f in FAMILY_ORDER else len(FAMILY_ORDER))
+    fig, ax = plt.subplots(2, len(columns), figsize=(5.2 * len(columns), 6.5), sharex="col", squeeze=False,
+                           gridspec_kw={"height_ratios": [2, 1]})
+    for col, family in enumerate(columns):
+        here = [p for p in policies if fam[p] == family]
+        owner = {p.resolve(): p for p in here}     # stage -> the policy whose colour it takes: itself if given,
+        for policy in here:                         # else the first policy whose chain has it
+            for stage in chains[policy]:
+                owner.setdefault(stage.resolve(), policy)
+        drawn, grey_labelled = set(), False
+        for i, policy in enumerate(here):
+            colour, offset, labelled = f"C{i}", 0, False
+            for stage in chains[policy]:
+                d = data(stage)
+                start = offset
+                x = d["timesteps"] + start
+                offset += int(d["timesteps"][-1]) if d["timesteps"].size else 0
+                own = _family(_config(stage)) == family
+                if stage.resolve() in drawn or d["reward"].size == 0 or (own and owner[stage.resolve()] != policy):
+                    continue
+                drawn.add(stage.resolve())
+                c = colour if own else "0.65"
+                label = None
+                if own and not labelled:
+                    n, total = len(chains[policy]), sum(int(data(r)["length"].sum()) for r in chains[policy])
+                    label, labelled = f"{policy.name}: {n} stage{'s' * (n > 1)}, {total / 1e6:.2f}M strides", True
+                elif not own and not grey_labelled:
+                    label, grey_labelled = "stages on another terrain family", True
+                ax[0, col].plot(x, smooth(d["reward"], window), color=c, lw=1.6, label=label)
+                ax[1, col].plot(x, 100 * smooth(d["success"], window), color=c, lw=1.3)
+                ax[1, col].axvline(start, color=c, lw=0.5, alpha=0.5)
+        ax[0, col].set_title(f"{family}: reward per episode")
+        ax[0, col].legend(fontsize=8, loc="lower right")
+        ax[1, col].set_ylim(-5, 105)
+        ax[1, col].set_xlabel("strides trained (the whole chain)")
+        ax[1, col].xaxis.set_major_formatter(EngFormatter(sep=""))
+        for a in ax[:, col]:
+            a.grid(alpha=0.3)
+    ax[0, 0].set_ylabel(f"reward (moving average, {window} episodes)")
+    ax[1, 0].set_ylabel("training success [%]\n(each stage's own episodes)")
+    fig.suptitle("Training of the shipped policies (thin lines: where a curriculum stage starts; "
+                 "a stage's reward uses its own task constants)", fontsize=10)
+    return save_figure(fig, out)

@@ -2,16 +2,16 @@
 import pytest
 import yaml
 
-from nermo_policy.curves import RunDirError, plot_runs, read_episodes, run_label, stage_offsets
+from nermo_policy.curves import RunDirError, lineage, plot_policies, plot_runs, read_episodes, run_label, stage_offsets
 
 
-def make_run(root, name, lengths, init_from=None, out=None):
+def make_run(root, name, lengths, init_from=None, out=None, terrain="flat"):
     run = root / name
     (run / "monitor").mkdir(parents=True)
     rows = "".join(f"{-1.0 + i},{n},{0.5 * (i + 1)},{i % 2 == 1},{1.5}\n" for i, n in enumerate(lengths))
     (run / "monitor" / "env0.monitor.csv").write_text('#{"t_start": 0}\nr,l,t,success,progress\n' + rows)
-    cfg = {"terrain": "flat", "seed": 0, "init_from": init_from,
-           "meta": {"command": f"./nermo train --terrain flat --out {out or 'runs/' + name}"}}
+    cfg = {"terrain": terrain, "seed": 0, "init_from": init_from,
+           "meta": {"command": f"./nermo train --terrain {terrain} --out {out or 'runs/' + name}"}}
     (run / "config.yaml").write_text(yaml.safe_dump(cfg))
     return run
 
@@ -69,3 +69,45 @@ def test_fig6_legend_beside_the_panels_keeps_their_heights(tmp_path, monkeypatch
     renderer = FigureCanvasAgg(saved[0]).get_renderer()
     legend = reward.get_legend().get_window_extent(renderer)
     assert legend.x0 > reward.get_window_extent(renderer).x1              # beside, not over, the curves
+
+
+def test_a_lineage_follows_init_from_by_path_and_by_recorded_out(tmp_path):
+    first = make_run(tmp_path, "moved_first", [10], out="runs/first")            # trained as runs/first, moved
+    second = make_run(tmp_path, "second", [10], init_from="runs/first")          # found by its recorded --out
+    third = make_run(tmp_path, "third", [10], init_from=str(second))             # found by its path
+    assert lineage(third, pool=[first, second, third]) == [first, second, third]
+    assert lineage(third) == [second, third]                                     # runs/first not in the pool
+    lost = make_run(tmp_path, "lost", [10], init_from="runs/gone")
+    assert lineage(lost, pool=[first, second]) == [lost]
+    loop = make_run(tmp_path, "loop", [10], init_from="runs/loop")               # its own recorded --out
+    assert lineage(loop, pool=[loop]) == [loop]
+
+
+def test_policies_figure_has_a_column_per_family_and_greys_other_terrains(tmp_path, monkeypatch):
+    import nermo_policy.curves as curves
+    saved = []
+    real = curves.save_figure
+    monkeypatch.setattr(curves, "save_figure", lambda fig, out, **kw: saved.append(fig) or real(fig, out, **kw))
+    ramp = make_run(tmp_path, "ramp_policy", [10, 20], terrain="ramp:slope_deg=5")
+    base = make_run(tmp_path, "stairs_base", [30, 30], terrain="stairs:step_height=0.005")
+    stairs = make_run(tmp_path, "stairs_policy", [10], init_from=str(base), terrain="stairs:step_height=0.01")
+    spiral = make_run(tmp_path, "spiral_policy", [5, 5], init_from=str(stairs), terrain="spiral:step_height=0.015")
+    out = plot_policies([spiral, ramp, stairs, base], tmp_path / "fig6.png", window=1)
+    assert out.stat().st_size > 1000
+    fig = saved[0]
+    titles = [a.get_title() for a in fig.axes[:3]]
+    assert [t.split(":")[0] for t in titles] == ["ramp", "stairs", "spiral"]       # the paper's order
+    _, stairs_ax, spiral_ax = fig.axes[:3]
+    # stairs column: the base stage once (in its own policy's colour), the 10 mm stage after it
+    lines = sorted(stairs_ax.get_lines(), key=lambda line: line.get_xdata()[0])
+    assert [line.get_xdata().tolist() for line in lines] == [[30, 60], [70]]
+    assert lines[0].get_color() != lines[1].get_color()
+    assert [t.get_text().split(":")[0] for t in stairs_ax.get_legend().get_texts()] == ["stairs_policy", "stairs_base"]
+    # spiral column: the two stairs stages grey, then its own, which starts after 70 strides
+    colours = [line.get_color() for line in spiral_ax.get_lines()]
+    assert colours[:2] == ["0.65", "0.65"] and colours[2] != "0.65"
+    assert spiral_ax.get_lines()[2].get_xdata().tolist() == [75, 80]
+    labels = [t.get_text() for t in spiral_ax.get_legend().get_texts()]
+    assert labels == ["stages on another terrain family", "spiral_policy: 3 stages, 0.00M strides"]
+    with pytest.raises(RunDirError, match="no policy"):
+        plot_policies([], tmp_path / "none.png")
