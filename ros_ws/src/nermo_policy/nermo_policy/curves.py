@@ -160,8 +160,6 @@ def plot_runs(runs, out, window: int = 50, title: str | None = None) -> Path:
     return save_figure(fig, out, tight=not many)
 
 
-#: The column order of plot_policies: the paper's Fig. 6 panels (ramps, stairs, spiral stairs).
-FAMILY_ORDER = ("flat", "ramp", "stairs", "spiral")
 
 
 def _family(cfg: dict) -> str:
@@ -221,7 +219,9 @@ def plot_policies(policies, out, pool=(), window: int = 50) -> Path:
         return episodes[key]
 
     fam = {p: _family(_config(p)) for p in policies}
-    columns = sorted(set(fam.values()), key=lambda f: FAMILY_ORDER.index(f) if f in FAMILY_ORDER else len(FAMILY_ORDER))
+    from nermo_sim.terrain import TERRAINS          # its order is the paper's: ramps, stairs, spiral stairs
+    order = list(TERRAINS)
+    columns = sorted(set(fam.values()), key=lambda f: order.index(f) if f in order else len(order))
     fig, ax = plt.subplots(2, len(columns), figsize=(5.2 * len(columns), 6.5), sharex="col", squeeze=False,
                            gridspec_kw={"height_ratios": [2, 1]})
     for col, family in enumerate(columns):

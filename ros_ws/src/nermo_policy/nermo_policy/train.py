@@ -27,8 +27,9 @@ import numpy as np
 import yaml
 
 from nermo_policy.paths import config_dir
+from nermo_sim.terrain import TERRAINS
 
-FAMILIES = ("flat", "ramp", "stairs", "spiral")
+FAMILIES = tuple(TERRAINS)          # one PPO config and one task file per terrain family
 EPISODE_KEYS = ("success", "progress", "fell", "off_line", "episode_time")
 
 # key -> type (or a nested schema); None in a tuple = may be null

@@ -83,9 +83,10 @@ def test_config_errors_are_one_line(tmp_path):
         T.resolve("flat", str(bad))
     with pytest.raises(T.ConfigError, match="no terrain"):
         T.resolve(None, None)
+    examples = {"flat": "flat", "ramp": "ramp:slope_deg=5", "stairs": "stairs:step_height=0.01", "spiral": "spiral"}
+    assert set(T.FAMILIES) == set(examples)          # a new terrain family needs its files (and a line here)
     for fam in T.FAMILIES:                          # the shipped files are valid and complete
-        T.resolve({"flat": "flat", "ramp": "ramp:slope_deg=5", "stairs": "stairs:step_height=0.01",
-                   "spiral": "spiral"}[fam])
+        T.resolve(examples[fam])
 
 
 @pytest.mark.parametrize("text, match", [
