@@ -27,6 +27,7 @@ import yaml
 
 from nermo_policy.decoder import GAITS
 from nermo_policy.paths import tasks_dir
+from nermo_sim.terrain import TERRAINS
 
 SIGNALS = ("forward_velocity", "upward_velocity", "yaw_rate")
 SUB_REWARD_KEYS = ("k", "alpha", "beta", "gamma")
@@ -44,7 +45,7 @@ OPTIONAL_SECTIONS = ("rocking",)       # absent = that loss is not part of the t
 TOP_KEYS = ("name", "description", "gait", "sub_rewards", *SCHEMA)
 GAIT_NAMES = tuple(GAITS)              # the footfall patterns a task file may name
 GOALS = ("progress", "platform")
-TASK_FOR_TERRAIN = {"flat": "flat", "ramp": "ramp", "stairs": "stairs", "spiral": "spiral"}
+TASK_FOR_TERRAIN = {family: family for family in TERRAINS}   # config/tasks/<family>.yaml per terrain family
 
 
 class TaskFileError(ValueError):
