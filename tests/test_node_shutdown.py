@@ -6,9 +6,13 @@ rcl answers with an RCLError. Here `rclpy.spin` is replaced by exactly that orde
 real rclpy: the context is shut down, then the node's executor is spun once, which raises rcl's
 own RCLError (nermo_topics.shutdown).
 """
+import os
+import tty
+
 import pytest
 
 rclpy = pytest.importorskip("rclpy")
+pytest.importorskip("serial")
 from rclpy._rclpy_pybind11 import RCLError  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 
@@ -29,27 +33,42 @@ def _spin_once_after(shutdown: bool):
     return spin
 
 
-def _node_mains():
+NODES = ["decoder_node", "perception_node", "policy_node", "serial_bridge"]
+
+
+@pytest.fixture
+def node_main():
+    """(main, argv) of a node by name; the serial bridge gets a pseudo-terminal for a robot."""
     from nermo_perception import perception_node
     from nermo_policy import decoder_node, policy_node
-    return {"decoder_node": decoder_node.main, "perception_node": perception_node.main,
-            "policy_node": policy_node.main}
+    from nermo_sim.serial import bridge_node
+    master, slave = os.openpty()
+    tty.setraw(slave)
+    mains = {"decoder_node": decoder_node.main, "perception_node": perception_node.main,
+             "policy_node": policy_node.main, "serial_bridge": bridge_node.main}
+
+    def get(name):
+        argv = [name] + (["--ros-args", "-p", f"port:={os.ttyname(slave)}"] if name == "serial_bridge" else [])
+        return mains[name], argv
+    yield get
+    os.close(master)
+    os.close(slave)
 
 
-@pytest.mark.parametrize("name", ["decoder_node", "perception_node", "policy_node"])
-def test_a_shutdown_inside_spin_is_a_clean_stop(monkeypatch, name):
-    main = _node_mains()[name]
+@pytest.mark.parametrize("name", NODES)
+def test_a_shutdown_inside_spin_is_a_clean_stop(monkeypatch, node_main, name):
+    main, argv = node_main(name)
     monkeypatch.setattr(rclpy, "spin", _spin_once_after(shutdown=True))
-    assert main([name]) == 0
+    assert main(argv) == 0
     assert not rclpy.ok()
 
 
-@pytest.mark.parametrize("name", ["decoder_node", "perception_node", "policy_node"])
-def test_an_rcl_error_with_the_context_alive_is_not_swallowed(monkeypatch, name):
-    main = _node_mains()[name]
+@pytest.mark.parametrize("name", NODES)
+def test_an_rcl_error_with_the_context_alive_is_not_swallowed(monkeypatch, node_main, name):
+    main, argv = node_main(name)
     monkeypatch.setattr(rclpy, "spin", _spin_once_after(shutdown=False))
     with pytest.raises(RCLError, match="stand-in"):
-        main([name])
+        main(argv)
     assert not rclpy.ok()                   # main still shut its context down
 
 
