@@ -160,8 +160,6 @@ def plot_runs(runs, out, window: int = 50, title: str | None = None) -> Path:
     return save_figure(fig, out, tight=not many)
 
 
-
-
 def _family(cfg: dict) -> str:
     from nermo_sim.terrain import TerrainSpecError, parse_terrain
     try:
@@ -206,6 +204,8 @@ def plot_policies(policies, out, pool=(), window: int = 50) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     from matplotlib.ticker import EngFormatter
+
+    from nermo_sim.terrain import TERRAINS          # its order is the paper's: ramps, stairs, spiral stairs
     policies = [Path(p) for p in policies]
     if not policies:
         raise RunDirError("no policy directories given")
@@ -219,7 +219,6 @@ def plot_policies(policies, out, pool=(), window: int = 50) -> Path:
         return episodes[key]
 
     fam = {p: _family(_config(p)) for p in policies}
-    from nermo_sim.terrain import TERRAINS          # its order is the paper's: ramps, stairs, spiral stairs
     order = list(TERRAINS)
     columns = sorted(set(fam.values()), key=lambda f: order.index(f) if f in order else len(order))
     fig, ax = plt.subplots(2, len(columns), figsize=(5.2 * len(columns), 6.5), sharex="col", squeeze=False,
