@@ -65,7 +65,6 @@ def one_run(cfg: dict, workers: int, steps: int) -> dict:
     import copy
 
     import torch
-    from nermo_policy import policy_io
     from nermo_policy import train as T
     torch.set_num_threads(1)
     cfg = copy.deepcopy(cfg)
@@ -73,10 +72,7 @@ def one_run(cfg: dict, workers: int, steps: int) -> dict:
     cfg["n_envs"] = workers
     venv = T.build_vec_env(cfg, None, wrap=_cpu_timed)
     try:
-        model = T.build_model(cfg, venv)
-        if cfg.get("init_from"):
-            T.init_from_run(model, venv, T.init_state(cfg["init_from"]), cfg["policy"]["reset_log_std"],
-                            policy_io.config_action_bounds(cfg))
+        model = T.start_model(cfg, venv)
         t0 = time.perf_counter()
         model.learn(total_timesteps=steps, progress_bar=False)
         wall = time.perf_counter() - t0

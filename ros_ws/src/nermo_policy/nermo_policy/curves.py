@@ -74,6 +74,18 @@ def _trained_as(cfg: dict) -> str | None:
     return None
 
 
+def out_index(run_dirs, configs: dict | None = None) -> dict[str, Path]:
+    """{recorded --out (normalised): run directory}: how a stage names a parent that was moved
+    after training (into results/unshipped/) or shipped under another name (runs/X as policies/Y).
+    configs: {directory: its config} where the caller has read them already."""
+    index = {}
+    for d in run_dirs:
+        out = _trained_as(configs[d] if configs is not None else _config(d))
+        if out:
+            index.setdefault(out, d)
+    return index
+
+
 def stage_offsets(runs, totals: dict | None = None) -> dict[str, int]:
     """{run: strides trained before it}: a run started --init-from another plotted run (the
     parent's recorded --out directory, or the plotted directory itself, e.g. a shipped
@@ -81,7 +93,7 @@ def stage_offsets(runs, totals: dict | None = None) -> dict[str, int]:
     is not plotted counts 0 (the label still names it). totals: {run: strides in its
     monitor} where the caller has read them already."""
     cfgs = {str(r): _config(r) for r in runs}
-    by_out = {_trained_as(c): r for r, c in cfgs.items() if _trained_as(c)}
+    by_out = out_index(list(cfgs)[::-1], cfgs)     # two plotted runs with one --out: the later one, as always
     by_out.update({Path(r).resolve().as_posix(): r for r in cfgs})
     offsets: dict[str, int] = {}
 
@@ -168,17 +180,13 @@ def _family(cfg: dict) -> str:
         return "?"
 
 
-def lineage(run_dir, pool=()) -> list[Path]:
+def lineage(run_dir, index: dict | None = None) -> list[Path]:
     """The training chain that ends in `run_dir`, oldest stage first: each stage's `init_from`
-    followed while it names a run directory with monitor files, found as the path itself or as
-    the recorded `--out` of a directory in `pool` (a run moved after training, e.g. into
+    followed while it names a run directory with monitor files, found as the path itself or in
+    `index` (`out_index` of the directories to search: a run moved after training, e.g. into
     results/unshipped/, or a parent trained as runs/X and shipped as policies/Y). Stops at a
     parent that is not found, and at a loop."""
-    by_out = {}
-    for d in pool:
-        out = _trained_as(_config(d))
-        if out:
-            by_out.setdefault(out, Path(d))
+    by_out = index or {}
     chain = [Path(run_dir)]
     while True:
         parent = _config(chain[-1]).get("init_from")
@@ -187,6 +195,7 @@ def lineage(run_dir, pool=()) -> list[Path]:
         p = Path(str(parent))
         if not list((p / "monitor").glob("*.monitor.csv")):
             p = by_out.get(p.as_posix().rstrip("/"))
+            p = None if p is None else Path(p)
         if p is None or any(p.resolve() == c.resolve() for c in chain):
             break
         chain.append(p)
@@ -209,7 +218,8 @@ def plot_policies(policies, out, pool=(), window: int = 50) -> Path:
     policies = [Path(p) for p in policies]
     if not policies:
         raise RunDirError("no policy directories given")
-    chains = {p: lineage(p, pool) for p in policies}
+    index = out_index([Path(d) for d in pool])       # read once for every policy's chain
+    chains = {p: lineage(p, index) for p in policies}
     episodes = {}
 
     def data(run: Path) -> dict:
@@ -218,7 +228,15 @@ def plot_policies(policies, out, pool=(), window: int = 50) -> Path:
             episodes[key] = read_episodes(run)
         return episodes[key]
 
-    fam = {p: _family(_config(p)) for p in policies}
+    families = {}
+
+    def family_of(run: Path) -> str:
+        key = run.resolve()
+        if key not in families:
+            families[key] = _family(_config(run))
+        return families[key]
+
+    fam = {p: family_of(p) for p in policies}
     order = list(TERRAINS)
     columns = sorted(set(fam.values()), key=lambda f: order.index(f) if f in order else len(order))
     fig, ax = plt.subplots(2, len(columns), figsize=(5.2 * len(columns), 6.5), sharex="col", squeeze=False,
@@ -237,7 +255,7 @@ def plot_policies(policies, out, pool=(), window: int = 50) -> Path:
                 start = offset
                 x = d["timesteps"] + start
                 offset += int(d["timesteps"][-1]) if d["timesteps"].size else 0
-                own = _family(_config(stage)) == family
+                own = family_of(stage) == family
                 if stage.resolve() in drawn or d["reward"].size == 0 or (own and owner[stage.resolve()] != policy):
                     continue
                 drawn.add(stage.resolve())

@@ -409,6 +409,18 @@ def write_config(cfg: dict, out: Path, command: str | None) -> Path:
     return p
 
 
+def start_model(cfg: dict, venv, start=None):
+    """A run's PPO model before it learns: build_model, and for a curriculum stage (cfg's
+    init_from) the parent's weights and statistics (init_from_run). start: the parent's state if
+    the caller has read it already (init_state), else it is read here."""
+    from nermo_policy import policy_io
+    model = build_model(cfg, venv)
+    if cfg.get("init_from"):
+        init_from_run(model, venv, start if start is not None else init_state(cfg["init_from"]),
+                      cfg["policy"]["reset_log_std"], policy_io.config_action_bounds(cfg))
+    return model
+
+
 def train(cfg: dict, out, *, command: str | None = None, progress_bar: bool = True) -> Path:
     """Train PPO with a resolved config into the run directory `out`; returns it."""
     import torch
@@ -424,10 +436,7 @@ def train(cfg: dict, out, *, command: str | None = None, progress_bar: bool = Tr
     write_config(cfg, out, command)
     venv = build_vec_env(cfg, out)
     try:
-        model = build_model(cfg, venv)
-        if start is not None:
-            init_from_run(model, venv, start, cfg["policy"]["reset_log_std"],
-                          policy_io.config_action_bounds(cfg))
+        model = start_model(cfg, venv, start)
         model.set_logger(configure(str(out / "logs"), ["csv", "tensorboard"]))
         ckpt = CheckpointCallback(save_freq=max(cfg["checkpoint_every"] // cfg["n_envs"], 1),
                                   save_path=str(out / "checkpoints"), name_prefix="model", save_vecnormalize=True)

@@ -2,7 +2,8 @@
 import pytest
 import yaml
 
-from nermo_policy.curves import RunDirError, lineage, plot_policies, plot_runs, read_episodes, run_label, stage_offsets
+from nermo_policy.curves import (RunDirError, lineage, out_index, plot_policies, plot_runs, read_episodes, run_label,
+                                 stage_offsets)
 
 
 def make_run(root, name, lengths, init_from=None, out=None, terrain="flat"):
@@ -75,12 +76,12 @@ def test_a_lineage_follows_init_from_by_path_and_by_recorded_out(tmp_path):
     first = make_run(tmp_path, "moved_first", [10], out="runs/first")            # trained as runs/first, moved
     second = make_run(tmp_path, "second", [10], init_from="runs/first")          # found by its recorded --out
     third = make_run(tmp_path, "third", [10], init_from=str(second))             # found by its path
-    assert lineage(third, pool=[first, second, third]) == [first, second, third]
+    assert lineage(third, out_index([first, second, third])) == [first, second, third]
     assert lineage(third) == [second, third]                                     # runs/first not in the pool
     lost = make_run(tmp_path, "lost", [10], init_from="runs/gone")
-    assert lineage(lost, pool=[first, second]) == [lost]
+    assert lineage(lost, out_index([first, second])) == [lost]
     loop = make_run(tmp_path, "loop", [10], init_from="runs/loop")               # its own recorded --out
-    assert lineage(loop, pool=[loop]) == [loop]
+    assert lineage(loop, out_index([loop])) == [loop]
 
 
 def test_policies_figure_has_a_column_per_family_and_greys_other_terrains(tmp_path, monkeypatch):
