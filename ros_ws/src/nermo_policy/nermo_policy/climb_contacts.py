@@ -13,7 +13,6 @@ A diagnosis, not an evaluation: `./nermo eval` is.
 """
 from __future__ import annotations
 
-import argparse
 import collections
 import math
 from dataclasses import dataclass
@@ -128,20 +127,13 @@ def report(cc: ClimbContacts) -> str:
 
 
 def main(argv=None) -> int:
-    from nermo_sim.terrain import TerrainSpecError
-
-    from nermo_policy.policy_io import PolicyFileError, load_policy
-    p = argparse.ArgumentParser(prog="python -m nermo_policy.climb_contacts", description=__doc__.split("\n\n")[0])
-    p.add_argument("--policy", required=True, help="run directory, .zip, .npz or 'open-loop'")
-    p.add_argument("--terrain", required=True, help="a stairs or spiral spec, e.g. spiral:step_height=0.015")
-    p.add_argument("--seed", type=int, default=2000, help="first reset seed (default 2000, the validation seeds)")
-    p.add_argument("--episodes", type=int, default=20, help="episodes (default 20)")
-    a = p.parse_args(argv)
-    if a.episodes < 1:
-        p.error("--episodes must be >= 1")
+    from nermo_policy import diagnostic_cli
+    p = diagnostic_cli.parser("climb_contacts", __doc__, episodes=20,
+                              terrain_help="a stairs or spiral spec, e.g. spiral:step_height=0.015")
+    a = diagnostic_cli.read(p, p.parse_args(argv))
     try:
-        cc = climb_contacts(load_policy(a.policy), a.terrain, range(a.seed, a.seed + a.episodes))
-    except (PolicyFileError, TerrainSpecError, ValueError) as exc:
+        cc = climb_contacts(a.policy, a.terrain, a.seeds)
+    except ValueError as exc:   # a terrain without steps up
         p.error(str(exc))
     print(report(cc))
     return 0

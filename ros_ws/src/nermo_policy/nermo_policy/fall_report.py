@@ -21,7 +21,6 @@ peak lies in the stride that ended the episode. A fall by tilt (`fall.tilt`) is 
 """
 from __future__ import annotations
 
-import argparse
 import collections
 from dataclasses import dataclass
 
@@ -162,37 +161,29 @@ def format_event(e: FallEvent) -> str:
 
 
 def main(argv=None) -> int:
-    from nermo_sim.terrain import TerrainSpecError
-
-    from nermo_policy.policy_io import PolicyFileError, load_policy
-    p = argparse.ArgumentParser(prog="python -m nermo_policy.fall_report", description=__doc__.split("\n\n")[0])
-    p.add_argument("--policy", required=True, help="run directory, .zip, .npz or 'open-loop'")
-    p.add_argument("--terrain", required=True, help="terrain spec, e.g. stairs:step_height=0.015")
-    p.add_argument("--seed", type=int, default=2000, help="first reset seed (default 2000, the validation seeds)")
-    p.add_argument("--episodes", type=int, default=40, help="episodes (default 40)")
+    from nermo_policy import diagnostic_cli
+    p = diagnostic_cli.parser("fall_report", __doc__, episodes=40,
+                              terrain_help="terrain spec, e.g. stairs:step_height=0.015")
     p.add_argument("--lookback", type=int, default=5, help="ticks printed up to each peak (default 5)")
     p.add_argument("--recovery", type=int, default=0, metavar="N",
                    help="replay each fall with the fall rule off and walk up to N strides on (default 0: no replay; "
                         "60: to the end of the protocol's episode)")
     p.add_argument("--quiet", action="store_true", help="the summary only")
-    a = p.parse_args(argv)
-    if a.episodes < 1 or a.lookback < 1 or a.recovery < 0:
-        p.error("--episodes and --lookback must be >= 1, --recovery >= 0")
-    try:
-        policy = load_policy(a.policy)
-        events, n = fall_events(policy, a.terrain, range(a.seed, a.seed + a.episodes), lookback=a.lookback)
-    except (PolicyFileError, TerrainSpecError) as exc:
-        p.error(str(exc))
-    if not a.quiet:
+    args = p.parse_args(argv)
+    if args.lookback < 1 or args.recovery < 0:
+        p.error("--lookback must be >= 1, --recovery >= 0")
+    d = diagnostic_cli.read(p, args)
+    events, n = fall_events(d.policy, d.terrain, d.seeds, lookback=args.lookback)
+    if not args.quiet:
         for e in events:
             print(format_event(e))
     print(summary(events, n))
-    if a.recovery:
-        recs = [recovery(policy, a.terrain, e, a.recovery) for e in events]
-        for r in recs if not a.quiet else []:
+    if args.recovery:
+        recs = [recovery(d.policy, d.terrain, e, args.recovery) for e in events]
+        for r in recs if not args.quiet else []:
             print(f"seed {r.seed}: {r.strides_after} strides after the fall: max tilt {r.max_tilt_after:.2f} rad, "
                   f"max roll rate {r.max_roll_rate_after:.1f} rad/s -> {'tipped over' if r.tipped_over else 'recovered'}")
-        print(recovery_summary(recs, a.recovery))
+        print(recovery_summary(recs, args.recovery))
     return 0
 
 

@@ -17,7 +17,6 @@ A diagnosis, not an evaluation: `./nermo eval` is.
 """
 from __future__ import annotations
 
-import argparse
 import math
 from dataclasses import dataclass
 
@@ -130,22 +129,16 @@ def pace_budget(line: WalkedLine, terrain, task) -> list[str]:
 
 
 def main(argv=None) -> int:
-    from nermo_sim.terrain import Terrain, TerrainSpecError
+    from nermo_sim.terrain import Terrain
 
-    from nermo_policy.policy_io import PolicyFileError, load_policy
+    from nermo_policy import diagnostic_cli
     from nermo_policy.reward import RewardTask
-    p = argparse.ArgumentParser(prog="python -m nermo_policy.walked_line", description=__doc__.split("\n\n")[0])
-    p.add_argument("--policy", required=True, help="run directory, .zip, .npz or 'open-loop'")
-    p.add_argument("--terrain", required=True, help="a stairs or spiral spec, e.g. spiral:step_height=0.015")
-    p.add_argument("--seed", type=int, default=2000, help="first reset seed (default 2000, the validation seeds)")
-    p.add_argument("--episodes", type=int, default=20, help="episodes (default 20)")
-    a = p.parse_args(argv)
-    if a.episodes < 1:
-        p.error("--episodes must be >= 1")
+    p = diagnostic_cli.parser("walked_line", __doc__, episodes=20,
+                              terrain_help="a stairs or spiral spec, e.g. spiral:step_height=0.015")
+    a = diagnostic_cli.read(p, p.parse_args(argv))
     try:
-        policy = load_policy(a.policy)
-        line = walked_line(policy, a.terrain, range(a.seed, a.seed + a.episodes))
-    except (PolicyFileError, TerrainSpecError, ValueError) as exc:
+        line = walked_line(a.policy, a.terrain, a.seeds)
+    except ValueError as exc:   # a terrain without steps up
         p.error(str(exc))
     terrain = Terrain(a.terrain)
     print(report(line, terrain, RewardTask.for_terrain(terrain.name)))
