@@ -49,7 +49,7 @@ def test_launch_parameters_are_declared_by_the_nodes():
                "perception_node": src / "nermo_perception/nermo_perception/perception_node.py"}
     for _, exe, params in _nodes(ast.parse(LAUNCH.read_text())):
         text = sources[exe].read_text()
-        # declare_parameter("name", ...), nermo_policy.params.param(self, "name", ...) or the
+        # declare_parameter("name", ...), nermo_topics.params.param(self, "name", ...) or the
         # bridge's self._positive("name", ...)
         declared = set(re.findall(r'(?:declare_parameter\(|param\(self,|_positive\()\s*"([a-z_]+)"', text)) | {"use_sim_time"}
         if exe == "perception_node":

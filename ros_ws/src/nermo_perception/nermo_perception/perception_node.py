@@ -60,6 +60,7 @@ PARAMETERS = {
 # _read_parameters checks the type itself and says what was wrong
 _NUM = ParameterDescriptor(dynamic_typing=True)
 _POSITIVE = ("rate_hz", "buffer_seconds", "diagnostics_period")
+MAX_BUFFER_SAMPLES = 1_000_000
 
 
 def _read_parameters(node) -> dict:
@@ -67,6 +68,9 @@ def _read_parameters(node) -> dict:
     for name in _POSITIVE:
         if not p[name] > 0:
             raise ValueError(f"parameter {name} must be > 0, got {p[name]!r}")
+    if p["buffer_seconds"] * p["rate_hz"] > MAX_BUFFER_SAMPLES:     # the buffer is allocated at start
+        raise ValueError(f"parameters buffer_seconds x rate_hz must be <= {MAX_BUFFER_SAMPLES:.0e} IMU samples "
+                         f"(a window is one stride, a few seconds), got {p['buffer_seconds']!r} s x {p['rate_hz']!r} Hz")
     if p["pending_timeout"] < 0:
         raise ValueError(f"parameter pending_timeout must be >= 0 s, got {p['pending_timeout']!r}")
     return p

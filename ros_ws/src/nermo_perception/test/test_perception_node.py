@@ -184,7 +184,8 @@ def test_parameters_accept_integers_and_refuse_bad_values(ros_context):
     for name, value, says in [("diagnostics_period", -1.0, "diagnostics_period must be > 0"),
                               ("rate_hz", "fast", "rate_hz must be a finite number"),
                               ("min_samples", 20.5, "min_samples must be a whole number"),
-                              ("pending_timeout", -0.1, "pending_timeout must be >= 0")]:
+                              ("pending_timeout", -0.1, "pending_timeout must be >= 0"),
+                              ("buffer_seconds", 1e12, r"buffer_seconds x rate_hz must be <= 1e\+06 IMU samples")]:
         with pytest.raises(ValueError, match=says):
             PerceptionNode(context=ros_context, parameter_overrides=[Parameter(name, value=value)])
 

@@ -399,6 +399,13 @@ class GaitClock:
     def ticks_for(self, frequency: float) -> int:
         return max(2, int(round(1.0 / (frequency * self.dt))))
 
+    def restart(self) -> None:
+        """End the stride in progress now: the next tick starts a new one (the index goes on) whose
+        previous start is unknown (NaN), so no window is cut across a jump in time."""
+        self.ticks_per_stride = 0
+        self.tick_in_stride = 0
+        self.stride_start = math.nan
+
     def tick(self, now: float) -> bool:
         """Advance to the next control tick at time `now`; True if a new stride starts at it."""
         if self.ticks_per_stride and self.tick_in_stride + 1 < self.ticks_per_stride:
@@ -437,6 +444,7 @@ class DecoderCounters:
     action_values_clipped: int = 0        # values outside the bounds (clipped, action kept)
     joint_targets_clipped: int = 0        # joint targets clipped to the servo limits
     timeouts: int = 0                     # times the robot was brought to the standing pose
+    clock_jumps_back: int = 0             # ticks whose time was before the last one's (a new stride started)
 
 
 class Decoder:
@@ -499,6 +507,7 @@ class Decoder:
         self._table_key = None
         self._pending: PolarAction | None = None
         self.clock = GaitClock(first.stride_frequency, self.dt)
+        self._last_now = math.nan                # the time of the last tick
         self.have_action = False                 # an action has arrived since reset
         self._arrived_this_stride = False
         self.strides_without_action = 0
@@ -589,6 +598,10 @@ class Decoder:
             self.stale = False
             self.timed_out = False
             self.strides_without_action = 0
+        if now < self._last_now:        # time jumped back (a simulation reset under ROS time):
+            self.counters.clock_jumps_back += 1     # no stride spans the jump
+            self.clock.restart()
+        self._last_now = now            # (NaN, as the env's ticks between boundaries give, compares False)
         new_stride = self.clock.tick(now)
         info = None
         if new_stride:

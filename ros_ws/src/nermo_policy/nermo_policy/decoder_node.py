@@ -31,10 +31,10 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 import nermo_topics
+from nermo_topics.params import param
 from nermo_topics.shutdown import spin_then_close
 from nermo_topics.stamps import to_msg_parts
 from nermo_policy.decoder import CONTROL_DT, Decoder, PolarAction, StrideInfo
-from nermo_policy.params import param
 
 
 def _stamp(t: float) -> Time:
@@ -64,9 +64,18 @@ def gait_for_terrain(spec: str) -> str:
 def resolve_gait(gait: str, terrain: str, policy: str = "") -> tuple[str, str | None]:
     """(the decoder's gait, the gait `policy` was trained with or None): `gait` if given, else the
     policy's training gait (policy_io.trained_gait, as evaluate and `./nermo up` use), else the
-    terrain task's."""
-    from nermo_policy.policy_io import trained_gait
-    trained = trained_gait(policy) if policy not in ("", "open-loop") else None
+    terrain task's. PolicyFileError (a ValueError) if `policy` names a path that does not exist:
+    the gait would silently be the terrain's."""
+    from pathlib import Path
+
+    from nermo_policy.policy_io import PolicyFileError, trained_gait
+    if policy in ("", "open-loop"):
+        trained = None
+    elif not Path(policy).exists():
+        raise PolicyFileError(f"parameter policy: no policy at {policy!r} (a run directory, .zip or .npz; "
+                              "'' or 'open-loop' for none)")
+    else:
+        trained = trained_gait(policy)
     return gait or trained or gait_for_terrain(terrain), trained
 
 
@@ -116,7 +125,11 @@ class DecoderNode(Node):
     def _tick(self) -> None:
         now = self.get_clock().now().nanoseconds * 1e-9
         was_standing = self.decoder.standing
+        jumps = self.decoder.counters.clock_jumps_back
         r = self.decoder.tick(now)
+        if self.decoder.counters.clock_jumps_back > jumps:
+            self._once("clock_back", "the clock jumped back in time (a simulation reset?): a new stride starts "
+                                     "(counted as clock_jumps_back; further ones silently)", level="info")
         js = JointState()
         js.header.stamp = _stamp(now)
         js.name = self.joint_names
@@ -157,7 +170,7 @@ class DecoderNode(Node):
                   "strides_without_action": self.decoder.strides_without_action,
                   "actions_received": c.actions_received, "actions_rejected": c.actions_rejected,
                   "action_values_clipped": c.action_values_clipped, "joint_targets_clipped": c.joint_targets_clipped,
-                  "timeouts": c.timeouts}
+                  "timeouts": c.timeouts, "clock_jumps_back": c.clock_jumps_back}
         st.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
         arr = DiagnosticArray()
         arr.header.stamp = self.get_clock().now().to_msg()

@@ -48,10 +48,10 @@ from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 
 import nermo_topics
+from nermo_topics.params import param
 from nermo_topics.shutdown import is_shutdown, spin_then_close
 from nermo_perception import features_from_msg
 from nermo_policy.decoder import ACTION_SIZE, STAND, ActionBounds, PolarAction
-from nermo_policy.params import param
 from nermo_policy.policy_io import (PolicyFileError, config_action_bounds, load_policy, trained_action_bounds,
                                     trained_gait)
 from nermo_policy.protocol import FEATURE_SIZE, features_usable, observation, policy_action

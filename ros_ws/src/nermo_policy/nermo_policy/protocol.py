@@ -32,10 +32,14 @@ FEATURE_SIZE = STATE_SIZE                     # 4 IMU channels x the 7-number En
 OBS_SIZE = FEATURE_SIZE + ACTION_SIZE         # + the previous normalised action
 
 
+_FLOAT32_MAX = float(np.finfo(np.float32).max)
+
+
 def features_usable(features, valid: bool = True) -> bool:
-    """Whether a stride's features enter the observation: a valid window of FEATURE_SIZE finite numbers."""
+    """Whether a stride's features enter the observation: a valid window of FEATURE_SIZE finite
+    numbers, finite as the float32 the observation is (1e308 would be inf there)."""
     v = np.asarray(features, dtype=np.float64)
-    return bool(valid) and v.shape == (FEATURE_SIZE,) and bool(np.isfinite(v).all())
+    return bool(valid) and v.shape == (FEATURE_SIZE,) and bool((np.abs(v) <= _FLOAT32_MAX).all())
 
 
 def observation(features, prev_action, valid: bool = True) -> np.ndarray:

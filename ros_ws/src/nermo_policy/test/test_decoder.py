@@ -158,6 +158,24 @@ def test_gait_clock_boundaries_and_phase_continuity():
     assert np.all(d > 0) and np.all(d <= 2 * math.pi * 0.01 * 2.0 + 1e-9)
 
 
+def test_time_going_back_starts_a_new_stride_that_spans_no_jump():
+    """A simulation reset under ROS time makes the node's clock jump back: the stride in progress
+    ends there (counted) and the next one has no previous start, so perception cuts no window
+    across the jump; the stride index goes on. The env's NaN times between boundaries never count."""
+    dec = Decoder(start_mode="open_loop")
+    infos = [r.stride for k in range(150) if (r := dec.tick(100.0 + k * 0.01)).stride is not None]
+    assert [i.stride_index for i in infos] == [0, 1] and dec.counters.clock_jumps_back == 0
+    jump = dec.tick(5.0)
+    assert dec.counters.clock_jumps_back == 1
+    assert jump.stride is not None and jump.stride.stride_index == 2 and jump.stride.start == 5.0
+    assert math.isnan(jump.stride.previous_start)
+    later = [r.stride for k in range(1, 150) if (r := dec.tick(5.0 + k * 0.01)).stride is not None]
+    assert later[0].stride_index == 3 and later[0].previous_start == 5.0 and dec.counters.clock_jumps_back == 1
+    dec.tick(math.nan)
+    dec.tick(7.0)
+    assert dec.counters.clock_jumps_back == 1
+
+
 def test_action_normalisation_both_ways():
     b = ActionBounds.load()
     rng = np.random.default_rng(0)

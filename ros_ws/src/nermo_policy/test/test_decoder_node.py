@@ -149,6 +149,13 @@ def test_a_parameter_of_the_wrong_type_is_one_clear_error(ros_context, name, val
         DecoderNode(context=ros_context, parameter_overrides=[Parameter(name, value=value)])
 
 
+def test_a_policy_that_is_not_there_is_one_clear_error(ros_context, tmp_path):
+    """Its gait would otherwise silently be the terrain's."""
+    from rclpy.parameter import Parameter
+    with pytest.raises(ValueError, match="parameter policy: no policy at"):
+        DecoderNode(context=ros_context, parameter_overrides=[Parameter("policy", value=str(tmp_path / "nothing"))])
+
+
 def test_main_reports_a_bad_parameter_in_one_line_and_exits_2(capsys):
     from nermo_policy.decoder_node import main
     assert main(["decoder_node", "--ros-args", "-p", "gait:=1"]) == 2

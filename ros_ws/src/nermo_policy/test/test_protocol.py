@@ -4,7 +4,9 @@ and whether as a termination (fall, off the line: the future is lost) or a trunc
 truncation, so swapping the two changes what PPO learns; every env and `./nermo up` use this."""
 import pytest
 
-from nermo_policy.protocol import judge_stride
+import numpy as np
+
+from nermo_policy.protocol import FEATURE_SIZE, features_usable, judge_stride, observation
 from nermo_policy.reward import RewardTask, StrideSignals
 
 STAIRS = RewardTask.for_terrain("stairs")      # goal: progress >= 3 m; |lateral| <= 0.3 m; fall at 6 rad/s
@@ -60,3 +62,14 @@ def test_judge_stride(case, task, on_goal, sig, progress, lateral, strides, stop
                      task.max_strides, stop_on_success=stop)
     assert (v.success, v.fell, v.off_line, v.terminated, v.truncated, v.reason) == want
     assert v.done == (v.terminated or v.truncated) and not (v.terminated and v.truncated)
+
+
+def test_features_beyond_float32_are_unusable_as_nan_ones_are():
+    """The observation is float32: 1e308 would enter as inf, so it counts as unusable (zeros), as
+    perception flags such a window itself."""
+    ok = np.full(FEATURE_SIZE, 1e30)
+    assert features_usable(ok)
+    for bad in (np.full(FEATURE_SIZE, 1e308), np.full(FEATURE_SIZE, np.nan), np.full(FEATURE_SIZE, -np.inf)):
+        assert not features_usable(bad)
+        obs = observation(bad, np.zeros(12))
+        assert np.isfinite(obs).all() and not obs[:FEATURE_SIZE].any()

@@ -124,7 +124,7 @@ def build_mjcf(terrain: "Terrain | str" = "flat", description: RobotDescription 
   </default>
   <worldbody>
     <light name="sun" pos="1 -1 3" dir="-0.3 0.3 -1" directional="true"/>
-    <geom name="floor" class="terrain" type="plane" size="{max(10.0, t.length + 2):.6g} 10 0.1" material="grid" rgba="1 1 1 1"/>
+    <geom name="floor" class="terrain" type="plane" size="{t.floor_half_size[0]:.6g} {t.floor_half_size[1]:.6g} 0.1" material="grid" rgba="1 1 1 1"/>
 {terrain_xml(t)}
 {robot_body_xml(d)}
   </worldbody>

@@ -36,15 +36,17 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 
 import nermo_topics as topics
+from nermo_topics.params import checked, checked_names, param
 from nermo_topics.stamps import to_msg_parts
 from nermo_msgs.srv import ResetSimulation
 from nermo_sim.imu import ImuConfig
 from nermo_sim.simulation import Simulation
 from nermo_sim.start_gate import StartGate, parse_node_names
-from nermo_sim.terrain import TerrainSpecError, parse_terrain
+from nermo_sim.terrain import Terrain, TerrainSpecError, parse_terrain
 
-_NUM = ParameterDescriptor(dynamic_typing=True)   # accept 0 as well as 0.0 on the command line
+_ANY = ParameterDescriptor(dynamic_typing=True)   # types are checked by nermo_topics.params, in one line
 START_MODES = ("center", "random", "fixed")
+START_POSE = (("start_x", "m"), ("start_y", "m"), ("start_yaw", "rad"))     # the fixed start's parameters
 DIAG_STEPS = int(round(1.0 / Simulation.CONTROL_DT))      # /diagnostics at 1 Hz of sim time
 
 
@@ -56,49 +58,18 @@ def stamp_of(t: float) -> Time:
 class SimNode(Node):
     def __init__(self, **kw):
         super().__init__("sim_node", **kw)
-        self.declare_parameter("terrain", "flat")
-        self.declare_parameter("seed", 0)
-        self.declare_parameter("start_mode", "center")
-        self.declare_parameter("start_x", 0.0, _NUM)
-        self.declare_parameter("start_y", 0.0, _NUM)
-        self.declare_parameter("start_yaw", 0.0, _NUM)
-        self.declare_parameter("real_time_factor", 1.0, _NUM)
-        self.declare_parameter("duration", 0.0, _NUM)
-        self.declare_parameter("wait_for_subscribers", False)
-        self.declare_parameter("wait_for_nodes", [""])
-        self.declare_parameter("wait_timeout", 30.0, _NUM)
-        self.declare_parameter("imu_ideal", False)
-        p = self.get_parameter
-        terrain = p("terrain").value
         try:
-            parse_terrain(terrain)
-        except TerrainSpecError as exc:
-            raise SystemExit(f"sim_node: parameter terrain: {exc}")
-        self.start_mode = p("start_mode").value
-        if self.start_mode not in START_MODES:
-            raise SystemExit(f"sim_node: parameter start_mode must be one of {', '.join(START_MODES)}, got {self.start_mode!r}")
-        self.rtf = float(p("real_time_factor").value)
-        if not (self.rtf >= 0 and math.isfinite(self.rtf)):
-            raise SystemExit(f"sim_node: parameter real_time_factor must be >= 0 (0 = as fast as possible), got {self.rtf}")
-        self.duration = float(p("duration").value)
-        self.wait_for_nodes = parse_node_names(p("wait_for_nodes").value)
-        self.wait_timeout = float(p("wait_timeout").value)
-        if not (self.wait_timeout >= 0 and math.isfinite(self.wait_timeout)):
-            raise SystemExit(f"sim_node: parameter wait_timeout must be >= 0 seconds, got {self.wait_timeout}")
-        self.wait_all_topics = bool(p("wait_for_subscribers").value)
-        self.wait_enabled = self.wait_all_topics or bool(self.wait_for_nodes)
-        seed = int(p("seed").value)
-        if seed < 0:        # (only /sim/reset gives seed < 0 a meaning: continue the sequence)
-            raise SystemExit(f"sim_node: parameter seed must be >= 0 (it seeds the IMU errors and the random start), got {seed}")
-        if self.start_mode == "fixed":
-            try:
-                self._fixed_start()
-            except ValueError as exc:
-                raise SystemExit(f"sim_node: {exc}")
-        self.imu_config = ImuConfig.ideal() if p("imu_ideal").value else ImuConfig()
+            self._read_parameters()
+        except ValueError as exc:       # a wrong type or value: one line, exit 2 (main)
+            raise SystemExit(f"sim_node: {exc}")
+        self.imu_config = ImuConfig.ideal() if self.imu_ideal else ImuConfig()
         self.lock = threading.Lock()
-        self.sim = Simulation(terrain, seed=seed, imu=self.imu_config)
-        self._reset_episode(seed=seed)
+        seed = self.seed
+        self.sim = Simulation(self.terrain, seed=seed, imu=self.imu_config)
+        try:
+            self._reset_episode(seed=seed)
+        except ValueError as exc:       # a fixed start outside the terrain's floor
+            raise SystemExit(f"sim_node: parameters start_x, start_y: {exc}")
         self.names = list(self.sim.joint_names)
         self.index = {n: i for i, n in enumerate(self.names)}
 
@@ -127,6 +98,40 @@ class SimNode(Node):
         self.get_logger().info(f"terrain {self.sim.terrain.spec}, seed {seed}, real_time_factor {self.rtf:g}"
                                + (f", duration {self.duration:g} s" if self.duration > 0 else ""))
 
+    def _read_parameters(self) -> None:
+        """Every parameter declared with dynamic typing and checked by nermo_topics.params (a wrong
+        type is one line naming the parameter, not rclpy's traceback); ValueError for a bad one."""
+        terrain = param(self, "terrain", "flat")
+        try:
+            parse_terrain(terrain)
+        except TerrainSpecError as exc:
+            raise ValueError(f"parameter terrain: {exc}") from None
+        self.terrain = terrain
+        self.seed = param(self, "seed", 0)
+        if self.seed < 0:        # (only /sim/reset gives seed < 0 a meaning: continue the sequence)
+            raise ValueError(f"parameter seed must be >= 0 (it seeds the IMU errors and the random start), got {self.seed}")
+        self.start_mode = param(self, "start_mode", "center")
+        if self.start_mode not in START_MODES:
+            raise ValueError(f"parameter start_mode must be one of {', '.join(START_MODES)}, got {self.start_mode!r}")
+        for name, _ in START_POSE:
+            self.declare_parameter(name, 0.0, _ANY)
+        self._fixed_start()             # checked in every start mode: a later reset may switch to fixed
+        self.rtf = param(self, "real_time_factor", 1.0)
+        if self.rtf < 0:
+            raise ValueError(f"parameter real_time_factor must be >= 0 (0 = as fast as possible), got {self.rtf}")
+        self.duration = param(self, "duration", 0.0)
+        if self.duration < 0:
+            raise ValueError(f"parameter duration must be >= 0 simulated seconds (0 = run until stopped), "
+                             f"got {self.duration}")
+        self.wait_all_topics = param(self, "wait_for_subscribers", False)
+        self.declare_parameter("wait_for_nodes", [""], _ANY)
+        self.wait_for_nodes = parse_node_names(checked_names("wait_for_nodes", self.get_parameter("wait_for_nodes").value))
+        self.wait_timeout = param(self, "wait_timeout", 30.0)
+        if self.wait_timeout < 0:
+            raise ValueError(f"parameter wait_timeout must be >= 0 seconds, got {self.wait_timeout}")
+        self.wait_enabled = self.wait_all_topics or bool(self.wait_for_nodes)
+        self.imu_ideal = param(self, "imu_ideal", False)
+
     # ------------------------------------------------------------------ helpers
     def _log_once(self, kind: str, text: str) -> None:
         if kind not in self._logged:
@@ -134,17 +139,15 @@ class SimNode(Node):
             self.get_logger().warning(text + " (logged once; see /diagnostics for counts)")
 
     def _fixed_start(self) -> tuple[float, float, float]:
-        """(start_x, start_y, start_yaw) as the parameters say now; ValueError names a bad one."""
+        """(start_x, start_y, start_yaw) as the parameters say now (they may be set at run time);
+        ValueError names a bad one."""
         out = []
-        for name, unit in (("start_x", "m"), ("start_y", "m"), ("start_yaw", "rad")):
+        for name, unit in START_POSE:
             value = self.get_parameter(name).value
             try:
-                v = float(value)
-            except (TypeError, ValueError):
-                v = math.nan
-            if not math.isfinite(v):
-                raise ValueError(f"parameter {name} must be a finite number [{unit}], got {value!r}")
-            out.append(v)
+                out.append(checked(name, value, 0.0))
+            except ValueError:
+                raise ValueError(f"parameter {name} must be a finite number [{unit}], got {value!r}") from None
         return tuple(out)
 
     def _reset_episode(self, seed=None, start=None):
@@ -174,6 +177,11 @@ class SimNode(Node):
             self.counts["rejected_malformed"] += 1
             self._log_once("malformed", f"rejected /servo_commands with {len(names)} names and {len(pos)} positions")
             return
+        if len(set(names)) != len(names):
+            self.counts["rejected_malformed"] += 1
+            twice = sorted({n for n in names if names.count(n) > 1})
+            self._log_once("duplicate", f"rejected /servo_commands naming a joint more than once: {twice}")
+            return
         unknown = [n for n in names if n not in self.index]
         if unknown:
             self.counts["rejected_unknown_name"] += 1
@@ -201,15 +209,14 @@ class SimNode(Node):
                 res.success, res.message = False, str(exc)
                 return res
         start = (req.start_x, req.start_y, req.start_yaw) if req.set_start_pose else None
-        if start is not None and not all(math.isfinite(v) for v in start):
-            res.success, res.message = False, "start pose must be finite numbers"
+        try:
+            if start is None and self.start_mode == "fixed":
+                start = self._fixed_start()
+            if start is not None:       # checked here, on the terrain it will be: a refused reset changes nothing
+                (Terrain(req.terrain) if req.terrain else self.sim.terrain).check_start(*start)
+        except ValueError as exc:
+            res.success, res.message = False, str(exc)
             return res
-        if start is None and self.start_mode == "fixed":
-            try:
-                start = self._fixed_start()         # checked here: a refused reset changes nothing
-            except ValueError as exc:
-                res.success, res.message = False, str(exc)
-                return res
         with self.lock:
             seed = req.seed if req.seed >= 0 else None
             if req.terrain and req.terrain != str(self.sim.terrain.spec):

@@ -121,16 +121,15 @@ class Simulation:
         """Start a new episode: robot standing at start (x, y, yaw) or the start zone centre.
 
         seed reseeds everything stochastic (IMU noise, bias, device errors); without it
-        the episode continues the generator's sequence. A non-finite start raises ValueError
-        before anything changes (MuJoCo would reset the NaN state itself while settling and
-        leave a wrong episode behind).
+        the episode continues the generator's sequence. A non-finite start, or one outside the
+        terrain's floor (Terrain.check_start), raises ValueError before anything changes (MuJoCo
+        would reset the NaN state itself while settling and leave a wrong episode behind).
         """
         if start is None:
             (cx, cy) = self.terrain.start_zone["center"]
             start = (cx, cy, self.terrain.track_heading)
         x, y, yaw = (float(v) for v in start)
-        if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(yaw)):
-            raise ValueError(f"start pose must be finite numbers (x [m], y [m], yaw [rad]), got ({x}, {y}, {yaw})")
+        self.terrain.check_start(x, y, yaw)
         if seed is not None:
             self.rng = np.random.default_rng(seed)
         m, d = self.model, self.data

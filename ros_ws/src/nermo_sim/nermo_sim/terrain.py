@@ -60,6 +60,7 @@ INTEGER_KEYS = {"steps", "walls"}
 START_ZONE_SIZE = (0.5, 0.2)     # along x, across y [m] (Section V-C)
 WALL_THICKNESS = 0.01
 WALL_HEIGHT = 0.10               # above the highest point of the track [m]
+FLOOR_HALF_WIDTH = 10.0          # the floor plane reaches this far to either side of the track [m]
 PLATFORM_MARGIN = 0.1            # the spiral's top platform is this much wider than the stairs on each side [m]
 
 
@@ -313,6 +314,21 @@ class Terrain:
             self._walls(-0.6, x0, W, WALL_HEIGHT)
 
     # ------------------------------------------------------------------ queries
+    @property
+    def floor_half_size(self) -> tuple[float, float]:
+        """Half-extents (x, y) of the drawn floor around the origin [m] (MuJoCo's plane collides
+        everywhere; its size is what the viewer draws): the world of the terrain, where a start pose may lie."""
+        return (max(10.0, self.length + 2), FLOOR_HALF_WIDTH)
+
+    def check_start(self, x: float, y: float, yaw: float) -> None:
+        """ValueError unless (x [m], y [m], yaw [rad]) are finite and (x, y) lies within the floor."""
+        if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(yaw)):
+            raise ValueError(f"start pose must be finite numbers (x [m], y [m], yaw [rad]), got ({x}, {y}, {yaw})")
+        hx, hy = self.floor_half_size
+        if abs(x) > hx or abs(y) > hy:
+            raise ValueError(f"start ({x:g}, {y:g}) lies outside the world of terrain {self.spec}: "
+                             f"|x| <= {hx:g} m and |y| <= {hy:g} m (its floor)")
+
     def height_at(self, x: float, y: float) -> float:
         """Height of the walking surface at (x, y) [m] (ignores walls)."""
         if self.name == "ramp":

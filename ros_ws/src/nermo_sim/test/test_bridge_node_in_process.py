@@ -86,7 +86,8 @@ def test_numbers_may_be_integers_and_bad_ones_are_one_line_errors(ros_context, r
     for name, value, says in [("imu_stale_s", -0.1, "imu_stale_s must be a number > 0"),
                               ("standing_repeat_hz", "fast", "standing_repeat_hz must be a number > 0"),
                               ("baud", 9600.5, "baud must be a whole number > 0"),
-                              ("reconnect_min_s", 5.0, r"reconnect_max_s \(2.0\) must be >= reconnect_min_s")]:
+                              ("reconnect_min_s", 5.0, r"reconnect_max_s \(2.0\) must be >= reconnect_min_s"),
+                              ("wait_timeout", "abc", "parameter wait_timeout must be a finite number, got 'abc'")]:
         with pytest.raises(SystemExit, match=says):
             SerialBridge(context=ros_context, parameter_overrides=[Parameter("port", value=port),
                                                                    Parameter(name, value=value)])

@@ -22,6 +22,17 @@ def _node(ctx, **params):
     ({"seed": -1}, "sim_node: parameter seed must be >= 0"),
     ({"start_mode": "fixed", "start_x": float("nan")}, "sim_node: parameter start_x must be a finite number [m], got nan"),
     ({"start_mode": "fixed", "start_yaw": float("inf")}, "sim_node: parameter start_yaw must be a finite number [rad], got inf"),
+    ({"terrain": 5}, "sim_node: parameter terrain must be a string, got 5"),
+    ({"terrain": "stair"}, "sim_node: parameter terrain: unknown terrain 'stair'"),
+    ({"seed": "abc"}, "sim_node: parameter seed must be a whole number, got 'abc'"),
+    ({"real_time_factor": "fast"}, "sim_node: parameter real_time_factor must be a finite number, got 'fast'"),
+    ({"real_time_factor": True}, "sim_node: parameter real_time_factor must be a finite number, got True"),
+    ({"duration": -5.0}, "sim_node: parameter duration must be >= 0 simulated seconds"),
+    ({"wait_timeout": "abc"}, "sim_node: parameter wait_timeout must be a finite number, got 'abc'"),
+    ({"wait_for_nodes": 5}, "sim_node: parameter wait_for_nodes must be a list of node names"),
+    ({"wait_for_subscribers": "maybe"}, "sim_node: parameter wait_for_subscribers must be true or false, got 'maybe'"),
+    ({"imu_ideal": 5}, "sim_node: parameter imu_ideal must be true or false, got 5"),
+    ({"start_mode": "fixed", "start_x": 1e300}, "sim_node: parameters start_x, start_y: start (1e+300, 0) lies outside"),
 ])
 def test_bad_parameters_are_one_line_errors(ros_context, params, words):
     with pytest.raises(SystemExit) as e:
@@ -59,6 +70,21 @@ def test_a_fixed_start_changed_to_nan_refuses_the_reset(ros_context):
         node.destroy_node()
 
 
+def test_a_reset_outside_the_terrain_is_refused_and_changes_nothing(ros_context):
+    node = _node(ros_context)
+    try:
+        episode = node.sim.episode
+        req = ResetSimulation.Request(seed=-1, set_start_pose=True, start_x=1e300, start_y=0.0, start_yaw=1e300)
+        res = node.on_reset(req, ResetSimulation.Response())
+        assert not res.success and "lies outside the world of terrain flat" in res.message
+        req = ResetSimulation.Request(seed=-1, terrain="stairs:step_height=0.01", set_start_pose=True, start_y=-10.5)
+        res = node.on_reset(req, ResetSimulation.Response())
+        assert not res.success and "|y| <= 10 m" in res.message
+        assert node.sim.episode == episode and str(node.sim.terrain.spec) == "flat" and node.counts["resets"] == 0
+    finally:
+        node.destroy_node()
+
+
 def test_diagnostics_keep_their_1_hz_across_resets(ros_context):
     """Paced on control periods counted across resets, not on sim time (which a reset sets back)."""
     node = _node(ros_context, real_time_factor=0.0, duration=2.5)
@@ -91,5 +117,17 @@ def test_malformed_commands_make_the_diagnostics_warn(ros_context):
         assert ok.level == DiagnosticStatus.OK
         assert warn.level == DiagnosticStatus.WARN and warn.message == "commands rejected"
         assert {kv.key: kv.value for kv in warn.values}["rejected_malformed"] == "1"
+    finally:
+        node.destroy_node()
+
+
+def test_a_command_naming_a_joint_twice_is_rejected(ros_context):
+    node = _node(ros_context)
+    try:
+        name = node.names[0]
+        node.on_command(JointState(name=[name, name], position=[0.1, 0.2]))
+        assert node.counts["rejected_malformed"] == 1 and node._pending_targets is None
+        node.on_command(JointState(name=[name], position=[0.1]))
+        assert node._pending_targets is not None and node.counts["rejected_malformed"] == 1
     finally:
         node.destroy_node()

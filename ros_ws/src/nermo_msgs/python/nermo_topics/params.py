@@ -1,6 +1,6 @@
 """Node parameter values checked against their default's type: the one rule of every node that
 declares its parameters with dynamic typing (so `-p rate_hz:=100` is taken for a float, and a
-wrong type is one line naming the parameter, not rclpy's traceback). Plain Python, no rclpy.
+wrong type is one line naming the parameter, not rclpy's traceback). `checked` is plain Python; `param` declares on a node (rcl_interfaces imported only then).
 """
 from __future__ import annotations
 
@@ -27,3 +27,18 @@ def checked(name: str, value, default):
             return value
         want = "a string"
     raise ValueError(f"parameter {name} must be {want}, got {value!r}")
+
+
+def param(node, name: str, default):
+    """Declare parameter `name` on `node` with dynamic typing and return its value checked against
+    `default`'s type (ValueError naming the parameter, for the node's main to print and exit 2)."""
+    from rcl_interfaces.msg import ParameterDescriptor
+    node.declare_parameter(name, default, ParameterDescriptor(dynamic_typing=True))
+    return checked(name, node.get_parameter(name).value, default)
+
+
+def checked_names(name: str, value) -> list:
+    """A string-array parameter (e.g. wait_for_nodes) as a list of str; ValueError naming `name` otherwise."""
+    if isinstance(value, (list, tuple)) and all(isinstance(v, str) for v in value):
+        return list(value)
+    raise ValueError(f"parameter {name} must be a list of node names, e.g. [perception_node], got {value!r}")

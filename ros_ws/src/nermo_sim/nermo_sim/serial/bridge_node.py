@@ -29,6 +29,7 @@ from rclpy.qos import QoSProfile
 from sensor_msgs.msg import Imu, JointState
 
 import nermo_topics
+from nermo_topics.params import param
 from nermo_topics.shutdown import spin_then_close
 from nermo_sim.robot import load_description
 from nermo_sim.serial import protocol as P
@@ -56,8 +57,10 @@ class SerialBridge(Node):
         # command frames, so this holds the stack's clock until everyone listens (as sim_node does);
         # a real robot just stands a moment longer.
         self.wait_for_nodes = parse_node_names(self.declare_parameter("wait_for_nodes", [""]).value)
-        self.wait_timeout = float(self.declare_parameter("wait_timeout", 30.0,
-                                                                   ParameterDescriptor(dynamic_typing=True)).value)
+        try:
+            self.wait_timeout = param(self, "wait_timeout", 30.0)
+        except ValueError as exc:
+            raise SystemExit(f"serial_bridge: {exc}")
         if not self.wait_timeout >= 0:
             raise SystemExit(f"serial_bridge: parameter wait_timeout must be >= 0 seconds, got {self.wait_timeout}")
 
