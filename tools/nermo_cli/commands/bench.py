@@ -31,7 +31,7 @@ def run(args: argparse.Namespace) -> int:
     if args.list:
         print("\n".join(names))
         return 0
-    if args.name and args.name not in names:
+    if args.name is not None and args.name not in names:
         raise CliError(f"no benchmark {args.name!r}; benchmarks: {', '.join(names)}")
     rc = 0
     for name in ([args.name] if args.name else names):

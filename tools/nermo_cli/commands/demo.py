@@ -16,7 +16,7 @@ import shutil
 import time
 from pathlib import Path
 
-from nermo_cli import CliError
+from nermo_cli import CliError, check_output
 
 HELP = "run the whole stack for one evaluation episode; leave a bag, a PNG and a summary in out/demo/"
 ROOT = Path(__file__).resolve().parents[3]
@@ -136,6 +136,7 @@ def run(args: argparse.Namespace) -> int:
                             real_time_factor=args.real_time_factor, start_mode=args.start_mode, record=str(bag),
                             via_bridge=args.via_bridge, corrupt_rate=0.0, max_strides=0, log_dir=str(out / "logs"),
                             summary_json=None, timeout=600.0)
+    check_output("--out", out, directory=True)
     up.check_args(ns)             # every option, before the previous demo's bag is deleted
     print(f"nermo demo: terrain {terrain}; " + (f"policy {policy} ({why})" if policy and policy != "open-loop" else
           f"{why}: running the OPEN-LOOP BASELINE (policy_node with policy:=open-loop), not a trained policy"), flush=True)

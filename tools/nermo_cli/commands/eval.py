@@ -7,7 +7,7 @@ import argparse
 import shlex
 import sys
 
-from nermo_cli import CliError, check_number
+from nermo_cli import FIGURE_SUFFIXES, CliError, check_number, check_output, check_seed
 
 HELP = "evaluate a policy by the paper's protocol (success rate, time cost), or --summary JSON files into a table"
 
@@ -46,6 +46,10 @@ def run(args: argparse.Namespace) -> int:
         except ev.ResultFileError as exc:
             raise CliError(str(exc)) from None
         from pathlib import Path
+        if args.markdown:
+            check_output("--markdown", args.markdown)
+        if args.plot:
+            check_output("--plot", args.plot, suffixes=FIGURE_SUFFIXES)
         readme = None
         if args.readme:         # read and checked before anything is written
             try:
@@ -70,10 +74,18 @@ def run(args: argparse.Namespace) -> int:
         return 0
     if args.markdown or args.readme:
         raise CliError("--markdown and --readme need --summary JSON ...")
+    if args.terrain == "" or args.policy == "":
+        raise CliError(f"empty {'--terrain' if args.terrain == '' else '--policy'}: give a terrain spec, e.g. "
+                       "stairs:step_height=0.01, and a policy (run directory, .zip, .npz or open-loop)")
     if not args.policy or not args.terrain:
         raise CliError("need --policy PATH|open-loop and --terrain SPEC (or --summary JSON ...)")
     if args.episodes < 1:
         raise CliError(f"--episodes must be >= 1, got {args.episodes}")
+    check_seed("--seed", args.seed)
+    if args.json:           # checked before the episodes, so that their result is not lost at the end
+        check_output("--json", args.json, suffixes=(".json",))
+    if args.plot:
+        check_output("--plot", args.plot, suffixes=FIGURE_SUFFIXES)
     if args.max_strides is not None:
         check_number("--max-strides", args.max_strides, 1, note=" (or left out for the task file's)")
     from nermo_sim.terrain import TerrainSpecError, parse_terrain

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import argparse
 
-from nermo_cli import CliError
+from nermo_cli import CliError, check_output
 
 HELP = "export a trained SB3 policy to a weights-only .npz (no pickle needed to load it)"
 
@@ -28,6 +28,9 @@ def run(args: argparse.Namespace) -> int:
         raise CliError(f"--out must end in .npz, got {args.out}")
     if args.train_state is not None and not args.train_state.endswith(".npz"):
         raise CliError(f"--train-state must end in .npz, got {args.train_state}")
+    check_output("--out", args.out)
+    if args.train_state is not None:
+        check_output("--train-state", args.train_state)
     if args.train_state is not None and not Path(args.policy).is_dir():
         raise CliError(f"--train-state needs a run directory (model.zip + vecnormalize.pkl), got {args.policy}")
     try:

@@ -10,7 +10,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from nermo_cli import CliError, check_number
+from nermo_cli import FIGURE_SUFFIXES, CliError, check_number, check_output
 
 HELP = ("draw the perception figures (paper Fig. 3 panels, Fig. 4-style Env over strides) from a rosbag2 bag, "
         "or training curves (Fig. 6) with --runs")
@@ -48,7 +48,8 @@ def windows_of(bag, stride_period):
         stamps, gyro, accel = bagio.read_imu(bag)
         events = bagio.read_strides(bag) if stride_period is None else None
     except (ReaderError, OSError) as exc:
-        raise CliError(f"cannot read bag {bag} ({exc}); --bag takes a rosbag2 bag directory (mcap or sqlite3)") from None
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise CliError(f"cannot read bag {bag} ({first}); --bag takes a rosbag2 bag directory (mcap or sqlite3)") from None
     if stamps.size == 0:
         raise CliError(f"bag {bag} has no IMU messages")
     if stride_period is not None:
@@ -71,6 +72,10 @@ def run_curves(args: argparse.Namespace) -> int:
     if args.search and not args.policies:
         raise CliError("--search goes with --policies")
     check_number("--window", args.window, 1)
+    check_output("--out", args.out, suffixes=FIGURE_SUFFIXES)
+    for d in args.search or ():
+        if not Path(d).is_dir():
+            raise CliError(f"--search: no directory {d}")
     try:
         if args.runs:
             out = plot_runs(args.runs, args.out, window=args.window)
@@ -103,7 +108,9 @@ def run(args: argparse.Namespace) -> int:
     if args.channel not in CHANNEL_NAMES:
         raise CliError(f"--channel must be one of {', '.join(CHANNEL_NAMES)}; got '{args.channel}'")
     bag = Path(args.bag)
+    check_output("--out", args.out, directory=True)
     if args.synthetic:
+        check_output("--bag", bag, directory=True)
         if bag.exists():
             raise CliError(f"--synthetic would overwrite {bag}; remove it or choose another --bag")
         bagio.write_synthetic_bag(bag, 24.0)

@@ -9,10 +9,11 @@ from __future__ import annotations
 
 import argparse
 import signal
+import sys
 import threading
 import time
 
-from nermo_cli import CliError, check_number
+from nermo_cli import CliError, check_number, check_output
 
 HELP = "record topics into a rosbag2 bag (mcap by default, sqlite3 on request), as `ros2 bag record`"
 
@@ -26,9 +27,12 @@ def register(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from nermo_cli.bag_recorder import BagRecorder, bag_dir_for
+    if not args.bag.strip():
+        raise CliError("empty bag name: give the bag directory to create, e.g. out/bags/run1")
     if bag_dir_for(args.bag).exists():
         raise CliError(f"bag {bag_dir_for(args.bag)} already exists; choose another name or remove it")
     check_number("--duration", args.duration, note=" wall-clock seconds")
+    check_output("bag", bag_dir_for(args.bag), directory=True)
     import rclpy
     context = rclpy.Context()
     rclpy.init(context=context)
@@ -48,4 +52,9 @@ def run(args: argparse.Namespace) -> int:
     print(f"nermo record: {sum(counts.values())} messages on {len(counts)} topics in {rec.dir}")
     for topic, n in sorted(counts.items()):
         print(f"  {topic:28s} {n}")
+    silent = [t for t in args.topics or () if not counts.get(t)]
+    if silent:
+        import nermo_topics
+        print(f"nermo record: warning: nothing recorded on {', '.join(silent)}; the stack's topics are "
+              f"{', '.join(sorted(nermo_topics.ALL_TOPICS.values()))} (full names, as listed)", file=sys.stderr)
     return 0

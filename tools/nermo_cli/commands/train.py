@@ -8,7 +8,7 @@ import sys
 import time
 from pathlib import Path
 
-from nermo_cli import CliError
+from nermo_cli import CliError, check_output
 
 HELP = "train a PPO policy on a terrain (SB3; hyper-parameters from config/ppo/FAMILY.yaml)"
 
@@ -34,13 +34,20 @@ def _slug(spec: str) -> str:
 
 def run(args: argparse.Namespace) -> int:
     from nermo_sim.terrain import TerrainSpecError
-    from nermo_policy.train import ConfigError, resolve, train
+    from nermo_policy.train import ConfigError, check_out, resolve, train
+    if args.terrain == "":
+        raise CliError("empty terrain spec: give e.g. --terrain stairs:step_height=0.01")
     try:
         cfg = resolve(args.terrain, args.config, total_timesteps=args.steps, seed=args.seed, n_envs=args.envs,
                       checkpoint_every=args.checkpoint_every, init_from=args.init_from, gait=args.gait)
     except (ConfigError, TerrainSpecError) as exc:
         raise CliError(str(exc)) from None
     out = Path(args.out) if args.out else Path("runs") / f"{_slug(cfg['terrain'])}_s{cfg['seed']}_{time.strftime('%Y%m%d-%H%M%S')}"
+    try:            # before any work: nothing is written to a place that cannot take it
+        check_out(out)
+    except ConfigError as exc:
+        raise CliError(str(exc)) from None
+    check_output("--out", out, directory=True)
     command = "./nermo " + shlex.join(sys.argv[1:])
     print(f"training PPO on {cfg['terrain']}: {cfg['total_timesteps']} timesteps, {cfg['n_envs']} envs, seed {cfg['seed']} "
           f"-> {out}")

@@ -28,7 +28,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from nermo_cli import CliError, check_number
+from nermo_cli import CliError, check_number, check_output
 
 HELP = "start the stack (sim, perception, policy, decoder; or --via-bridge), run one evaluation episode, print a summary"
 NODE_NAMES = ("sim", "perception", "policy", "decoder")
@@ -240,6 +240,20 @@ def check_args(args) -> tuple[list[str], "str | None"]:
     if args.corrupt_rate and not args.via_bridge:
         raise CliError("--corrupt-rate needs --via-bridge (faults are injected by the robot emulator)")
     policy = resolve_policy(args.policy)
+    if policy is not None:          # loaded here once, so that a bad file is this line, not a dead policy_node
+        from nermo_policy.decoder import ActionBoundsError
+        from nermo_policy.policy_io import PolicyFileError, load_policy, trained_action_bounds
+        try:
+            load_policy(policy)
+            trained_action_bounds(policy)
+        except (PolicyFileError, ActionBoundsError) as exc:
+            raise CliError(str(exc)) from None
+    check_output("--log-dir", args.log_dir, directory=True)
+    if args.summary_json:
+        check_output("--summary-json", args.summary_json, suffixes=(".json",))
+    if args.record:
+        from nermo_cli.bag_recorder import bag_dir_for
+        check_output("--record", bag_dir_for(args.record), directory=True)
     if "sim" not in nodes:
         raise CliError(f"--nodes {','.join(nodes)} starts no clock source (add sim): no simulated time would pass for "
                        "--duration to count or an episode to be judged on")

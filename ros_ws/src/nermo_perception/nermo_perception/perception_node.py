@@ -35,6 +35,7 @@ from sensor_msgs.msg import Imu
 import nermo_topics
 from nermo_topics.shutdown import spin_until_shutdown
 from nermo_topics.params import checked
+from nermo_topics.startup import init_rclpy
 from nermo_msgs.msg import EnvFeatures, StrideEvent
 from nermo_perception.messages import fill_env_features
 from nermo_perception.stride import DEFAULT_CONFIG, INVALID_REASONS, FeatureConfig, StrideWindower
@@ -248,7 +249,8 @@ class PerceptionNode(Node):
 
 
 def main(args=None) -> int:
-    rclpy.init(args=args)
+    if not init_rclpy(args, "perception_node"):
+        return 2
     node = None
     try:
         node = PerceptionNode()

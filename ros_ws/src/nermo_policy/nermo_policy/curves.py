@@ -61,8 +61,11 @@ def smooth(y, window: int) -> np.ndarray:
 
 
 def _config(run_dir) -> dict:
-    from nermo_policy.policy_io import run_config
-    cfg = run_config(Path(run_dir))
+    from nermo_policy.policy_io import PolicyFileError, run_config
+    try:
+        cfg = run_config(Path(run_dir))
+    except PolicyFileError as exc:
+        raise RunDirError(str(exc)) from None
     return cfg if isinstance(cfg, dict) else {}
 
 

@@ -34,6 +34,7 @@ import nermo_topics
 from nermo_topics.params import param
 from nermo_topics.shutdown import spin_then_close
 from nermo_topics.stamps import to_msg_parts
+from nermo_topics.startup import init_rclpy
 from nermo_policy.decoder import CONTROL_DT, Decoder, PolarAction, StrideInfo
 
 
@@ -179,7 +180,8 @@ class DecoderNode(Node):
 
 
 def main(args=None) -> int:
-    rclpy.init(args=args)
+    if not init_rclpy(args, "decoder_node"):
+        return 2
     try:
         node = DecoderNode()
     except (ValueError, ParameterException) as exc:      # bad parameters: one line, not a traceback

@@ -155,19 +155,58 @@ def is_protocol(res: dict) -> bool:
     return res.get("protocol_max_strides") in (None, res.get("max_strides"))
 
 
+def _number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _whole(v) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool) and v >= 0
+
+
+def _stats_ok(v) -> bool:
+    return isinstance(v, dict) and _whole(v.get("n")) and all(
+        v.get(k) is None if v["n"] == 0 else _number(v.get(k)) for k in ("median", "q1", "q3", "min", "max"))
+
+
+# what every reader takes from a result, and what each must be
+RESULT_FIELDS = {
+    "terrain": ("a terrain spec string", lambda v: isinstance(v, str) and bool(v)),
+    "policy_kind": ("a string", lambda v: isinstance(v, str)),
+    "n": ("a whole number >= 1", lambda v: _whole(v) and v >= 1),
+    "success_rate": ("a number in [0, 1]", lambda v: _number(v) and 0 <= v <= 1),
+    "episodes": ("a list", lambda v: isinstance(v, list)),
+}
+# and what the tables and Fig. 8 read besides
+TABLE_FIELDS = {
+    **RESULT_FIELDS,
+    "successes": ("a whole number", _whole),
+    "failures": ("a mapping of reason to count", lambda v: isinstance(v, dict) and all(_whole(c) for c in v.values())),
+    "time_cost_s": ("statistics (n, median, q1, q3, min, max)", _stats_ok),
+}
+
+
 def load_results(paths, protocol_only: bool = False) -> list[dict]:
-    """./nermo eval JSONs; protocol_only: refuse one run with another stride limit (results tables)."""
+    """./nermo eval JSONs; protocol_only (the results tables): also the table's fields, and refuse
+    a run with another stride limit. ResultFileError (one line naming the file and the field)."""
     out = []
     for p in paths:
         p = Path(p)
+        what = f"{p}: not a ./nermo eval JSON result"
         try:
             d = json.loads(p.read_text())
-            for k in ("terrain", "policy_kind", "success_rate", "n", "episodes"):
-                d[k]
         except FileNotFoundError:
             raise ResultFileError(f"no result file {p}") from None
-        except (ValueError, KeyError, TypeError) as exc:
-            raise ResultFileError(f"{p}: not a ./nermo eval JSON result ({type(exc).__name__}: {exc})") from None
+        except OSError as exc:
+            raise ResultFileError(f"{p}: cannot read it ({exc.strerror})") from None
+        except (ValueError, UnicodeDecodeError) as exc:
+            raise ResultFileError(f"{what} (not JSON: {exc})") from None
+        if not isinstance(d, dict):
+            raise ResultFileError(f"{what} (its top level is a {type(d).__name__}, not an object)")
+        for key, (want, ok) in (TABLE_FIELDS if protocol_only else RESULT_FIELDS).items():
+            if key not in d:
+                raise ResultFileError(f"{what} (no field '{key}')")
+            if not ok(d[key]):
+                raise ResultFileError(f"{what}: field '{key}' must be {want}, got {d[key]!r:.60}")
         if protocol_only and not is_protocol(d):
             raise ResultFileError(f"{p}: run with --max-strides {d['max_strides']}, not the protocol's "
                                   f"{d['protocol_max_strides']} strides; a results table takes protocol results only")

@@ -186,15 +186,28 @@ def _stats_for_zip(zip_path: Path) -> Path | None:
 
 
 def run_config(run_dir: Path) -> dict | None:
-    """The config.yaml of a ./nermo train run directory (None if there is none or it is unreadable)."""
+    """The config.yaml of a ./nermo train run directory (None if there is none). One that is there
+    but unreadable, not YAML or not a valid training config is a PolicyFileError naming it: it says
+    which gait and action range the policy means, so it must not be skipped silently."""
     p = run_dir / CONFIG_FILE
     if not p.is_file():
         return None
     import yaml
+
+    from nermo_policy.train import ConfigError, validate
     try:
-        return yaml.safe_load(p.read_text()) or {}
-    except Exception:
-        return None
+        cfg = yaml.safe_load(p.read_text())
+    except OSError as exc:
+        raise PolicyFileError(f"{p}: cannot read it ({exc.strerror})") from None
+    except (yaml.YAMLError, UnicodeDecodeError) as exc:
+        raise PolicyFileError(f"{p}: not valid YAML ({str(exc).splitlines()[0]})") from None
+    if cfg is None:
+        return {}
+    try:
+        validate(cfg, str(p))
+    except ConfigError as exc:
+        raise PolicyFileError(str(exc)) from None
+    return cfg
 
 
 def training_config(source) -> dict:
@@ -292,7 +305,8 @@ def load_npz(path) -> NumpyMlpPolicy:
         with np.load(path, allow_pickle=False) as z:
             arrays = {k: z[k] for k in z.files}
     except Exception as exc:
-        raise PolicyFileError(f"{path}: not a readable .npz policy ({type(exc).__name__})") from None
+        raise PolicyFileError(f"{path}: numpy cannot read it as an .npz archive; a policy .npz is made by "
+                              "./nermo export") from None
     fmt = str(arrays.get("format", ""))
     if fmt != NPZ_FORMAT:
         raise PolicyFileError(f"{path}: not a {NPZ_FORMAT} file (format {fmt or 'missing'}); make one with ./nermo export")
@@ -449,7 +463,8 @@ def load_train_state(path) -> TrainState:
         with np.load(path, allow_pickle=False) as z:
             arrays = {k: z[k] for k in z.files}
     except Exception as exc:
-        raise PolicyFileError(f"{path}: not a readable .npz train state ({type(exc).__name__})") from None
+        raise PolicyFileError(f"{path}: numpy cannot read it as an .npz archive; a train state is made by "
+                              "./nermo export --train-state or ./nermo train") from None
     fmt = str(arrays.get("format", ""))
     if fmt != TRAIN_STATE_FORMAT:
         raise PolicyFileError(f"{path}: not a {TRAIN_STATE_FORMAT} file (format {fmt or 'missing'})")

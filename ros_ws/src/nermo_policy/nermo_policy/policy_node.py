@@ -50,6 +50,7 @@ from rclpy.node import Node
 import nermo_topics
 from nermo_topics.params import param
 from nermo_topics.shutdown import is_shutdown, spin_then_close
+from nermo_topics.startup import init_rclpy
 from nermo_perception import features_from_msg
 from nermo_policy.decoder import ACTION_SIZE, STAND, ActionBounds, PolarAction
 from nermo_policy.policy_io import (PolicyFileError, config_action_bounds, load_policy, trained_action_bounds,
@@ -415,7 +416,8 @@ def _spin_training(node: PolicyNode) -> int:
 
 
 def main(args=None) -> int:
-    rclpy.init(args=args)
+    if not init_rclpy(args, "policy_node"):
+        return 2
     try:
         node = PolicyNode()
     except (ValueError, ParameterException) as exc:      # bad parameters or policy file: one line, not a traceback

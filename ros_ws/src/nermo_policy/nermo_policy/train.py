@@ -58,7 +58,9 @@ SCHEMA = {
 POSITIVE = {"n_envs", "total_timesteps", "checkpoint_every", "ppo.n_steps", "ppo.batch_size", "ppo.n_epochs",
             "ppo.learning_rate", "normalize.clip_obs", "normalize.clip_reward", "max_strides", "ppo.clip_range",
             "ppo.max_grad_norm", "ppo.target_kl"}
-NON_NEGATIVE = {"ppo.ent_coef", "ppo.vf_coef"}      # a negative coefficient would reward entropy loss / value error
+NON_NEGATIVE = {"ppo.ent_coef", "ppo.vf_coef",      # a negative coefficient would reward entropy loss / value error
+                "seed"}                             # numpy seeds are non-negative
+MAX_ENVS = 64          # env worker processes; 8 already share 2 cores well (docs/training.md)
 UNIT = {"ppo.gamma", "ppo.gae_lambda"}
 ACTIVATIONS = ("tanh", "relu")
 
@@ -106,6 +108,8 @@ def validate(cfg: dict, source: str = "config", schema: dict = SCHEMA, prefix: s
             raise ConfigError(f"{source}: '{name}' must be > 0, got {value!r}")
         if name in NON_NEGATIVE and not value >= 0:
             raise ConfigError(f"{source}: '{name}' must be >= 0, got {value!r}")
+        if name == "n_envs" and value > MAX_ENVS:
+            raise ConfigError(f"{source}: 'n_envs' must be <= {MAX_ENVS} (one process each), got {value!r}")
         if name in UNIT and not 0 < value <= 1:
             raise ConfigError(f"{source}: '{name}' must be in (0, 1], got {value!r}")
         if name == "terrain_mix" and value is not None and not (value and all(isinstance(v, str) for v in value)):
@@ -124,6 +128,8 @@ def validate(cfg: dict, source: str = "config", schema: dict = SCHEMA, prefix: s
 
 def read_yaml(path) -> dict:
     path = Path(path)
+    if path.is_dir():
+        raise ConfigError(f"config {path} is a directory; give its config.yaml (or another YAML file)")
     if not path.is_file():
         raise ConfigError(f"no config file {path}")
     try:
@@ -160,6 +166,12 @@ def resolve(terrain: str | None = None, config: str | None = None, **overrides) 
     spec = terrain if terrain is not None else user.get("terrain")
     if spec is None:
         raise ConfigError("no terrain: give --terrain SPEC (or a --config with a 'terrain' key)")
+    if terrain is None:         # the spec is the config file's: say so in its error
+        from nermo_sim.terrain import TerrainSpecError
+        try:
+            terrain_family(spec)
+        except TerrainSpecError as exc:
+            raise ConfigError(f"{config}: 'terrain': {exc}") from None
     family = terrain_family(spec)
     cfg = read_yaml(family_file(family))
     cfg = _merge(cfg, {k: v for k, v in user.items() if k != "meta"})
@@ -421,6 +433,17 @@ def start_model(cfg: dict, venv, start=None):
     return model
 
 
+def check_out(out) -> Path:
+    """The run directory `out`, unless it already holds a run or is a file (ConfigError)."""
+    from nermo_policy import policy_io
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise ConfigError(f"{out} is a file; --out names the run directory to create")
+    if (out / policy_io.MODEL_FILE).exists() or (out / "config.yaml").exists():
+        raise ConfigError(f"{out} already holds a run; choose another --out")
+    return out
+
+
 def train(cfg: dict, out, *, command: str | None = None, progress_bar: bool = True) -> Path:
     """Train PPO with a resolved config into the run directory `out`; returns it."""
     import torch
@@ -428,9 +451,7 @@ def train(cfg: dict, out, *, command: str | None = None, progress_bar: bool = Tr
     from stable_baselines3.common.logger import configure
     from nermo_policy import policy_io
     torch.set_num_threads(1)
-    out = Path(out)
-    if (out / policy_io.MODEL_FILE).exists() or (out / "config.yaml").exists():
-        raise ConfigError(f"{out} already holds a run; choose another --out")
+    out = check_out(out)
     start = init_state(cfg["init_from"]) if cfg.get("init_from") else None     # a bad source costs no directory
     out.mkdir(parents=True, exist_ok=True)
     write_config(cfg, out, command)

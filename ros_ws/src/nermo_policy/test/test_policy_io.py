@@ -67,7 +67,7 @@ def test_bad_policy_files(run_dir, tmp_path):
         io.load_policy(corrupt)
     junk = tmp_path / "junk.npz"
     junk.write_bytes(b"not numpy at all")
-    with pytest.raises(io.PolicyFileError, match="not a readable .npz"):
+    with pytest.raises(io.PolicyFileError, match="numpy cannot read it as an .npz archive"):
         io.load_policy(junk)
     with pytest.raises(io.PolicyFileError, match="unknown policy file type"):
         io.load_policy(_touch(tmp_path / "p.txt"))

@@ -215,7 +215,7 @@ def test_bad_train_state_is_one_clear_error(run_dir, tmp_path):
     with pytest.raises(T.ConfigError, match="not a nermo-train-state-v1 file"):
         T.init_state(bad)
     bad.write_bytes(b"not a zip")
-    with pytest.raises(T.ConfigError, match="not a readable .npz train state"):
+    with pytest.raises(T.ConfigError, match="numpy cannot read it as an .npz archive"):
         T.init_state(bad)
     wide = dict(good.params)
     wide["mlp_extractor.policy_net.0.weight"] = np.zeros((32, 40), np.float32)   # a 32-unit layer

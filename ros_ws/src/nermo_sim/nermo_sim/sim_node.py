@@ -38,6 +38,7 @@ from sensor_msgs.msg import Imu, JointState
 import nermo_topics as topics
 from nermo_topics.params import checked, checked_names, param
 from nermo_topics.stamps import to_msg_parts
+from nermo_topics.startup import init_rclpy
 from nermo_msgs.srv import ResetSimulation
 from nermo_sim.imu import ImuConfig
 from nermo_sim.simulation import Simulation
@@ -339,7 +340,8 @@ class SimNode(Node):
 
 
 def main(argv=None) -> int:
-    rclpy.init(args=argv if argv is not None else sys.argv)
+    if not init_rclpy(argv if argv is not None else sys.argv, "sim_node"):
+        return 2
     try:
         node = SimNode()
     except SystemExit as exc:

@@ -112,6 +112,8 @@ def parse_terrain(spec: "str | TerrainSpec") -> TerrainSpec:
         if key not in keys:
             raise TerrainSpecError(f"terrain {name!r} has no key {key!r}; its keys: "
                                    + (", ".join(f"{k} ({m})" for k, (_, _, _, m) in keys.items()) or "none"))
+        if key in values:
+            raise TerrainSpecError(f"terrain {name!r}: {key} is given twice in {text!r}")
         try:
             v = float(value)
         except ValueError:

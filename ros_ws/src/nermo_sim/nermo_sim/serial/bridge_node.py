@@ -31,6 +31,7 @@ from sensor_msgs.msg import Imu, JointState
 import nermo_topics
 from nermo_topics.params import param
 from nermo_topics.shutdown import spin_then_close
+from nermo_topics.startup import init_rclpy
 from nermo_sim.robot import load_description
 from nermo_sim.serial import protocol as P
 from nermo_sim.serial.bridge_core import CommandFilter, SensorClock, imu_covariances, imu_to_si
@@ -397,7 +398,8 @@ def _to_time(t: float):
 
 
 def main(argv=None) -> int:
-    rclpy.init(args=argv if argv is not None else sys.argv)
+    if not init_rclpy(argv if argv is not None else sys.argv, "serial_bridge"):
+        return 2
     try:
         node = SerialBridge()
     except (SystemExit, ParameterException) as exc:     # a bad parameter: one line, exit code 2
