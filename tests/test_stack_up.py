@@ -15,15 +15,35 @@ ROOT = Path(__file__).resolve().parents[1]
 
 @pytest.mark.system
 def test_a_dying_node_is_named_with_its_last_lines_and_the_exit_code_is_1(tmp_path):
-    bogus = tmp_path / "broken.npz"
-    bogus.write_bytes(b"this is not a policy")
-    r = subprocess.run([str(ROOT / "nermo"), "up", "--terrain", "flat", "--policy", str(bogus),
-                        "--log-dir", str(tmp_path / "logs")], capture_output=True, text=True, timeout=180)
-    assert r.returncode == 1, r.stdout + r.stderr
-    assert "node 'policy' (nermo_policy/policy_node) died" in r.stdout, r.stdout
-    log = (tmp_path / "logs" / "policy.log").read_text()
+    """policy_node killed (SIGKILL, as a crash) once it has logged its first line. (A bad policy file no longer
+    gets that far: `up` loads it before it starts the stack.)"""
+    import shutil
+    policy = tmp_path / "policy"            # a path of this test's own, to find its node by
+    shutil.copytree(ROOT / "policies/ramp5", policy)
+    logs = tmp_path / "logs"
+    proc = subprocess.Popen([str(ROOT / "nermo"), "up", "--terrain", "flat", "--policy", str(policy),
+                             "--log-dir", str(logs), "--timeout", "120"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 90
+        pid = None
+        while pid is None and time.monotonic() < deadline and proc.poll() is None:
+            log = logs / "policy.log"
+            if log.exists() and len(log.read_text().strip().splitlines()) >= 2:    # the node's own first line
+                found = subprocess.run(["pgrep", "-f", f"policy_node .*{policy}"], capture_output=True, text=True)
+                pid = int(found.stdout.split()[0]) if found.stdout.split() else None
+            time.sleep(0.2)
+        assert pid is not None, "policy_node never started"
+        os.kill(pid, signal.SIGKILL)
+        out, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 1, out + err
+    assert "node 'policy' (nermo_policy/policy_node) died" in out, out
+    log = (logs / "policy.log").read_text()
     last = [line for line in log.strip().splitlines() if line.strip()][-1]
-    assert last in r.stdout                       # its last lines are shown
+    assert last in out                            # its last lines are shown
     # every node's stdout/stderr is its log file: a process still holding one outlived the launcher
     logs = [str(p) for p in (tmp_path / "logs").glob("*.log")]
     assert len(logs) >= 3

@@ -15,6 +15,9 @@
   <depend>builtin_interfaces</depend>
 
   <exec_depend>rosidl_default_runtime</exec_depend>
+  <!-- nermo_topics (installed with the interfaces): its node helpers import these when called -->
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
 
   <member_of_group>rosidl_interface_packages</member_of_group>
 

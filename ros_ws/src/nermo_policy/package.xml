@@ -22,7 +22,7 @@
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
-  <!-- pip only: gymnasium, stable-baselines3, torch (CPU), see requirements/python.txt -->
+  <!-- pip only: gymnasium, stable-baselines3, torch (CPU), mujoco (also through nermo_sim), see requirements/python.txt -->
 
   <test_depend>python3-pytest</test_depend>
 

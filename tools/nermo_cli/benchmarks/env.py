@@ -214,6 +214,6 @@ def open_loop_table(episodes: int = 5) -> int:
 
 
 if __name__ == "__main__":
-    if "--baseline" in sys.argv:
-        sys.exit(open_loop_table())
-    sys.exit(run(quick="--quick" in sys.argv))
+    from nermo_cli.benchmarks import script_args
+    args = script_args("env", __doc__, baseline=True)
+    sys.exit(open_loop_table() if args.baseline else run(quick=args.quick))

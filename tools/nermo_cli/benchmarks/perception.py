@@ -189,4 +189,5 @@ def run(quick: bool = False) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(run(quick="--quick" in sys.argv))
+    from nermo_cli.benchmarks import script_args
+    raise SystemExit(run(quick=script_args("perception", __doc__).quick))

@@ -149,5 +149,5 @@ def run(quick: bool = False) -> int:
 
 
 if __name__ == "__main__":
-    import sys
-    sys.exit(run(quick="--quick" in sys.argv))
+    from nermo_cli.benchmarks import script_args
+    raise SystemExit(run(quick=script_args("sim", __doc__).quick))

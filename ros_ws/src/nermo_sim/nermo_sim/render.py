@@ -35,8 +35,12 @@ def render(spec: str, width: int = 960, height: int = 540) -> np.ndarray:
 
 
 def main(argv=None) -> int:
-    argv = sys.argv[1:] if argv is None else argv
-    out = Path(argv[0] if argv else "docs/images")
+    import argparse
+    p = argparse.ArgumentParser(prog="python -m nermo_sim.render", description=__doc__.split("\n\n")[0])
+    p.add_argument("out", nargs="?", default="docs/images", help="folder for terrain_NAME.png (default docs/images)")
+    out = Path(p.parse_args(argv).out)
+    if out.exists() and not out.is_dir():
+        p.error(f"{out} is a file; give a folder")
     out.mkdir(parents=True, exist_ok=True)
     import matplotlib.image
     for name, spec in TERRAINS.items():

@@ -59,4 +59,6 @@ def main() -> None:
 
 
 if __name__ == "__main__":
+    import argparse
+    argparse.ArgumentParser(prog="python -m nermo_sim.serial.bench", description=__doc__.split("\n\n")[0]).parse_args()
     main()
