@@ -112,6 +112,7 @@ def test_eval_summary_checks_its_markdown_path_before_printing(capsys):
     (["--out", "policies/stairs10"], "already holds a run"),
     (["--out", f"{UNWRITABLE}/run"], "cannot write in /proc"),
     (["--config", "docs"], "config docs is a directory"),
+    (["--init-from", "/nonexistent/run"], "init_from:"),
 ])
 def test_train_checks_before_it_says_it_is_training(capsys, no_work, args, text):
     rc = main(["train", "--terrain", "flat", "--steps", "64", *args])

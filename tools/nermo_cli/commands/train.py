@@ -34,7 +34,7 @@ def _slug(spec: str) -> str:
 
 def run(args: argparse.Namespace) -> int:
     from nermo_sim.terrain import TerrainSpecError
-    from nermo_policy.train import ConfigError, check_out, resolve, train
+    from nermo_policy.train import ConfigError, check_out, init_state, resolve, train
     if args.terrain == "":
         raise CliError("empty terrain spec: give e.g. --terrain stairs:step_height=0.01")
     try:
@@ -48,12 +48,16 @@ def run(args: argparse.Namespace) -> int:
     except ConfigError as exc:
         raise CliError(str(exc)) from None
     check_output("--out", out, directory=True)
+    try:
+        start = init_state(cfg["init_from"]) if cfg["init_from"] else None
+    except ConfigError as exc:
+        raise CliError(str(exc)) from None
     command = "./nermo " + shlex.join(sys.argv[1:])
     print(f"training PPO on {cfg['terrain']}: {cfg['total_timesteps']} timesteps, {cfg['n_envs']} envs, seed {cfg['seed']} "
           f"-> {out}")
     t0 = time.monotonic()
     try:
-        train(cfg, out, command=command, progress_bar=not args.no_progress)
+        train(cfg, out, command=command, progress_bar=not args.no_progress, start=start)
     except ConfigError as exc:
         raise CliError(str(exc)) from None
     dt = time.monotonic() - t0

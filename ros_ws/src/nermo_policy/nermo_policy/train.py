@@ -444,15 +444,17 @@ def check_out(out) -> Path:
     return out
 
 
-def train(cfg: dict, out, *, command: str | None = None, progress_bar: bool = True) -> Path:
-    """Train PPO with a resolved config into the run directory `out`; returns it."""
+def train(cfg: dict, out, *, command: str | None = None, progress_bar: bool = True, start=None) -> Path:
+    """Train PPO with a resolved config into the run directory `out`; returns it. start: the
+    init_from TrainState if the caller has read it already (init_state), else it is read here."""
     import torch
     from stable_baselines3.common.callbacks import CheckpointCallback
     from stable_baselines3.common.logger import configure
     from nermo_policy import policy_io
     torch.set_num_threads(1)
     out = check_out(out)
-    start = init_state(cfg["init_from"]) if cfg.get("init_from") else None     # a bad source costs no directory
+    if start is None and cfg.get("init_from"):
+        start = init_state(cfg["init_from"])        # a bad source costs no directory
     out.mkdir(parents=True, exist_ok=True)
     write_config(cfg, out, command)
     venv = build_vec_env(cfg, out)
