@@ -54,7 +54,7 @@ EVAL = ["eval", "--policy", "open-loop", "--terrain", "stairs:step_height=0.01"]
     (["--json", f"{UNWRITABLE}/x.json"], f"--json {UNWRITABLE}/x.json: cannot write in /proc"),
     (["--json", "README.md/x.json"], "README.md is a file, not a directory"),
     (["--json", "{tmp}/out.txt"], "the name must end in .json"),
-    (["--plot", "{tmp}/fig.txt"], "the name must end in .png or .pdf or .svg"),
+    (["--plot", "{tmp}/fig.txt"], "the name must end in .png or .pdf"),
 ])
 def test_eval_checks_its_outputs_and_seed_before_the_episodes(capsys, no_work, tmp_path, args, text):
     one_error_line(capsys, EVAL + args, text, tmp_path)
@@ -118,6 +118,24 @@ def test_train_checks_before_it_says_it_is_training(capsys, no_work, args, text)
     rc = main(["train", "--terrain", "flat", "--steps", "64", *args])
     cap = capsys.readouterr()
     assert rc == 2 and text in cap.err and "training PPO" not in cap.out, (rc, cap)
+
+
+def test_a_parent_whose_config_is_broken_is_refused_before_the_run_directory_exists(capsys, no_work, tmp_path):
+    parent = policy_with_config(tmp_path, lambda t: t.replace("gait: walk\n", "gait: wlak\n"))
+    out = tmp_path / "child"
+    one_error_line(capsys, ["train", "--terrain", "stairs:step_height=0.01", "--init-from", str(parent),
+                            "--out", str(out)], "'gait' must be one of")
+    assert not out.exists()
+
+
+def test_an_unreadable_output_parent_is_an_error_line_not_a_traceback(capsys, no_work, tmp_path, monkeypatch):
+    """Path.exists() raises PermissionError (EACCES) under a directory this user may not enter."""
+    from pathlib import Path as P
+
+    def denied(self, *a, **k):
+        raise PermissionError(13, "Permission denied", str(self))
+    monkeypatch.setattr(P, "exists", denied)
+    one_error_line(capsys, EVAL + ["--json", f"{tmp_path}/x.json"], "Permission denied")
 
 
 def test_a_bad_terrain_in_a_train_config_names_the_file(capsys, no_work, tmp_path):

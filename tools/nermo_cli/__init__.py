@@ -6,7 +6,7 @@ and run(args) -> int exit code. New verbs only add a module.
 import math
 
 
-FIGURE_SUFFIXES = (".png", ".pdf", ".svg")      # what matplotlib writes without extra packages
+FIGURE_SUFFIXES = (".png", ".pdf", ".svg", ".eps", ".ps", ".jpg", ".jpeg", ".tif", ".tiff", ".webp")  # matplotlib's savefig
 
 
 class CliError(Exception):
@@ -58,11 +58,22 @@ def check_output(option: str, path, *, directory: bool = False, suffixes: tuple 
         raise CliError(f"{option}: empty path")
     if suffixes and p.suffix.lower() not in suffixes:
         raise CliError(f"{option} {path}: the name must end in {' or '.join(suffixes)}")
+    try:
+        _check_output(option, p, directory)
+    except OSError as exc:          # e.g. a parent this user may not look into (EACCES)
+        raise CliError(f"{option} {path}: {exc.strerror or exc}") from None
+
+
+def _check_output(option: str, p, directory: bool) -> None:
+    import os
+    path = p
     if directory:
         if p.exists() and not p.is_dir():
             raise CliError(f"{option} {path}: a file of that name exists; give a directory")
     elif p.is_dir():
         raise CliError(f"{option} {path}: is a directory; give a file name")
+    elif p.exists() and not os.access(p, os.W_OK):
+        raise CliError(f"{option} {path}: the file exists and may not be written")
     ancestor = _nearest_existing(p if directory else p.parent)
     if not ancestor.is_dir():
         raise CliError(f"{option} {path}: {ancestor} is a file, not a directory")

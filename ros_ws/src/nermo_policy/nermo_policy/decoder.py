@@ -598,14 +598,16 @@ class Decoder:
             self.stale = False
             self.timed_out = False
             self.strides_without_action = 0
-        if now < self._last_now:        # time jumped back (a simulation reset under ROS time):
-            self.counters.clock_jumps_back += 1     # no stride spans the jump
+        jumped = now < self._last_now   # time jumped back (a simulation reset under ROS time):
+        if jumped:                      # no stride spans the jump
+            self.counters.clock_jumps_back += 1
             self.clock.restart()
         self._last_now = now            # (NaN, as the env's ticks between boundaries give, compares False)
         new_stride = self.clock.tick(now)
         info = None
         if new_stride:
-            if self.clock.stride_index > 0 and self.have_action:
+            # the cut stride is not counted as one without an action: the watchdog keeps its pace
+            if self.clock.stride_index > 0 and self.have_action and not jumped:
                 self.strides_without_action = 0 if self._arrived_this_stride else self.strides_without_action + 1
                 self.stale = self.strides_without_action >= self.keep_walking_strides
                 if self.strides_without_action >= self.stand_after_strides and not self.standing:

@@ -32,7 +32,8 @@ def read(p: argparse.ArgumentParser, args: argparse.Namespace) -> DiagnosticArgs
     """The shared options checked and loaded; `p.error` (one line, exit 2) on a bad one."""
     from nermo_sim.terrain import Terrain, TerrainSpecError
 
-    from nermo_policy.policy_io import PolicyFileError, load_policy
+    from nermo_policy.decoder import ActionBoundsError
+    from nermo_policy.policy_io import PolicyFileError, load_policy, trained_action_bounds
     if args.episodes < 1:
         p.error(f"--episodes must be >= 1 (got {args.episodes})")
     if args.seed < 0:
@@ -40,6 +41,7 @@ def read(p: argparse.ArgumentParser, args: argparse.Namespace) -> DiagnosticArgs
     try:
         Terrain(args.terrain)
         policy = load_policy(args.policy)
-    except (PolicyFileError, TerrainSpecError) as exc:
+        trained_action_bounds(args.policy)      # reads its config.yaml (gait, action range), as eval does
+    except (PolicyFileError, TerrainSpecError, ActionBoundsError) as exc:
         p.error(str(exc))
     return DiagnosticArgs(policy, args.terrain, range(args.seed, args.seed + args.episodes))

@@ -174,6 +174,22 @@ def test_time_going_back_starts_a_new_stride_that_spans_no_jump():
     dec.tick(math.nan)
     dec.tick(7.0)
     assert dec.counters.clock_jumps_back == 1
+    # the cut stride does not count towards the action watchdog: an action every stride keeps it at 0
+    # (each action arrives 3 ticks after its boundary, as a policy's answer does; the jump comes 1 tick in)
+    fed, t, due = Decoder(start_mode="stand"), 100.0, None
+    while True:
+        if fed.tick(t).stride is not None:
+            due = 3
+            if fed.clock.stride_index == 3:
+                break
+        t += 0.01
+        due = None if due is None else due - 1
+        if due == 0:
+            fed.submit(OPEN_LOOP_TROT)
+    fed.tick(t + 0.01)
+    assert fed.strides_without_action == 0
+    fed.tick(5.0)
+    assert fed.counters.clock_jumps_back == 1 and fed.strides_without_action == 0
 
 
 def test_action_normalisation_both_ways():

@@ -29,3 +29,17 @@ def test_a_missing_policy_is_one_error_line(main, tmp_path, capsys):
     with pytest.raises(SystemExit) as exc:
         main(["--policy", str(tmp_path / "nothing"), "--terrain", "stairs:step_height=0.01"])
     assert exc.value.code == 2 and "no policy at" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("main", TOOLS, ids=lambda m: m.__module__.rsplit(".", 1)[1])
+def test_a_policy_whose_config_is_broken_is_one_error_line(main, tmp_path, capsys):
+    """The config.yaml beside a policy.npz says its gait and action range: read before any episode."""
+    import shutil
+    from pathlib import Path
+    pol = tmp_path / "policy"
+    shutil.copytree(Path(__file__).resolve().parents[4] / "policies/stairs10", pol)
+    cfg = pol / "config.yaml"
+    cfg.write_text(cfg.read_text().replace("gait: walk\n", "gait: wlak\n"))
+    with pytest.raises(SystemExit) as exc:
+        main(["--policy", str(pol), "--terrain", "stairs:step_height=0.01", "--episodes", "1"])
+    assert exc.value.code == 2 and "'gait' must be one of" in capsys.readouterr().err
