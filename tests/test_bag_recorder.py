@@ -73,3 +73,39 @@ def test_stop_records_everything_already_queued(tmp_path, ros_context):
         counts = rec.stop()                 # at once: most of the burst is still queued
         node.destroy_node()
     assert counts == {t: 600 for t in topics}     # it once kept 217 of the 1800
+
+
+def test_stop_records_nothing_that_arrives_after_it_on_a_live_topic(tmp_path, ros_context):
+    """A stack still publishing while the recorder stops: the queue never runs empty, so the drain
+    used to go on recording new messages up to its 5 s deadline (`record --duration 6` made a 10 s
+    bag). Each message carries its send time; none sent after the stop may be in the bag."""
+    import threading
+
+    from rclpy.node import Node
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from std_msgs.msg import String
+
+    from nermo_cli.bag_recorder import BagRecorder, read_bag
+    node = Node("live", context=ros_context)
+    pub = node.create_publisher(String, "/live", QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
+    rec = BagRecorder(tmp_path / "live", topics=["/live"]).start(ros_context)
+    done = threading.Event()
+
+    def publish():
+        while not done.is_set():
+            pub.publish(String(data=str(time.time_ns())))
+            time.sleep(0.002)
+    sender = threading.Thread(target=publish, daemon=True)
+    try:
+        assert _wait(lambda: pub.get_subscription_count() > 0)
+        sender.start()
+        time.sleep(0.5)
+    finally:
+        asked = time.time_ns()
+        counts = rec.stop()
+        done.set()
+        sender.join(timeout=2.0)
+        node.destroy_node()
+    sent = [int(m.data) for topic, _, _, m in read_bag(tmp_path / "live")]
+    assert counts["/live"] == len(sent) > 50
+    assert max(sent) <= asked + 200_000_000, f"recorded {(max(sent) - asked) / 1e9:.2f} s past the stop"   # one spin

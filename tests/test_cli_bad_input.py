@@ -170,3 +170,10 @@ def test_up_loads_the_policy_before_it_starts_the_stack(capsys, no_work, tmp_pat
     pol = tmp_path / "p.npz"
     make(pol)
     one_error_line(capsys, ["up", "--terrain", "flat", "--policy", str(pol)], text)
+
+
+def test_replay_of_topics_the_bag_lacks_is_a_user_error_not_a_damaged_bag(capsys, tmp_path):
+    """Exit 3 is for damaged bags; a --topics name the bag does not have is exit 2, before replaying."""
+    from nermo_perception.bagio import write_synthetic_bag
+    bag = write_synthetic_bag(tmp_path / "bag", 2.0)
+    one_error_line(capsys, ["replay", str(bag), "--topics", "/nope"], "--topics /nope: not in the bag; it has")

@@ -104,6 +104,7 @@ class BagRecorder:
         self._conns: dict[str, object] = {}
         self._lock = threading.Lock()
         self._open = False
+        self._cut_ns = None              # set when stop() is asked: later receptions are not recorded
         self.node = None
 
     # ---------------------------------------------------------------- lifecycle
@@ -144,7 +145,9 @@ class BagRecorder:
                     self._discover()
                     next_discovery = time.monotonic() + self.discovery_period
             # record what is already queued (callbacks run one per spin_once) until idle, then
-            # close in this thread; live publishers would keep it busy: hence the deadline
+            # close in this thread; what arrives after the stop is not recorded (the middleware's
+            # receive time says which), and the deadline bounds a queue that is still filling
+            self._cut_ns = time.time_ns()
             end, idle, seen = time.monotonic() + DRAIN_DEADLINE_S, 0, -1
             while idle < DRAIN_IDLE_ROUNDS and time.monotonic() < end:
                 self._executor.spin_once(timeout_sec=0.01)
@@ -196,7 +199,7 @@ class BagRecorder:
                 self._conns[topic] = self.writer.add_connection(topic, type_name, typestore=self.store)
                 self.counts[topic] = 0
             self._subs[topic] = self.node.create_subscription(
-                cls, topic, lambda data, t=topic: self._on_message(t, data), qos, raw=True)
+                cls, topic, lambda data, info, t=topic: self._on_message(t, data, info), qos, raw=True)
 
     @staticmethod
     def qos_for(infos):
@@ -209,9 +212,10 @@ class BagRecorder:
                           reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
                           durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
 
-    def _on_message(self, topic: str, data: bytes) -> None:
+    def _on_message(self, topic: str, data: bytes, info=None) -> None:
+        received = (info or {}).get("received_timestamp") or 0       # rmw's receive time [ns, system clock]
         with self._lock:
-            if not self._open:
+            if not self._open or (self._cut_ns is not None and received > self._cut_ns):
                 return
             self.writer.write(self._conns[topic], time.time_ns(), data)
             self.counts[topic] += 1

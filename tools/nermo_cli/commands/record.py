@@ -40,8 +40,9 @@ def run(args: argparse.Namespace) -> int:
     signal.signal(signal.SIGINT, lambda *_: stop.set())
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
     rec = BagRecorder(args.bag, topics=args.topics, storage=args.storage).start(context)
+    until = f"for {args.duration:g} s (or Ctrl-C)" if args.duration else "until Ctrl-C"
     print(f"nermo record: recording {'topics ' + ', '.join(args.topics) if args.topics else 'every topic'} to {rec.dir} "
-          f"({args.storage}); Ctrl-C stops", flush=True)
+          f"({args.storage}) {until}", flush=True)
     t0 = time.monotonic()
     try:
         while not stop.is_set() and not (args.duration and time.monotonic() - t0 >= args.duration):
@@ -52,9 +53,12 @@ def run(args: argparse.Namespace) -> int:
     print(f"nermo record: {sum(counts.values())} messages on {len(counts)} topics in {rec.dir}")
     for topic, n in sorted(counts.items()):
         print(f"  {topic:28s} {n}")
-    silent = [t for t in args.topics or () if not counts.get(t)]
-    if silent:
-        import nermo_topics
-        print(f"nermo record: warning: nothing recorded on {', '.join(silent)}; the stack's topics are "
-              f"{', '.join(sorted(nermo_topics.ALL_TOPICS.values()))} (full names, as listed)", file=sys.stderr)
+    import nermo_topics
+    known = set(nermo_topics.ALL_TOPICS.values())
+    for t in args.topics or ():
+        if counts.get(t):
+            continue
+        why = ("no publisher of it appeared" if t in known or t.startswith("/") else
+               f"not a full name; the stack's topics are {', '.join(sorted(known))}")
+        print(f"nermo record: warning: nothing recorded on {t}: {why}", file=sys.stderr)
     return 0

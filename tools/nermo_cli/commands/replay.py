@@ -37,6 +37,10 @@ def run(args: argparse.Namespace) -> int:
         bag = BagReader(args.bag)
     except BagError as exc:
         raise CliError(str(exc)) from None
+    missing = [t for t in args.topics or () if t not in bag.topics]
+    if missing:             # a user error (exit 2), not a damaged bag (exit 3)
+        bag.close()
+        raise CliError(f"--topics {', '.join(missing)}: not in the bag; it has {', '.join(sorted(bag.topics))}")
     import rclpy
     context = rclpy.Context()
     rclpy.init(context=context)

@@ -396,6 +396,7 @@ def run_stack(args, quiet: bool = False) -> StackResult:
         result.stopped_by = f"{r.spec.name} died"
         died = r.spec.name
     finally:
+        end_wall = time.monotonic()         # the episode's end: stopping the nodes is not its time
         # the clean-up is bounded (stop() escalates to SIGKILL, the recorder drains with a
         # deadline): a further signal must not cut it short and leave nodes or a half-written bag
         during = trap_signals(STOP_SIGNALS, lambda *_: None)
@@ -412,7 +413,7 @@ def run_stack(args, quiet: bool = False) -> StackResult:
         finally:
             trap_signals({**during, **previous})
     result.warnings = exit_code_warnings(result.exit_codes, died)
-    result.wall_s = time.monotonic() - (walk_wall0 or wall0)
+    result.wall_s = end_wall - (walk_wall0 or wall0)
     result.setup_s = (walk_wall0 or wall0) - wall0
     if monitor is not None:
         result.features = list(monitor.features)

@@ -227,6 +227,8 @@ class SerialBridge(Node):
                 try:
                     self._handle_frame(f, now)
                 except Exception as exc:  # noqa: BLE001 - a node never dies on a bad frame
+                    if not self.context.ok():       # Ctrl-C shut rclpy down under this thread: stopping,
+                        return                      # not a bad frame (its publishers are gone)
                     self._log_once(f"frame:{type(exc).__name__}", f"frame {P.TYPE_NAMES.get(f.type)} failed: {exc}")
 
     # ---------------------------------------------------------------- robot -> host
