@@ -177,3 +177,11 @@ def test_replay_of_topics_the_bag_lacks_is_a_user_error_not_a_damaged_bag(capsys
     from nermo_perception.bagio import write_synthetic_bag
     bag = write_synthetic_bag(tmp_path / "bag", 2.0)
     one_error_line(capsys, ["replay", str(bag), "--topics", "/nope"], "--topics /nope: not in the bag; it has")
+
+
+def test_train_says_when_sb3_rounds_the_steps_up_to_whole_updates(capsys, monkeypatch, tmp_path):
+    from nermo_policy import train
+    monkeypatch.setattr(train, "train", lambda cfg, out, **k: out)
+    assert main(["train", "--terrain", "flat", "--steps", "600", "--envs", "2", "--out", str(tmp_path / "run")]) == 0
+    out = capsys.readouterr().out
+    assert "600 timesteps (SB3 trains whole updates of 512: 1024)" in out and "checkpoints/" not in out

@@ -60,15 +60,19 @@ def run(args: argparse.Namespace) -> int:
         except (PolicyFileError, ActionBoundsError) as exc:
             raise CliError(f"init_from {start.source}: {exc}") from None
     command = "./nermo " + shlex.join(sys.argv[1:])
-    print(f"training PPO on {cfg['terrain']}: {cfg['total_timesteps']} timesteps, {cfg['n_envs']} envs, seed {cfg['seed']} "
-          f"-> {out}")
+    per_update = cfg["ppo"]["n_steps"] * cfg["n_envs"]
+    steps = -(-cfg["total_timesteps"] // per_update) * per_update      # SB3 trains whole updates
+    rounded = "" if steps == cfg["total_timesteps"] else f" (SB3 trains whole updates of {per_update}: {steps})"
+    print(f"training PPO on {cfg['terrain']}: {cfg['total_timesteps']} timesteps{rounded}, {cfg['n_envs']} envs, "
+          f"seed {cfg['seed']} -> {out}")
     t0 = time.monotonic()
     try:
         train(cfg, out, command=command, progress_bar=not args.no_progress, start=start)
     except ConfigError as exc:
         raise CliError(str(exc)) from None
     dt = time.monotonic() - t0
-    print(f"done in {dt:.0f} s ({cfg['total_timesteps'] / dt:.0f} timesteps/s); wrote {out}/model.zip, "
-          f"vecnormalize.pkl, policy.npz, train_state.npz, config.yaml, monitor/, logs/, checkpoints/")
+    checkpoints = ", checkpoints/" if any((out / "checkpoints").glob("*.zip")) else ""
+    print(f"done in {dt:.0f} s ({steps / dt:.0f} timesteps/s); wrote {out}/model.zip, "
+          f"vecnormalize.pkl, policy.npz, train_state.npz, config.yaml, monitor/, logs/{checkpoints}")
     print(f"evaluate: ./nermo eval --policy {out} --terrain {cfg['terrain']} --episodes 100 --json {out}/eval.json")
     return 0

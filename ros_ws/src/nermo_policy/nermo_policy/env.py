@@ -49,6 +49,12 @@ class NermoTerrainEnv(gym.Env):
         super().__init__()
         # a list of specs = a terrain mix (one family, so one task file): each reset draws one
         # uniformly from the env's seeded generator; every terrain keeps its own built model
+        if seed is not None and (isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0):
+            raise ValueError(f"seed must be a whole number >= 0 or None, got {seed!r}")
+        if not isinstance(terrain, (str, list, tuple)) or (not isinstance(terrain, str)
+                                                          and not all(isinstance(t, str) for t in terrain)):
+            raise ValueError(f"terrain must be a spec string (e.g. 'stairs:step_height=0.01') or a list of them, "
+                             f"got {terrain!r}")
         specs = [terrain] if isinstance(terrain, str) else list(terrain)
         if not specs:
             raise ValueError("terrain: an empty terrain mix; give a spec or a list of specs")
@@ -220,7 +226,7 @@ class NermoTerrainEnv(gym.Env):
             self._ready = False
             obs = self._obs(self._last_feats)
             info = {"diverged": True, "divergences": self._divergences, "fell": False, "success": False,
-                    "terrain": self._terrain_label,
+                    "is_success": False, "terrain": self._terrain_label,
                     "strides": self._strides, "sim_time": float(self.sim.time)}
             return obs, 0.0, False, True, info
         terms = self.task.compute(signals)
@@ -247,4 +253,5 @@ class NermoTerrainEnv(gym.Env):
         })
         if terminated or truncated:
             self._ready = False
+            info["is_success"] = bool(success)      # SB3's key at an episode's end: rollout/success_rate
         return self._obs(feats), float(terms.total), bool(terminated), bool(truncated), info

@@ -125,7 +125,7 @@ def format_table(res: dict) -> str:
     t = res["time_cost_s"]
     p = res["progress_m"]
     f = res["failures"]
-    tc = "-" if t["n"] == 0 else f"{t['median']:.1f} s (IQR {t['q1']:.1f}-{t['q3']:.1f}, {t['min']:.1f}-{t['max']:.1f})"
+    tc = "-" if t["n"] == 0 else f"{t['median']:.1f} s (IQR {t['q1']:.1f}-{t['q3']:.1f}, range {t['min']:.1f}-{t['max']:.1f})"
     rows = [("terrain", res["terrain"]), ("policy", f"{res['policy_kind']} {res['policy']}"),
             ("episodes", str(res["n"])),
             *([("max strides", f"{res['max_strides']} (NOT the protocol's {res['protocol_max_strides']}: a diagnostic)")]
@@ -311,6 +311,12 @@ def plot_fig8(results, out) -> Path:
         a.set_xticks(x)
         a.set_xticklabels(terrains, rotation=15, fontsize=8)
         a.set_xlim(-0.6, len(terrains) - 0.4)
+    if not any(e["success"] for r in results for e in r["episodes"]):
+        ax[1].text(0.5, 0.5, "no successes", transform=ax[1].transAxes, ha="center", color="grey")
+    other = sorted({r["max_strides"] for r in results if not is_protocol(r)})
+    if other:       # a --max-strides diagnostic must not pass for the protocol's Fig. 8
+        fig.suptitle(f"NOT the protocol: episodes end at {', '.join(map(str, other))} strides (a diagnostic)",
+                     color="tab:red", fontsize=10)
     return save_figure(fig, out)
 
 

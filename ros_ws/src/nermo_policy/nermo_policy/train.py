@@ -411,9 +411,12 @@ def write_config(cfg: dict, out: Path, command: str | None) -> Path:
     cfg["meta"].update({"git_commit": git_commit(), "command": command,
                         "created": _dt.datetime.now().astimezone().isoformat(timespec="seconds"),
                         "reproduce": f"./nermo train --config {out / 'config.yaml'} --out NEW_DIR"})
-    import gymnasium, stable_baselines3, torch
+    import platform
+
+    import gymnasium, mujoco, stable_baselines3, torch
     cfg["meta"]["versions"] = {"stable_baselines3": stable_baselines3.__version__, "torch": str(torch.__version__),
-                               "gymnasium": gymnasium.__version__, "numpy": np.__version__}
+                               "gymnasium": gymnasium.__version__, "numpy": np.__version__,
+                               "mujoco": mujoco.__version__, "python": platform.python_version()}
     p = out / "config.yaml"
     header = ("# nermo train: the resolved config of this run (family defaults < --config < CLI flags).\n"
               "# Reproduce: ./nermo train --config THIS_FILE --out NEW_DIR   ('meta' is recorded, not read)\n")

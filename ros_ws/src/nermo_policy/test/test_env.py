@@ -84,6 +84,21 @@ def test_bad_terrain_and_task_give_clear_errors():
         NermoTerrainEnv(terrain="moon")
     with pytest.raises(TaskFileError):
         NermoTerrainEnv(terrain="flat", task="/nonexistent/task.yaml")
+    with pytest.raises(ValueError, match="terrain must be a spec string"):
+        NermoTerrainEnv(terrain=3)
+    for seed in ("0", -1, 1.5, True):
+        with pytest.raises(ValueError, match="seed must be a whole number >= 0 or None"):
+            NermoTerrainEnv(terrain="flat", seed=seed)
+
+
+def test_the_last_step_of_an_episode_says_is_success_as_sb3_expects():
+    """SB3 logs rollout/success_rate from info['is_success'] at an episode's end."""
+    env = NermoTerrainEnv(terrain="flat", seed=0, max_strides=2)
+    env.reset(seed=0)
+    _, _, term, trunc, info = env.step(np.zeros(12))
+    assert not (term or trunc) and "is_success" not in info
+    _, _, term, trunc, info = env.step(np.zeros(12))
+    assert trunc and info["is_success"] is False and info["success"] is False
 
 
 def test_episodes_after_the_first_draw_new_starts_from_the_constructor_seed():

@@ -66,6 +66,17 @@ def test_max_strides_is_a_marked_diagnostic_kept_out_of_tables(tmp_path):
     assert r.returncode == 2 and len(err) == 1 and "run with --max-strides 3, not the protocol's 60" in err[0]
     # tools that read episodes, not tables, still take it
     assert ev.load_results([out])[0]["max_strides"] == 3
+    # and its Fig. 8 says it is not the protocol's, and that nothing succeeded
+    figures = []
+    real = ev.save_figure
+    ev.save_figure = lambda fig, path, **k: (figures.append(fig), real(fig, path, **k))[1]
+    try:
+        ev.plot_fig8(ev.load_results([out]), tmp_path / "short.png")
+    finally:
+        ev.save_figure = real
+    (fig,) = figures
+    assert fig._suptitle is not None and fig._suptitle.get_text().startswith("NOT the protocol: episodes end at 3")
+    assert any(t.get_text() == "no successes" for t in fig.axes[1].texts)
 
 
 def test_stats_quartiles():
