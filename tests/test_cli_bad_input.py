@@ -138,6 +138,13 @@ def test_an_unreadable_output_parent_is_an_error_line_not_a_traceback(capsys, no
     one_error_line(capsys, EVAL + ["--json", f"{tmp_path}/x.json"], "Permission denied")
 
 
+def test_a_batch_size_that_does_not_divide_the_rollout_is_refused(capsys, no_work, tmp_path):
+    cfg = tmp_path / "c.yaml"
+    cfg.write_text("ppo: {batch_size: 100}\n")
+    one_error_line(capsys, ["train", "--terrain", "flat", "--config", str(cfg)],
+                   "ppo.batch_size (100) must divide ppo.n_steps x n_envs (256 x 2 = 512 strides per update)")
+
+
 def test_a_bad_terrain_in_a_train_config_names_the_file(capsys, no_work, tmp_path):
     cfg = tmp_path / "c.yaml"
     cfg.write_text("terrain: stair\n")

@@ -198,6 +198,10 @@ def resolve(terrain: str | None = None, config: str | None = None, **overrides) 
             if mixed_family != family:
                 raise ConfigError(f"terrain_mix: {mixed!r} is of family '{mixed_family}', the run's terrain "
                                   f"{spec!r} of '{family}'; a mix shares one task file, so one family")
+    rollout = cfg["ppo"]["n_steps"] * cfg["n_envs"]
+    if rollout % cfg["ppo"]["batch_size"]:      # SB3 would train on a truncated last mini-batch (and warn)
+        raise ConfigError(f"ppo.batch_size ({cfg['ppo']['batch_size']}) must divide ppo.n_steps x n_envs "
+                          f"({cfg['ppo']['n_steps']} x {cfg['n_envs']} = {rollout} strides per update)")
     if cfg["policy"]["reset_log_std"] is not None and not cfg["init_from"]:
         raise ConfigError("'policy.reset_log_std' restarts a parent's noise and needs 'init_from' (--init-from); "
                           "a fresh run starts at 'policy.log_std_init'")
