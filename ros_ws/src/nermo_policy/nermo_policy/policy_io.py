@@ -67,11 +67,18 @@ class ObsNorm:
 
 
 class Policy:
-    """obs (40,) -> normalised action (12,) in [-1, 1]."""
+    """obs (40,) -> normalised action (12,) in [-1, 1]; a batch (N, 40) -> (N, 12), row by row,
+    each row exactly what it gives alone (a vectorised env's observations)."""
     kind = "abstract"
     source = ""
 
-    def act(self, obs) -> np.ndarray:  # pragma: no cover - interface
+    def act(self, obs) -> np.ndarray:
+        o = np.asarray(obs)
+        if o.ndim == 2:
+            return np.stack([self._act_one(row) for row in o])
+        return self._act_one(o)
+
+    def _act_one(self, obs) -> np.ndarray:  # pragma: no cover - interface
         raise NotImplementedError
 
     def describe(self) -> str:
@@ -86,7 +93,7 @@ class OpenLoopPolicy(Policy):
     def __init__(self, bounds: ActionBounds | None = None):
         self.action = (bounds or ActionBounds.load()).to_normalised(OPEN_LOOP_TROT.as_vector()).astype(np.float32)
 
-    def act(self, obs) -> np.ndarray:
+    def _act_one(self, obs) -> np.ndarray:
         return self.action.copy()
 
 
@@ -112,7 +119,7 @@ class NumpyMlpPolicy(Policy):
     def action_size(self) -> int:
         return self.weights[-1].shape[0]
 
-    def act(self, obs) -> np.ndarray:
+    def _act_one(self, obs) -> np.ndarray:
         x = np.asarray(obs, dtype=np.float64).reshape(-1)
         if self.obs_norm is not None:
             x = self.obs_norm(x)
@@ -131,7 +138,7 @@ class Sb3Policy(Policy):
         self.obs_norm = obs_norm
         self.source = source
 
-    def act(self, obs) -> np.ndarray:
+    def _act_one(self, obs) -> np.ndarray:
         x = np.asarray(obs, dtype=np.float32).reshape(-1)
         if self.obs_norm is not None:
             x = self.obs_norm(x).astype(np.float32)

@@ -240,3 +240,16 @@ def test_a_policy_acts_in_the_action_range_it_was_trained_with(tmp_path, capsys)
     rc = main(["eval", "--policy", str(wide), "--terrain", "flat", "--episodes", "1", "--no-progress"])
     err = capsys.readouterr().err.strip().splitlines()
     assert rc == 2 and len(err) == 1 and "outside the limits" in err[0] and str(wide / "config.yaml") in err[0]
+
+
+def test_a_batch_of_observations_gives_each_row_its_own_action():
+    """A vectorised env hands the policy (N, 40): each row acts exactly as it would alone."""
+    from pathlib import Path
+    root = Path(__file__).resolve().parents[4]
+    rng = np.random.default_rng(0)
+    obs = rng.normal(size=(5, 40)).astype(np.float32)
+    for policy in (io.load_policy(root / "policies/stairs10"), io.OpenLoopPolicy()):
+        batch = policy.act(obs)
+        assert batch.shape == (5, 12)
+        for row, a in zip(obs, batch):
+            assert np.array_equal(policy.act(row), a)
