@@ -89,16 +89,14 @@ def run(args: argparse.Namespace) -> int:
     if args.max_strides is not None:
         check_number("--max-strides", args.max_strides, 1, note=" (or left out for the task file's)")
     from nermo_sim.terrain import TerrainSpecError, parse_terrain
-    from nermo_policy.decoder import ActionBoundsError
-    from nermo_policy.policy_io import PolicyFileError, load_policy, trained_action_bounds
+    from nermo_policy.policy_io import PolicyFileError, load_policy_checked
     try:
         parse_terrain(args.terrain)
     except TerrainSpecError as exc:
         raise CliError(str(exc)) from None
     try:
-        policy = load_policy(args.policy)
-        trained_action_bounds(args.policy)      # its config's action range, checked before any episode
-    except (PolicyFileError, ActionBoundsError) as exc:
+        policy = load_policy_checked(args.policy)      # its config's gait and action range too
+    except PolicyFileError as exc:
         raise CliError(str(exc)) from None
     res = ev.evaluate(policy, args.terrain, args.episodes, args.seed, progress=not args.no_progress, gait=args.gait,
                       max_strides=args.max_strides)

@@ -48,17 +48,10 @@ def run(args: argparse.Namespace) -> int:
     except ConfigError as exc:
         raise CliError(str(exc)) from None
     check_output("--out", out, directory=True)
-    from nermo_policy.decoder import ActionBoundsError
-    from nermo_policy.policy_io import PolicyFileError, trained_action_bounds
-    try:            # the parent, its state and its config.yaml (its action range), before any directory
+    try:            # the parent, its state and its config.yaml, before any directory
         start = init_state(cfg["init_from"]) if cfg["init_from"] else None
     except ConfigError as exc:
         raise CliError(str(exc)) from None
-    if start is not None:
-        try:
-            trained_action_bounds(start.source)
-        except (PolicyFileError, ActionBoundsError) as exc:
-            raise CliError(f"init_from {start.source}: {exc}") from None
     command = "./nermo " + shlex.join(sys.argv[1:])
     per_update = cfg["ppo"]["n_steps"] * cfg["n_envs"]
     steps = -(-cfg["total_timesteps"] // per_update) * per_update      # SB3 trains whole updates

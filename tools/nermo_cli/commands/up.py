@@ -241,12 +241,10 @@ def check_args(args) -> tuple[list[str], "str | None"]:
         raise CliError("--corrupt-rate needs --via-bridge (faults are injected by the robot emulator)")
     policy = resolve_policy(args.policy)
     if policy is not None:          # loaded here once, so that a bad file is this line, not a dead policy_node
-        from nermo_policy.decoder import ActionBoundsError
-        from nermo_policy.policy_io import PolicyFileError, load_policy, trained_action_bounds
+        from nermo_policy.policy_io import PolicyFileError, load_policy_checked
         try:
-            load_policy(policy)
-            trained_action_bounds(policy)
-        except (PolicyFileError, ActionBoundsError) as exc:
+            load_policy_checked(policy)
+        except PolicyFileError as exc:
             raise CliError(str(exc)) from None
     check_output("--log-dir", args.log_dir, directory=True)
     if args.summary_json:

@@ -30,18 +30,16 @@ def parser(module: str, doc: str, *, terrain_help: str, episodes: int) -> argpar
 
 def read(p: argparse.ArgumentParser, args: argparse.Namespace) -> DiagnosticArgs:
     """The shared options checked and loaded; `p.error` (one line, exit 2) on a bad one."""
-    from nermo_sim.terrain import Terrain, TerrainSpecError
+    from nermo_sim.terrain import TerrainSpecError, parse_terrain
 
-    from nermo_policy.decoder import ActionBoundsError
-    from nermo_policy.policy_io import PolicyFileError, load_policy, trained_action_bounds
+    from nermo_policy.policy_io import PolicyFileError, load_policy_checked
     if args.episodes < 1:
         p.error(f"--episodes must be >= 1 (got {args.episodes})")
     if args.seed < 0:
         p.error(f"--seed must be >= 0 (got {args.seed})")
     try:
-        Terrain(args.terrain)
-        policy = load_policy(args.policy)
-        trained_action_bounds(args.policy)      # reads its config.yaml (gait, action range), as eval does
-    except (PolicyFileError, TerrainSpecError, ActionBoundsError) as exc:
+        parse_terrain(args.terrain)
+        policy = load_policy_checked(args.policy)     # its config.yaml (gait, action range), as eval does
+    except (PolicyFileError, TerrainSpecError) as exc:
         p.error(str(exc))
     return DiagnosticArgs(policy, args.terrain, range(args.seed, args.seed + args.episodes))

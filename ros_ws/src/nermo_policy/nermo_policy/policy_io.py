@@ -35,7 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
-from nermo_policy.decoder import ACTION_SIZE, OPEN_LOOP_TROT, ActionBounds
+from nermo_policy.decoder import ACTION_SIZE, OPEN_LOOP_TROT, ActionBounds, ActionBoundsError
 from nermo_policy.protocol import FEATURE_SIZE, OBS_SIZE  # noqa: F401  (the env's observation; re-exported)
 
 MODEL_FILE = "model.zip"
@@ -401,6 +401,18 @@ def load_policy(path) -> Policy:
     if p.suffix == ".zip":
         return load_sb3_zip(p)
     raise PolicyFileError(f"{p}: unknown policy file type {p.suffix!r}; expected a run directory, .zip, .npz or 'open-loop'")
+
+
+def load_policy_checked(path) -> Policy:
+    """load_policy, and the config.yaml beside it read and checked (its gait, its action range): what
+    a command does before its work, so that a bad file is one PolicyFileError there, not a failure
+    in the middle of the run (eval, up, the diagnostic tools)."""
+    policy = load_policy(path)
+    try:
+        trained_action_bounds(path)
+    except ActionBoundsError as exc:
+        raise PolicyFileError(str(exc)) from None
+    return policy
 
 
 # ---------------------------------------------------------------------------- export

@@ -166,13 +166,13 @@ def resolve(terrain: str | None = None, config: str | None = None, **overrides) 
     spec = terrain if terrain is not None else user.get("terrain")
     if spec is None:
         raise ConfigError("no terrain: give --terrain SPEC (or a --config with a 'terrain' key)")
-    if terrain is None:         # the spec is the config file's: say so in its error
-        from nermo_sim.terrain import TerrainSpecError
-        try:
-            terrain_family(spec)
-        except TerrainSpecError as exc:
+    from nermo_sim.terrain import TerrainSpecError
+    try:
+        family = terrain_family(spec)
+    except TerrainSpecError as exc:
+        if terrain is None:     # the spec is the config file's: say so in its error
             raise ConfigError(f"{config}: 'terrain': {exc}") from None
-    family = terrain_family(spec)
+        raise
     cfg = read_yaml(family_file(family))
     cfg = _merge(cfg, {k: v for k, v in user.items() if k != "meta"})
     cfg["terrain"] = spec
@@ -186,7 +186,6 @@ def resolve(terrain: str | None = None, config: str | None = None, **overrides) 
     if missing:
         raise ConfigError(f"config lacks key(s) {', '.join(missing)} (see {family_file(family)})")
     if cfg["terrain_mix"] is not None:
-        from nermo_sim.terrain import TerrainSpecError
         for mixed in cfg["terrain_mix"]:
             if ":" not in mixed and "=" in mixed:
                 raise ConfigError(f"terrain_mix: {mixed!r} is a spec's parameter on its own: YAML splits a "
@@ -322,12 +321,16 @@ def build_model(cfg: dict, venv, tensorboard: bool = True):
 def init_state(source):
     """The TrainState a curriculum stage starts from: a run directory (model.zip +
     vecnormalize.pkl), a shipped policy directory or file (train_state.npz). ConfigError
-    (one line) if it cannot be read; called before the new run's directory is made."""
+    (one line) if it, or the config.yaml beside it (its action range), cannot be read; called
+    before the new run's directory is made."""
     from nermo_policy import policy_io
+    from nermo_policy.decoder import ActionBoundsError
     try:
-        return policy_io.train_state_from_run(source)
-    except policy_io.PolicyFileError as exc:
+        state = policy_io.train_state_from_run(source)
+        policy_io.trained_action_bounds(state.source)
+    except (policy_io.PolicyFileError, ActionBoundsError) as exc:
         raise ConfigError(f"init_from: {exc}") from None
+    return state
 
 
 def remap_action_range(state, parent, child):
