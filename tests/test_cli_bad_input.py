@@ -28,6 +28,8 @@ def no_work(monkeypatch):
     from nermo_cli.commands import bench, up
     monkeypatch.setattr(up, "build_specs", reached)
     monkeypatch.setattr(bench, "importlib", SimpleNamespace(import_module=reached))
+    from nermo_policy import episode_video
+    monkeypatch.setattr(episode_video, "record_episode", reached)
 
 
 def one_error_line(capsys, argv, text, tmp=None):
@@ -192,3 +194,34 @@ def test_train_says_when_sb3_rounds_the_steps_up_to_whole_updates(capsys, monkey
     assert main(["train", "--terrain", "flat", "--steps", "600", "--envs", "2", "--out", str(tmp_path / "run")]) == 0
     out = capsys.readouterr().out
     assert "600 timesteps (SB3 trains whole updates of 512: 1024)" in out and "checkpoints/" not in out
+
+
+VIDEO = ["video", "--policy", "open-loop", "--terrain", "flat", "--max-strides", "2"]
+
+
+@pytest.mark.parametrize("args, text", [
+    (["--out", "{tmp}/e.mp4"], "--out {tmp}/e.mp4: the name must end in .gif"),
+    (["--out", f"{UNWRITABLE}/e.gif"], "cannot write in /proc"),
+    (["--fps", "0"], "--fps must be > 0"),
+    (["--fps", "nan"], "--fps must be > 0"),
+    (["--fps", "250"], "--fps must be <= 100"),
+    (["--size", "480"], "--size: size must be WIDTHxHEIGHT"),
+    (["--size", "4000x3000"], "16-1280 wide and 16-720 high"),
+    (["--seed", "-3"], "--seed must be >= 0"),
+    (["--terrain", "stairs:steps=0"], "steps"),
+    (["--policy", "{tmp}/none.npz"], "none.npz"),
+])
+def test_video_checks_everything_before_it_films(capsys, no_work, tmp_path, args, text):
+    one_error_line(capsys, VIDEO + args, text.replace("{tmp}", str(tmp_path)), tmp_path)
+
+
+def test_video_writes_the_episode_eval_scores(capsys, tmp_path):
+    out = tmp_path / "walk.gif"
+    assert main(VIDEO + ["--out", str(out), "--size", "64x48", "--fps", "5", "--seed", "3", "--no-progress"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0].startswith("episode (seed 3): timeout after 2 strides")
+    assert "`./nermo eval --policy open-loop --terrain flat --episodes 1 --seed 3 --max-strides 2`" in lines[0]
+    from PIL import Image
+    with Image.open(out) as gif:
+        assert gif.size == (64, 48) and gif.n_frames >= 3 and gif.info["duration"] == 200
+    assert lines[1] == f"wrote {out} ({gif.n_frames} frames at 5 fps, {out.stat().st_size / 1e6:.1f} MB)"

@@ -41,12 +41,21 @@ MAX_TICKS_PER_STRIDE = 256        # > 1 / (0.5 Hz * 0.01 s) = 200
 
 
 class NermoTerrainEnv(gym.Env):
-    metadata = {"render_modes": []}
+    # one step = one stride of ~0.8 s: render() at each step is ~1.25 frames per second of
+    # simulated time; nermo_policy.episode_video renders every few control ticks instead
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 1.25}
 
     def __init__(self, terrain: "str | list[str]" = "flat", seed: int | None = None, task=None,
                  max_strides: int | None = None, imu=None, stop_on_success: bool = True, gait: "str | Gait | None" = None,
-                 action_bounds: "dict | ActionBounds | None" = None):
+                 action_bounds: "dict | ActionBounds | None" = None, render_mode: str | None = None,
+                 render_size: tuple[int, int] = (480, 270)):
         super().__init__()
+        if render_mode not in (None, *self.metadata["render_modes"]):
+            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
+        self.render_mode = render_mode
+        from nermo_policy.episode_video import check_size
+        self._render_size = check_size(render_size)
+        self._camera = None             # episode_video.ChaseCamera, made at the first render()
         # a list of specs = a terrain mix (one family, so one task file): each reset draws one
         # uniformly from the env's seeded generator; every terrain keeps its own built model
         if seed is not None and (isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0):
@@ -178,6 +187,24 @@ class NermoTerrainEnv(gym.Env):
         return observation(feats.vector, self._prev_action, feats.valid)
 
     # ------------------------------------------------------------------ gym API
+    def render(self):
+        """render_mode 'rgb_array': the robot now, (height, width, 3) uint8, from a camera that
+        follows it along the terrain's intended heading (episode_video.ChaseCamera); None
+        without a render_mode, as Gymnasium asks."""
+        if self.render_mode is None:
+            gym.logger.warn("render() without a render_mode: make the env with render_mode='rgb_array'")
+            return None
+        if self._camera is None:
+            from nermo_policy.episode_video import ChaseCamera
+            self._camera = ChaseCamera(*self._render_size)
+        return self._camera.frame(self.sim)
+
+    def close(self):
+        if self._camera is not None:
+            self._camera.close()
+            self._camera = None
+        super().close()
+
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         if seed is None and not self._seeded and self._init_seed is not None:
             seed = self._init_seed          # the constructor's seed, once: later episodes continue its stream
@@ -199,6 +226,7 @@ class NermoTerrainEnv(gym.Env):
         self._start_state = self._boundary_state()
         self._origin = self._start_state
         self._divergences = 0
+        self._nonfinite_actions = 0
         self._strides = 0
         self._return = 0.0
         self._ready = True
@@ -217,6 +245,8 @@ class NermoTerrainEnv(gym.Env):
         if not self._ready:
             raise RuntimeError("call reset() before step()")
         a = policy_action(action, ACTION_SIZE)
+        if not np.isfinite(np.asarray(action, dtype=np.float64)).all():
+            self._nonfinite_actions += 1    # taken as 0 (NaN) or the bound (inf), counted so that it shows
         self.decoder.submit_normalised(a)
         self._prev_action = a.astype(np.float32)
         feats, signals, diverged = self._run_stride()
@@ -226,6 +256,7 @@ class NermoTerrainEnv(gym.Env):
             self._ready = False
             obs = self._obs(self._last_feats)
             info = {"diverged": True, "divergences": self._divergences, "fell": False, "success": False,
+                    "nonfinite_actions": self._nonfinite_actions,
                     "is_success": False, "terrain": self._terrain_label,
                     "strides": self._strides, "sim_time": float(self.sim.time)}
             return obs, 0.0, False, True, info
@@ -247,7 +278,7 @@ class NermoTerrainEnv(gym.Env):
             "yaw_rate": signals.yaw_rate, "heading_deviation": signals.heading_deviation,
             "max_roll_rate": signals.max_roll_rate, "tilt": signals.tilt, "position": pos.copy(),
             "features_valid": bool(feats.valid), "features_reason": feats.reason,
-            "divergences": self._divergences, "diverged": False,
+            "divergences": self._divergences, "diverged": False, "nonfinite_actions": self._nonfinite_actions,
             "joint_targets_clipped": self.decoder.counters.joint_targets_clipped,
             "episode_return": self._return,
         })

@@ -72,11 +72,12 @@ def trained_on(policy) -> str | None:
 
 
 def evaluation_env(policy, terrain: str, seed: int = 0, max_strides: int | None = None, gait: str | None = None,
-                   task=None, cfg: dict | None = None):
+                   task=None, cfg: dict | None = None, **env_kwargs):
     """The env the protocol runs `policy` in. gait: None = the one the policy was trained with
     (its config.yaml; the task file's if it has none), and the action range it was trained with;
     task: None = the terrain's task file,
-    never the run's `task` section (docs/training.md); cfg: the policy's config if already read."""
+    never the run's `task` section (docs/training.md); cfg: the policy's config if already read;
+    env_kwargs: more NermoTerrainEnv arguments (render_mode, render_size: episode_video)."""
     from nermo_policy.env import NermoTerrainEnv
     from nermo_policy.policy_io import config_action_bounds, config_gait
     cfg = _policy_config(policy) if cfg is None else cfg
@@ -84,7 +85,7 @@ def evaluation_env(policy, terrain: str, seed: int = 0, max_strides: int | None 
         gait = config_gait(cfg)
     # the policy's normalised action means what it meant in training: its run's action range
     return NermoTerrainEnv(terrain, seed=seed, max_strides=max_strides, gait=gait, task=task,
-                           action_bounds=config_action_bounds(cfg))
+                           action_bounds=config_action_bounds(cfg), **env_kwargs)
 
 
 def evaluate(policy, terrain: str, episodes: int = 100, seed: int = 0, progress: bool = True,

@@ -205,3 +205,16 @@ def test_one_observation_rule_and_one_size_for_every_consumer(monkeypatch):
     obs2, *_ = env.step(TROT)
     assert len(calls) == 2 and calls[0][2] is info["features_valid"] is True
     assert np.array_equal(obs2[28:], TROT)
+
+
+def test_non_finite_actions_are_counted_in_info():
+    env = NermoTerrainEnv(terrain="flat", seed=0, max_strides=4)
+    env.reset(seed=0)
+    nan = TROT.copy()
+    nan[3] = np.nan
+    inf = TROT.copy()
+    inf[0] = np.inf
+    counts = [env.step(a)[4]["nonfinite_actions"] for a in (TROT, nan, TROT, inf)]
+    assert counts == [0, 1, 1, 2]
+    env.reset(seed=1)
+    assert env.step(TROT)[4]["nonfinite_actions"] == 0       # per episode

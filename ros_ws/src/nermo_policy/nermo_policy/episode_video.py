@@ -1,0 +1,180 @@
+"""Watch an evaluation episode: frames of the robot from a camera that follows it, as an
+animated GIF (`./nermo video`), and the env's `render()`.
+
+The episode is the protocol's (evaluate.evaluation_env and run_episode): with the same policy,
+terrain and seed it is bit for bit the episode `./nermo eval ... --seed S --episodes 1`
+scores. The env is stepped tick by tick (the same physics as its one-block strides, checked
+by the env's tests), and every `every_ticks` control ticks (10 ms each) a frame is rendered
+offscreen (MUJOCO_GL, egl by default in scripts/env.sh; software rendering on a machine
+without a GPU, ~40 ms a frame at 480 x 270). Shadows and reflections are off: they cost 5x
+the time and show nothing about the gait.
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+MAX_SIZE = 1280 * 720           # the model's offscreen buffer (MuJoCo's default, vis.global offwidth x offheight)
+
+
+def check_size(size) -> tuple[int, int]:
+    """(width, height) in pixels: whole numbers >= 16 and within the 1280 x 720 offscreen buffer."""
+    try:
+        w, h = (int(v) for v in size)
+    except (TypeError, ValueError):
+        raise ValueError(f"render size must be (width, height) in pixels, got {size!r}") from None
+    if not (16 <= w <= 1280 and 16 <= h <= 720) or any(float(v) != int(v) for v in size):
+        raise ValueError(f"render size must be whole pixels, 16-1280 wide and 16-720 high, got {tuple(size)}")
+    return w, h
+
+
+def parse_size(text: str) -> tuple[int, int]:
+    """'480x270' -> (480, 270); ValueError saying what is allowed."""
+    parts = str(text).lower().split("x")
+    if len(parts) != 2 or not all(p.strip().isdigit() for p in parts):
+        raise ValueError(f"size must be WIDTHxHEIGHT in pixels, e.g. 480x270, got {text!r}")
+    return check_size((int(parts[0]), int(parts[1])))
+
+
+class ChaseCamera:
+    """Offscreen frames of a Simulation from behind the robot on its right and above, looking at its
+    trunk along the terrain's intended heading there (so on the spiral it turns with the path, and
+    the walls do not hide the feet)."""
+
+    DISTANCE = 0.6              # [m] from the trunk
+    ELEVATION = -25.0           # [deg] looking down
+    AZIMUTH_FROM_HEADING = 60.0  # [deg] 0 = from straight behind; + swings the camera to the robot's right
+
+    def __init__(self, width: int = 480, height: int = 270):
+        self.width, self.height = check_size((width, height))
+        self._renderer = None
+        self._model = None
+
+    def _renderer_for(self, model):
+        import mujoco
+        if self._model is not model:        # a terrain mix: each terrain has its own model
+            self.close()
+            self._renderer = mujoco.Renderer(model, self.height, self.width)
+            self._model = model
+        return self._renderer
+
+    def frame(self, sim) -> np.ndarray:
+        import mujoco
+        r = self._renderer_for(sim.model)
+        pos = sim.base_position()
+        heading = sim.terrain.heading_at(pos)
+        cam = mujoco.MjvCamera()
+        cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+        cam.lookat[:] = pos
+        cam.distance = self.DISTANCE
+        cam.elevation = self.ELEVATION
+        cam.azimuth = math.degrees(heading) + self.AZIMUTH_FROM_HEADING
+        r.update_scene(sim.data, cam)
+        for flag in (mujoco.mjtRndFlag.mjRND_SHADOW, mujoco.mjtRndFlag.mjRND_REFLECTION):
+            r.scene.flags[flag] = 0
+        return r.render().copy()
+
+    def close(self):
+        if self._renderer is not None:
+            self._renderer.close()
+        self._renderer = None
+        self._model = None
+
+
+def record_episode(env, policy, seed: int, every_ticks: int = 10, progress=None):
+    """Run one protocol episode of `policy` in `env` (made with render_mode='rgb_array'),
+    rendering a frame every `every_ticks` control ticks from the first walking tick on.
+    Returns (frames: list of (H, W, 3) uint8, captions: one dict per frame, the episode's
+    evaluate.run_episode result). `progress`: called with (strides, max_strides) after each stride."""
+    from nermo_policy.evaluate import run_episode
+    if env.render_mode != "rgb_array":
+        raise ValueError("record_episode needs an env made with render_mode='rgb_array'")
+    if not (isinstance(every_ticks, (int, np.integer)) and every_ticks >= 1):
+        raise ValueError(f"every_ticks must be a whole number >= 1, got {every_ticks!r}")
+    frames, captions = [], []
+    state = {"ticks": 0, "walking": False, "strides": 0}
+    sim_step = type(env.sim).step
+
+    def step_and_film(sim, targets):
+        res = sim_step(sim, targets)
+        if state["walking"]:
+            state["ticks"] += 1
+            if state["ticks"] % every_ticks == 0:
+                frames.append(env.render())
+                captions.append({"time_s": sim.time - env._walk_start_time, "strides": state["strides"],
+                                 "progress_m": float(env.terrain.progress(sim.base_position())
+                                                     - env._origin["progress"])})
+        return res
+
+    class Filmed:
+        """The policy, with the stride being walked counted for the captions."""
+
+        def act(self, obs):
+            if state["strides"] == 0:           # the first action: reset and its standing stride are done
+                state["walking"] = True
+                frames.append(env.render())
+                captions.append({"time_s": 0.0, "strides": 0, "progress_m": 0.0})
+            elif progress is not None:
+                progress(state["strides"], env.max_strides)
+            state["strides"] += 1
+            return policy.act(obs)
+
+    sims = list(env._sims)
+    old_tick_mode = env.tick_by_tick
+    env.tick_by_tick = True
+    for sim in sims:                # an instance attribute shadows Simulation.step for this env only
+        sim.step = step_and_film.__get__(sim)
+    try:
+        episode = run_episode(env, Filmed(), seed)
+    finally:
+        env.tick_by_tick = old_tick_mode
+        for sim in sims:
+            del sim.step
+    frames.append(env.render())          # where the episode ended, captioned with its outcome
+    captions.append({"time_s": episode["time_s"], "strides": episode["strides"], "progress_m": episode["progress_m"]})
+    if progress is not None:
+        progress(episode["strides"], env.max_strides)
+    return frames, captions, episode
+
+
+def caption_text(caption: dict, max_strides: int) -> str:
+    return (f"stride {caption['strides']:>2}/{max_strides}   t {caption['time_s']:5.1f} s   "
+            f"progress {caption['progress_m']:5.2f} m")
+
+
+def write_gif(frames, path, frame_ms: int, header: str = "", lines=(), footer: str = "") -> Path:
+    """An animated GIF of `frames` at `frame_ms` per frame (GIF stores hundredths of a second:
+    frame_ms must be a multiple of 10), the `header` on every frame, `lines[i]` on frame i and the
+    `footer` (the episode's outcome) on the last frame, which is held for 2 s."""
+    from PIL import Image, ImageDraw, ImageFont
+    if not frames:
+        raise ValueError("no frames to write")
+    if frame_ms < 10 or frame_ms % 10:
+        raise ValueError(f"frame_ms must be a multiple of 10 ms (GIF timing), got {frame_ms}")
+    font = ImageFont.load_default(size=max(10, frames[0].shape[0] // 22))
+    images = []
+    for i, f in enumerate(frames):
+        im = Image.fromarray(np.asarray(f, dtype=np.uint8))
+        d = ImageDraw.Draw(im)
+        text = "\n".join(t for t in (header, lines[i] if i < len(lines) else "",
+                                     footer if i == len(frames) - 1 else "") if t)
+        if text:
+            d.multiline_text((7, 6), text, fill=(0, 0, 0), font=font, spacing=3)
+            d.multiline_text((6, 5), text, fill=(255, 255, 255), font=font, spacing=3)
+        images.append(im)
+    # one palette for the whole episode, from frames spread over it: the GIF's frames then differ
+    # only where the picture does (a third smaller than a palette per frame, and 10x faster)
+    picks = images[::max(1, len(images) // 12)]
+    sample = Image.new("RGB", (picks[0].width, picks[0].height * len(picks)))
+    for k, im in enumerate(picks):
+        sample.paste(im, (0, k * im.height))
+    palette = sample.quantize(colors=128, method=Image.Quantize.MEDIANCUT)
+    images = [im.quantize(palette=palette, dither=Image.Dither.NONE) for im in images]
+    durations = [frame_ms] * len(images)
+    durations[-1] = max(frame_ms, 2000)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    images[0].save(path, save_all=True, append_images=images[1:], duration=durations, loop=0, optimize=True)
+    return path

@@ -1,0 +1,90 @@
+"""`nermo video --policy PATH|open-loop --terrain SPEC [--seed S] [--out F.gif] [--fps F] [--size WxH]`:
+one evaluation episode as an animated GIF (nermo_policy.episode_video)."""
+from __future__ import annotations
+
+import argparse
+import shlex
+from pathlib import Path
+
+from nermo_cli import CliError, check_number, check_output, check_seed
+
+HELP = "film one evaluation episode (the one `eval --episodes 1 --seed S` scores) as an animated GIF"
+
+
+def register(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--policy", default=None,
+                   help="run directory, SB3 .zip, exported .npz, or 'open-loop' (the baseline). "
+                        ".zip/.pkl are pickles: load only files you trust")
+    p.add_argument("--terrain", default=None, help="terrain spec, e.g. stairs:step_height=0.015")
+    p.add_argument("--seed", type=int, default=1000, help="the episode's seed, as eval's --seed (default 1000)")
+    from nermo_policy.decoder import GAITS
+    p.add_argument("--gait", default=None, choices=sorted(GAITS),
+                   help="footfall pattern (default: the policy's training gait, else the task's)")
+    p.add_argument("--max-strides", type=int, default=None, metavar="N",
+                   help="end the episode after N strides instead of the task file's (not the protocol)")
+    p.add_argument("--out", default="episode.gif", help="the GIF to write (default episode.gif)")
+    p.add_argument("--fps", type=float, default=10.0,
+                   help="frames per second of simulated time, at most 100 (one per 10 ms control tick); the GIF "
+                        "plays in real time (default 10)")
+    p.add_argument("--size", default="480x270", metavar="WxH", help="frame size in pixels (default 480x270)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def run(args: argparse.Namespace) -> int:
+    from nermo_policy import episode_video
+    if not args.policy or not args.terrain:
+        raise CliError("need --policy PATH|open-loop and --terrain SPEC")
+    check_seed("--seed", args.seed)
+    check_number("--fps", args.fps, 0, above=True)
+    if args.fps > 100:
+        raise CliError(f"--fps must be <= 100 (one frame per 10 ms control tick), got {args.fps:g}")
+    every = max(1, round(100.0 / args.fps))         # control ticks per frame
+    try:
+        size = episode_video.parse_size(args.size)
+    except ValueError as exc:
+        raise CliError(f"--size: {exc}") from None
+    if args.max_strides is not None:
+        check_number("--max-strides", args.max_strides, 1, note=" (or left out for the task file's)")
+    check_output("--out", args.out, suffixes=(".gif",))
+    from nermo_sim.terrain import TerrainSpecError, parse_terrain
+    from nermo_policy.evaluate import evaluation_env
+    from nermo_policy.policy_io import PolicyFileError, load_policy_checked
+    try:
+        parse_terrain(args.terrain)
+    except TerrainSpecError as exc:
+        raise CliError(str(exc)) from None
+    try:
+        policy = load_policy_checked(args.policy)
+    except PolicyFileError as exc:
+        raise CliError(str(exc)) from None
+    env = evaluation_env(policy, args.terrain, seed=args.seed, max_strides=args.max_strides, gait=args.gait,
+                         render_mode="rgb_array", render_size=size)
+    bar = None
+    if not args.no_progress:
+        from tqdm import tqdm
+        bar = tqdm(total=env.max_strides, desc=f"video {args.terrain}", unit="stride", leave=False)
+
+    def progress(done, _total):
+        if bar is not None:
+            bar.update(done - bar.n)
+    try:
+        frames, captions, ep = episode_video.record_episode(env, policy, args.seed, every_ticks=every,
+                                                            progress=progress)
+    finally:
+        if bar is not None:
+            bar.close()
+        env.close()
+    outcome = (f"{ep['reason']} after {ep['strides']} strides, {ep['time_s']:.1f} s, progress {ep['progress_m']:.2f} m")
+    name = getattr(policy, "source", "") or policy.kind
+    if Path(name).name == "policy.npz":        # a run or policies/ directory: its name says more
+        name = str(Path(name).parent)
+    path = episode_video.write_gif(
+        frames, args.out, frame_ms=10 * every,
+        header=f"{name}\n{args.terrain}, seed {args.seed}",
+        lines=[episode_video.caption_text(c, env.max_strides) for c in captions], footer=outcome.upper()[:1] + outcome[1:])
+    same = ["eval", "--policy", args.policy, "--terrain", args.terrain, "--episodes", "1", "--seed", str(args.seed)]
+    same += ["--gait", args.gait] if args.gait else []
+    same += ["--max-strides", str(args.max_strides)] if args.max_strides is not None else []
+    print(f"episode (seed {args.seed}): {outcome}; the same episode as `./nermo {shlex.join(same)}`")
+    print(f"wrote {path} ({len(frames)} frames at {100.0 / every:g} fps, {path.stat().st_size / 1e6:.1f} MB)")
+    return 0
