@@ -21,7 +21,23 @@ find_python() {
 
 system_ros() { [ -f /opt/ros/jazzy/setup.bash ]; }
 
+offscreen_gl() {
+  # MuJoCo's offscreen rendering (MUJOCO_GL=egl: ./nermo video, env.render(), nermo_sim.render and
+  # their tests) needs EGL and Mesa's software driver; a Debian-like machine has them or gets them here
+  ldconfig -p 2>/dev/null | grep -q 'libEGL.so.1 ' && ldconfig -p 2>/dev/null | grep -q 'libEGL_mesa.so.0 ' && return 0
+  local pkgs="libegl1 libegl-mesa0 libgl1-mesa-dri"
+  local sudo=""; [ "$(id -u)" -eq 0 ] || sudo="sudo"
+  if command -v apt-get >/dev/null && { [ -z "$sudo" ] || command -v sudo >/dev/null; }; then
+    echo "[setup] installing EGL and Mesa for offscreen rendering ($pkgs)"
+    $sudo apt-get update -qq && DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends $pkgs >/dev/null
+    return 0
+  fi
+  echo "error: offscreen rendering needs EGL and Mesa (Debian/Ubuntu: $pkgs); install them, or as root once run make setup" >&2
+  return 1
+}
+
 do_venv() {
+  offscreen_gl
   local py; py="$(find_python)"
   if [ ! -x .venv/bin/python ]; then
     echo "[setup] creating .venv with $py"
