@@ -7,7 +7,7 @@ docs/stack.md has the measurements). The policy is a shipped one (policies/<name
 config.yaml names the same terrain, else the same terrain family) or, when none exists,
 the open-loop baseline, which the output says. Leaves in --out (default out/demo/):
 episode/ (rosbag2, mcap: every topic), demo.png (trajectory x-y and x-z, Env features over
-strides), summary.json, logs/.
+strides), demo.gif (the bag's episode, `./nermo video --bag`), summary.json, logs/.
 """
 from __future__ import annotations
 
@@ -116,6 +116,23 @@ def plot(result, terrain: str, path: Path) -> None:
     plt.close(fig)
 
 
+def film(bag: Path, gif: Path, terrain: str) -> None:
+    """The episode the bag recorded as a GIF (`./nermo video --bag`, 5 fps, 320 x 180: ~5 s); a bag
+    without the sim's ground truth (--via-bridge) gets none, and says so."""
+    from nermo_policy import episode_video
+    if gif.exists():
+        gif.unlink()                # never a previous demo's video beside this demo's bag
+    try:
+        motion = episode_video.read_bag_motion(bag)
+        frames, captions = episode_video.record_bag(motion, terrain, size=(320, 180),
+                                                    every_s=0.2)
+    except episode_video.BagVideoError as exc:
+        print(f"nermo demo: no video: {exc}")
+        return
+    episode_video.write_gif(frames, gif, frame_ms=200, header=f"make demo: {terrain}",
+                            lines=[episode_video.caption_text(c) for c in captions])
+
+
 def run(args: argparse.Namespace) -> int:
     from nermo_cli.commands import up
     from nermo_sim.terrain import TerrainSpecError, parse_terrain
@@ -150,13 +167,15 @@ def run(args: argparse.Namespace) -> int:
         print(f"nermo demo: error: {result.error}")
     for w in result.warnings:
         print(f"nermo demo: warning: {w}")
-    png = out / "demo.png"
+    png, gif = out / "demo.png", out / "demo.gif"
     if result.outcome is not None:
         plot(result, terrain, png)
+        film(bag, gif, terrain)
     up.write_summary_json(out / "summary.json", result, terrain)
     print("nermo demo: summary")
     for line in up.summary_lines(result, terrain):
         print("  " + line)
     print(f"  total        {total:.1f} s wall for the whole run (node start-up included)")
-    print(f"nermo demo: left in {out}/: bag {bag}/ (mcap), plot {png}, summary {out / 'summary.json'}, logs {out / 'logs'}/")
+    print(f"nermo demo: left in {out}/: bag {bag}/ (mcap), plot {png}, "
+          + (f"video {gif}, " if gif.exists() else "") + f"summary {out / 'summary.json'}, logs {out / 'logs'}/")
     return result.rc

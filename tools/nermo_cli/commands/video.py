@@ -1,5 +1,7 @@
 """`nermo video --policy PATH|open-loop --terrain SPEC [--seed S] [--out F.gif] [--fps F] [--size WxH]`:
-one evaluation episode as an animated GIF (nermo_policy.episode_video)."""
+one evaluation episode as an animated GIF (nermo_policy.episode_video).
+`nermo video --bag BAG [--terrain SPEC] ...`: the episode a bag of the stack recorded (its
+/odom/ground_truth and /joint_states), e.g. out/demo/episode."""
 from __future__ import annotations
 
 import argparse
@@ -8,7 +10,8 @@ from pathlib import Path
 
 from nermo_cli import CliError, check_number, check_output, check_seed
 
-HELP = "film one evaluation episode (the one `eval --episodes 1 --seed S` scores) as an animated GIF"
+HELP = ("film one evaluation episode (the one `eval --episodes 1 --seed S` scores), or a recorded bag's, "
+        "as an animated GIF")
 
 
 def register(p: argparse.ArgumentParser) -> None:
@@ -16,7 +19,10 @@ def register(p: argparse.ArgumentParser) -> None:
                    help="run directory, SB3 .zip, exported .npz, or 'open-loop' (the baseline). "
                         ".zip/.pkl are pickles: load only files you trust")
     p.add_argument("--terrain", default=None, help="terrain spec, e.g. stairs:step_height=0.015")
-    p.add_argument("--seed", type=int, default=1000, help="the episode's seed, as eval's --seed (default 1000)")
+    p.add_argument("--seed", type=int, default=None, help="the episode's seed, as eval's --seed (default 1000)")
+    p.add_argument("--bag", default=None,
+                   help="film this rosbag2 bag of the stack instead (needs /odom/ground_truth and /joint_states; "
+                        "the terrain comes from sim_node's /diagnostics in it unless --terrain is given)")
     from nermo_policy.decoder import GAITS
     p.add_argument("--gait", default=None, choices=sorted(GAITS),
                    help="footfall pattern (default: the policy's training gait, else the task's)")
@@ -30,11 +36,27 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
+def _terrain(spec: str) -> str:
+    from nermo_sim.terrain import TerrainSpecError, parse_terrain
+    try:
+        parse_terrain(spec)
+    except TerrainSpecError as exc:
+        raise CliError(str(exc)) from None
+    return spec
+
+
 def run(args: argparse.Namespace) -> int:
     from nermo_policy import episode_video
-    if not args.policy or not args.terrain:
-        raise CliError("need --policy PATH|open-loop and --terrain SPEC")
-    check_seed("--seed", args.seed)
+    if args.bag is not None:
+        given = [o for o, v in (("--policy", args.policy), ("--seed", args.seed), ("--gait", args.gait),
+                                ("--max-strides", args.max_strides)) if v is not None]
+        if given:
+            raise CliError(f"--bag films what the bag recorded; {', '.join(given)} {'is' if len(given) == 1 else 'are'} "
+                           "for a new episode: leave {} out".format('it' if len(given) == 1 else 'them'))
+    elif not args.policy or not args.terrain:
+        raise CliError("need --policy PATH|open-loop and --terrain SPEC (or --bag BAG)")
+    seed = 1000 if args.seed is None else args.seed
+    check_seed("--seed", seed)
     check_number("--fps", args.fps, 0, above=True)
     if args.fps > 100:
         raise CliError(f"--fps must be <= 100 (one frame per 10 ms control tick), got {args.fps:g}")
@@ -46,18 +68,17 @@ def run(args: argparse.Namespace) -> int:
     if args.max_strides is not None:
         check_number("--max-strides", args.max_strides, 1, note=" (or left out for the task file's)")
     check_output("--out", args.out, suffixes=(".gif",))
-    from nermo_sim.terrain import TerrainSpecError, parse_terrain
+    if args.terrain is not None:
+        _terrain(args.terrain)
+    if args.bag is not None:
+        return _film_bag(args, every, size)
     from nermo_policy.evaluate import evaluation_env
     from nermo_policy.policy_io import PolicyFileError, load_policy_checked
-    try:
-        parse_terrain(args.terrain)
-    except TerrainSpecError as exc:
-        raise CliError(str(exc)) from None
     try:
         policy = load_policy_checked(args.policy)
     except PolicyFileError as exc:
         raise CliError(str(exc)) from None
-    env = evaluation_env(policy, args.terrain, seed=args.seed, max_strides=args.max_strides, gait=args.gait,
+    env = evaluation_env(policy, args.terrain, seed=seed, max_strides=args.max_strides, gait=args.gait,
                          render_mode="rgb_array", render_size=size)
     bar = None
     if not args.no_progress:
@@ -68,7 +89,7 @@ def run(args: argparse.Namespace) -> int:
         if bar is not None:
             bar.update(done - bar.n)
     try:
-        frames, captions, ep = episode_video.record_episode(env, policy, args.seed, every_ticks=every,
+        frames, captions, ep = episode_video.record_episode(env, policy, seed, every_ticks=every,
                                                             progress=progress)
     finally:
         if bar is not None:
@@ -80,11 +101,36 @@ def run(args: argparse.Namespace) -> int:
         name = str(Path(name).parent)
     path = episode_video.write_gif(
         frames, args.out, frame_ms=10 * every,
-        header=f"{name}\n{args.terrain}, seed {args.seed}",
+        header=f"{name}\n{args.terrain}, seed {seed}",
         lines=[episode_video.caption_text(c, env.max_strides) for c in captions], footer=outcome.upper()[:1] + outcome[1:])
-    same = ["eval", "--policy", args.policy, "--terrain", args.terrain, "--episodes", "1", "--seed", str(args.seed)]
+    same = ["eval", "--policy", args.policy, "--terrain", args.terrain, "--episodes", "1", "--seed", str(seed)]
     same += ["--gait", args.gait] if args.gait else []
     same += ["--max-strides", str(args.max_strides)] if args.max_strides is not None else []
-    print(f"episode (seed {args.seed}): {outcome}; the same episode as `./nermo {shlex.join(same)}`")
+    print(f"episode (seed {seed}): {outcome}; the same episode as `./nermo {shlex.join(same)}`")
+    print(f"wrote {path} ({len(frames)} frames at {100.0 / every:g} fps, {path.stat().st_size / 1e6:.1f} MB)")
+    return 0
+
+
+def _film_bag(args, every: int, size) -> int:
+    from nermo_policy import episode_video
+    try:
+        motion = episode_video.read_bag_motion(args.bag)
+    except episode_video.BagVideoError as exc:
+        raise CliError(str(exc)) from None
+    terrain = args.terrain or motion["terrain"]
+    if terrain is None:
+        raise CliError(f"bag {args.bag} names no terrain (no sim_node /diagnostics in it): give --terrain SPEC")
+    _terrain(terrain)
+    if args.terrain and motion["terrain"] and str(args.terrain) != motion["terrain"]:
+        print(f"nermo video: warning: the bag was recorded on {motion['terrain']}; drawing it on --terrain {args.terrain}")
+    try:
+        frames, captions = episode_video.record_bag(motion, terrain, size=size, every_s=every * 0.01)
+    except episode_video.BagVideoError as exc:
+        raise CliError(str(exc)) from None
+    t = motion["odom_t"]
+    path = episode_video.write_gif(frames, args.out, frame_ms=10 * every, header=f"bag {args.bag}\n{terrain}",
+                                   lines=[episode_video.caption_text(c) for c in captions])
+    print(f"bag {args.bag}: {t[-1] - t[0]:.1f} s of ground truth ({t.size} poses), {len(motion['stride_t'])} "
+          f"/gait/stride messages, on {terrain}")
     print(f"wrote {path} ({len(frames)} frames at {100.0 / every:g} fps, {path.stat().st_size / 1e6:.1f} MB)")
     return 0

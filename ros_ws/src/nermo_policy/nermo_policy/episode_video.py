@@ -139,8 +139,9 @@ def record_episode(env, policy, seed: int, every_ticks: int = 10, progress=None)
     return frames, captions, episode
 
 
-def caption_text(caption: dict, max_strides: int) -> str:
-    return (f"stride {caption['strides']:>2}/{max_strides}   t {caption['time_s']:5.1f} s   "
+def caption_text(caption: dict, max_strides: int | None = None) -> str:
+    of = f"/{max_strides}" if max_strides is not None else ""
+    return (f"stride {caption['strides']:>2}{of}   t {caption['time_s']:5.1f} s   "
             f"progress {caption['progress_m']:5.2f} m")
 
 
@@ -178,3 +179,94 @@ def write_gif(frames, path, frame_ms: int, header: str = "", lines=(), footer: s
     path.parent.mkdir(parents=True, exist_ok=True)
     images[0].save(path, save_all=True, append_images=images[1:], duration=durations, loop=0, optimize=True)
     return path
+
+
+# ---------------------------------------------------------------------------- a recorded episode
+class BagVideoError(ValueError):
+    """A bag this module cannot film: what is missing, in one line."""
+
+
+def read_bag_motion(path) -> dict:
+    """What a bag of the stack says about the robot's motion: the sim's ground-truth pose
+    (/odom/ground_truth: stamps, positions (N, 3), quaternions wxyz (N, 4)), /joint_states (stamps,
+    names, positions (M, J)), /gait/stride (stamps and stride_index) and the terrain sim_node names
+    on /diagnostics (None if it never did). Sorted by header stamp."""
+    import nermo_topics
+    from nermo_perception.bagio import nermo_typestore
+    from rosbags.rosbag2 import Reader, ReaderError
+    store = nermo_typestore()
+    want = (nermo_topics.ODOM_GROUND_TRUTH, nermo_topics.JOINT_STATES, nermo_topics.STRIDE, nermo_topics.DIAGNOSTICS)
+    odom, joints, strides, terrain, names = [], [], [], None, None
+    try:
+        with Reader(path) as reader:
+            have = {c.topic for c in reader.connections}
+            if nermo_topics.ODOM_GROUND_TRUTH not in have or nermo_topics.JOINT_STATES not in have:
+                missing = [t for t in want[:2] if t not in have]
+                raise BagVideoError(f"bag {path} has no {' and no '.join(missing)}: filming needs the sim's ground-truth "
+                                    f"pose and the joint angles (a bag of the real robot has no body pose); it has "
+                                    f"{', '.join(sorted(have)) or 'no topics'}")
+            conns = [c for c in reader.connections if c.topic in want]
+            for conn, _, raw in reader.messages(connections=conns):
+                m = store.deserialize_cdr(raw, conn.msgtype)
+                if conn.topic == want[0]:
+                    p, q = m.pose.pose.position, m.pose.pose.orientation
+                    odom.append((m.header.stamp.sec + m.header.stamp.nanosec * 1e-9, p.x, p.y, p.z, q.w, q.x, q.y, q.z))
+                elif conn.topic == want[1]:
+                    if names is None:
+                        names = list(m.name)
+                    if list(m.name) == names and len(m.position) == len(names):
+                        joints.append((m.header.stamp.sec + m.header.stamp.nanosec * 1e-9, *m.position))
+                elif conn.topic == want[2]:
+                    strides.append((m.header.stamp.sec + m.header.stamp.nanosec * 1e-9, m.stride_index))
+                elif terrain is None:
+                    for s in m.status:
+                        if s.name.startswith("nermo_sim"):
+                            terrain = next((kv.value for kv in s.values if kv.key == "terrain"), None)
+    except (ReaderError, OSError) as exc:
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise BagVideoError(f"cannot read bag {path} ({first}); give a rosbag2 bag directory (mcap or sqlite3)") from None
+    if not odom or not joints:
+        raise BagVideoError(f"bag {path}: no {'/odom/ground_truth' if not odom else '/joint_states'} messages to film")
+    o = np.array(sorted(odom), float)
+    j = np.array(sorted(joints), float)
+    g = np.array(sorted(strides), float).reshape(-1, 2)
+    return {"odom_t": o[:, 0], "position": o[:, 1:4], "quat": o[:, 4:8], "joint_t": j[:, 0],
+            "joint_names": names, "joint_position": j[:, 1:], "stride_t": g[:, 0], "stride_index": g[:, 1].astype(int),
+            "terrain": terrain}
+
+
+def record_bag(motion: dict, terrain: str, size=(480, 270), every_s: float = 0.1):
+    """Frames of a recorded episode (read_bag_motion), every `every_s` seconds of its stamps from
+    the first pose on: the robot posed as the bag says (the latest pose and joint angles at or before
+    each frame time; kinematics only, no physics). Captions: the time from the first pose, the
+    decoder's stride_index in progress (/gait/stride; 0 before the first) and the progress along
+    the terrain from the first pose. Returns (frames, captions)."""
+    if not (math.isfinite(every_s) and every_s > 0):
+        raise ValueError(f"every_s must be > 0, got {every_s}")
+    import mujoco
+    from nermo_sim import Simulation
+    sim = Simulation(terrain, seed=0)
+    m, d = sim.model, sim.data
+    unknown = [n for n in motion["joint_names"] if mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n) < 0]
+    if unknown:
+        raise BagVideoError(f"the bag's /joint_states names joints the model lacks: {', '.join(unknown)}")
+    qadr = [m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n)] for n in motion["joint_names"]]
+    t0, t1 = motion["odom_t"][0], motion["odom_t"][-1]
+    camera = ChaseCamera(*size)
+    start_progress = sim.terrain.progress(motion["position"][0])
+    frames, captions = [], []
+    try:
+        for t in np.arange(t0, t1 + 1e-9, every_s):
+            i = max(0, int(np.searchsorted(motion["odom_t"], t + 1e-9)) - 1)
+            k = max(0, int(np.searchsorted(motion["joint_t"], t + 1e-9)) - 1)
+            d.qpos[0:3] = motion["position"][i]
+            d.qpos[3:7] = motion["quat"][i]
+            d.qpos[qadr] = motion["joint_position"][k]
+            mujoco.mj_forward(m, d)
+            frames.append(camera.frame(sim))
+            g = int(np.searchsorted(motion["stride_t"], t + 1e-9)) - 1      # the decoder's stride in progress
+            captions.append({"time_s": float(t - t0), "strides": int(motion["stride_index"][g]) if g >= 0 else 0,
+                             "progress_m": float(sim.terrain.progress(motion["position"][i]) - start_progress)})
+    finally:
+        camera.close()
+    return frames, captions

@@ -86,3 +86,87 @@ def test_record_needs_a_rendering_env_and_whole_ticks():
         episode_video.record_episode(env, policy, 0, every_ticks=0)
     with pytest.raises(ValueError, match="multiple of 10"):
         episode_video.write_gif([np.zeros((16, 16, 3), np.uint8)], "x.gif", frame_ms=15)
+
+
+# ---------------------------------------------------------------------------- a recorded bag
+JOINTS = ["lf_hip", "lf_knee", "rf_hip", "rf_knee", "lh_hip", "lh_knee", "rh_hip", "rh_knee",
+          "spine_flex", "spine_tilt", "head_yaw", "head_pitch", "tail_yaw"]
+
+
+def write_stack_bag(path, seconds=1.0, knee=0.8, terrain="ramp:slope_deg=5", odom=True):
+    """A rosbag2 bag as the stack records it: 100 Hz ground truth walking 0.1 m/s along x, joint
+    states (every knee at `knee`), a stride every 0.5 s and sim_node's diagnostics naming the terrain."""
+    from nermo_perception.bagio import nermo_typestore
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    store = nermo_typestore()
+    T = store.types
+
+    def header(t):
+        return T["std_msgs/msg/Header"](stamp=T["builtin_interfaces/msg/Time"](sec=int(t), nanosec=int(round((t % 1) * 1e9))),
+                                        frame_id="")
+    with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as w:
+        co = w.add_connection("/odom/ground_truth", "nav_msgs/msg/Odometry", typestore=store) if odom else None
+        cj = w.add_connection("/joint_states", "sensor_msgs/msg/JointState", typestore=store)
+        cs = w.add_connection("/gait/stride", "nermo_msgs/msg/StrideEvent", typestore=store)
+        cd = w.add_connection("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", typestore=store)
+        diag = T["diagnostic_msgs/msg/DiagnosticArray"](header=header(0.0), status=[T["diagnostic_msgs/msg/DiagnosticStatus"](
+            level=b"\x00"[0], name="nermo_sim: sim_node", message="running", hardware_id="mujoco",
+            values=[T["diagnostic_msgs/msg/KeyValue"](key="terrain", value=terrain)])])
+        w.write(cd, 0, store.serialize_cdr(diag, diag.__msgtype__))
+        for n in range(1, int(seconds * 100) + 1):
+            t = n * 0.01
+            if odom:
+                pose = T["geometry_msgs/msg/PoseWithCovariance"](
+                    pose=T["geometry_msgs/msg/Pose"](position=T["geometry_msgs/msg/Point"](x=0.1 * t, y=0.0, z=0.07),
+                                                     orientation=T["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.0, w=1.0)),
+                    covariance=np.zeros(36))
+                twist = T["geometry_msgs/msg/TwistWithCovariance"](
+                    twist=T["geometry_msgs/msg/Twist"](linear=T["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=0.0),
+                                                       angular=T["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=0.0)),
+                    covariance=np.zeros(36))
+                o = T["nav_msgs/msg/Odometry"](header=header(t), child_frame_id="base_link", pose=pose, twist=twist)
+                w.write(co, int(t * 1e9), store.serialize_cdr(o, o.__msgtype__))
+            q = np.array([knee if "knee" in j else 0.0 for j in JOINTS])
+            js = T["sensor_msgs/msg/JointState"](header=header(t), name=JOINTS, position=q, velocity=np.zeros(13),
+                                                 effort=np.zeros(13))
+            w.write(cj, int(t * 1e9), store.serialize_cdr(js, js.__msgtype__))
+            if n % 50 == 0:
+                a = T["nermo_msgs/msg/FootPolarAction"](header=header(t), stride_index=n // 50, rho=np.zeros(4),
+                                                        theta=np.zeros(4), frequency=np.zeros(4))
+                ev = T["nermo_msgs/msg/StrideEvent"](header=header(t), stride_index=n // 50, period=0.5,
+                                                     previous_start=t - 0.5, action=a)
+                w.write(cs, int(t * 1e9), store.serialize_cdr(ev, ev.__msgtype__))
+    return path
+
+
+def test_a_recorded_bag_is_filmed_as_it_was_recorded(tmp_path):
+    motion = episode_video.read_bag_motion(write_stack_bag(tmp_path / "a", knee=0.8))
+    assert motion["terrain"] == "ramp:slope_deg=5" and motion["joint_names"] == JOINTS
+    frames, captions = episode_video.record_bag(motion, motion["terrain"], size=SIZE, every_s=0.2)
+    assert len(frames) == len(captions) == 5            # 0.01 s .. 1.00 s every 0.2 s
+    assert [c["strides"] for c in captions] == [0, 0, 0, 1, 1]      # the stride_index of /gait/stride at 0.5 s
+    assert np.allclose([c["progress_m"] for c in captions], [0.0, 0.02, 0.04, 0.06, 0.08])
+    bent = episode_video.read_bag_motion(write_stack_bag(tmp_path / "b", knee=1.6))
+    other, _ = episode_video.record_bag(bent, bent["terrain"], size=SIZE, every_s=0.2)
+    assert not np.array_equal(frames[0], other[0])      # the joint angles of the bag are drawn
+
+
+def test_a_bag_without_ground_truth_cannot_be_filmed(tmp_path):
+    with pytest.raises(episode_video.BagVideoError, match="has no /odom/ground_truth.*real robot has no body pose"):
+        episode_video.read_bag_motion(write_stack_bag(tmp_path / "real", odom=False))
+    with pytest.raises(episode_video.BagVideoError, match="give a rosbag2 bag directory"):
+        episode_video.read_bag_motion(tmp_path)
+
+
+def test_video_of_a_bag_from_the_cli(tmp_path, capsys):
+    from nermo_cli.__main__ import main
+    bag = write_stack_bag(tmp_path / "bag", seconds=0.5)
+    out = tmp_path / "bag.gif"
+    assert main(["video", "--bag", str(bag), "--out", str(out), "--size", "64x48", "--fps", "10"]) == 0
+    printed = capsys.readouterr().out
+    assert "0.5 s of ground truth (50 poses), 1 /gait/stride messages, on ramp:slope_deg=5" in printed
+    from PIL import Image
+    with Image.open(out) as gif:
+        assert gif.n_frames == 5 and gif.info["duration"] == 100
+    assert main(["video", "--bag", str(bag), "--policy", "open-loop", "--out", str(out)]) == 2
+    assert "--policy is for a new episode" in capsys.readouterr().err
