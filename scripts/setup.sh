@@ -21,23 +21,30 @@ find_python() {
 
 system_ros() { [ -f /opt/ros/jazzy/setup.bash ]; }
 
+offscreen_gl_works() {  # MuJoCo opens an offscreen EGL context (what scripts/env.sh's MUJOCO_GL=egl uses)
+  MUJOCO_GL=egl .venv/bin/python -c 'import mujoco; c = mujoco.GLContext(16, 16); c.make_current(); c.free()' >/dev/null 2>&1
+}
+
 offscreen_gl() {
-  # MuJoCo's offscreen rendering (MUJOCO_GL=egl: ./nermo video, env.render(), nermo_sim.render and
-  # their tests) needs EGL and Mesa's software driver; a Debian-like machine has them or gets them here
-  ldconfig -p 2>/dev/null | grep -q 'libEGL.so.1 ' && ldconfig -p 2>/dev/null | grep -q 'libEGL_mesa.so.0 ' && return 0
-  local pkgs="libegl1 libegl-mesa0 libgl1-mesa-dri"
-  local sudo=""; [ "$(id -u)" -eq 0 ] || sudo="sudo"
+  # Offscreen rendering (./nermo video, make demo's GIF, env.render(), nermo_sim.render and their
+  # tests) needs EGL and Mesa's software driver: a Debian-like machine has them or gets them here
+  offscreen_gl_works && return 0
+  local pkgs="libegl1 libegl-mesa0 libgl1-mesa-dri" sudo=""
+  [ "$(id -u)" -eq 0 ] || sudo="sudo"
   if command -v apt-get >/dev/null && { [ -z "$sudo" ] || command -v sudo >/dev/null; }; then
-    echo "[setup] installing EGL and Mesa for offscreen rendering ($pkgs)"
-    $sudo apt-get update -qq && DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends $pkgs >/dev/null
-    return 0
+    echo "[setup] MuJoCo cannot render offscreen yet: installing EGL and Mesa ($pkgs)"
+    $sudo apt-get update -qq || { echo "error: apt-get update failed; install $pkgs by hand" >&2; return 1; }
+    DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends $pkgs >/dev/null ||
+      { echo "error: apt-get install $pkgs failed" >&2; return 1; }
+    offscreen_gl_works && return 0
+    echo "error: $pkgs are installed but MuJoCo still cannot open an EGL context (MUJOCO_GL=egl)" >&2
+    return 1
   fi
-  echo "error: offscreen rendering needs EGL and Mesa (Debian/Ubuntu: $pkgs); install them, or as root once run make setup" >&2
-  return 1
+  echo "[setup] warning: MuJoCo cannot render offscreen and there is no apt-get here: install EGL and Mesa" \
+       "($pkgs on Debian/Ubuntu); ./nermo video, the demo's GIF and the rendering tests need them" >&2
 }
 
 do_venv() {
-  offscreen_gl
   local py; py="$(find_python)"
   if [ ! -x .venv/bin/python ]; then
     echo "[setup] creating .venv with $py"
@@ -51,6 +58,7 @@ do_venv() {
   else
     .venv/bin/python -m pip install --quiet -r requirements/python.txt -r requirements/ros-jazzy-wheels.txt
   fi
+  offscreen_gl
   touch .venv/.nermo-installed
 }
 

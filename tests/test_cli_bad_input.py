@@ -202,9 +202,11 @@ VIDEO = ["video", "--policy", "open-loop", "--terrain", "flat", "--max-strides",
 @pytest.mark.parametrize("args, text", [
     (["--out", "{tmp}/e.mp4"], "--out {tmp}/e.mp4: the name must end in .gif"),
     (["--out", f"{UNWRITABLE}/e.gif"], "cannot write in /proc"),
-    (["--fps", "0"], "--fps must be > 0"),
-    (["--fps", "nan"], "--fps must be > 0"),
-    (["--fps", "250"], "--fps must be <= 100"),
+    (["--fps", "0"], "--fps must be 0.1-50"),
+    (["--fps", "nan"], "--fps must be 0.1-50"),
+    (["--fps", "0.001"], "--fps must be 0.1-50"),         # a GIF delay has 16 bits of 10 ms
+    (["--fps", "100"], "--fps must be 0.1-50"),           # browsers play 10 ms delays at 100 ms
+    (["--size", "1280x720", "--fps", "50", "--max-strides", "60"], "would need 15.7 GiB of memory"),
     (["--size", "480"], "--size: size must be WIDTHxHEIGHT"),
     (["--size", "4000x3000"], "16-1280 wide and 16-720 high"),
     (["--seed", "-3"], "--seed must be >= 0"),

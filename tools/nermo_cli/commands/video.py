@@ -30,8 +30,8 @@ def register(p: argparse.ArgumentParser) -> None:
                    help="end the episode after N strides instead of the task file's (not the protocol)")
     p.add_argument("--out", default="episode.gif", help="the GIF to write (default episode.gif)")
     p.add_argument("--fps", type=float, default=10.0,
-                   help="frames per second of simulated time, at most 100 (one per 10 ms control tick); the GIF "
-                        "plays in real time (default 10)")
+                   help="frames per second of simulated time, 0.1-50, taken to a whole number of 10 ms control "
+                        "ticks per frame (15 -> 14.3); the GIF plays in real time (default 10)")
     p.add_argument("--size", default="480x270", metavar="WxH", help="frame size in pixels (default 480x270)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
@@ -57,16 +57,29 @@ def run(args: argparse.Namespace) -> int:
         raise CliError("need --policy PATH|open-loop and --terrain SPEC (or --bag BAG)")
     seed = 1000 if args.seed is None else args.seed
     check_seed("--seed", seed)
-    check_number("--fps", args.fps, 0, above=True)
-    if args.fps > 100:
-        raise CliError(f"--fps must be <= 100 (one frame per 10 ms control tick), got {args.fps:g}")
-    every = max(1, round(100.0 / args.fps))         # control ticks per frame
+    try:
+        every = episode_video.ticks_per_frame(args.fps)        # control ticks per frame
+    except ValueError as exc:
+        raise CliError(f"--{exc}") from None
     try:
         size = episode_video.parse_size(args.size)
     except ValueError as exc:
         raise CliError(f"--size: {exc}") from None
     if args.max_strides is not None:
         check_number("--max-strides", args.max_strides, 1, note=" (or left out for the task file's)")
+    if args.bag is None:        # the longest episode's frames must fit in memory: known before it is filmed
+        from nermo_policy.reward import RewardTask
+        from nermo_sim.terrain import TerrainSpecError, parse_terrain
+        try:
+            family = parse_terrain(args.terrain).name
+        except TerrainSpecError as exc:
+            raise CliError(str(exc)) from None
+        strides = args.max_strides or RewardTask.resolve(None, family).max_strides
+        longest = (strides + 1) * episode_video.LONGEST_STRIDE_S * 100 / every + 2
+        try:
+            episode_video.check_memory(int(longest), size)
+        except ValueError as exc:
+            raise CliError(f"--fps {args.fps:g} --size {args.size}: {exc}") from None
     check_output("--out", args.out, suffixes=(".gif",))
     if args.terrain is not None:
         _terrain(args.terrain)
@@ -95,7 +108,7 @@ def run(args: argparse.Namespace) -> int:
         if bar is not None:
             bar.close()
         env.close()
-    outcome = (f"{ep['reason']} after {ep['strides']} strides, {ep['time_s']:.1f} s, progress {ep['progress_m']:.2f} m")
+    outcome = episode_video.outcome_text(ep)
     name = getattr(policy, "source", "") or policy.kind
     if Path(name).name == "policy.npz":        # a run or policies/ directory: its name says more
         name = str(Path(name).parent)
@@ -107,7 +120,7 @@ def run(args: argparse.Namespace) -> int:
     same += ["--gait", args.gait] if args.gait else []
     same += ["--max-strides", str(args.max_strides)] if args.max_strides is not None else []
     print(f"episode (seed {seed}): {outcome}; the same episode as `./nermo {shlex.join(same)}`")
-    print(f"wrote {path} ({len(frames)} frames at {100.0 / every:g} fps, {path.stat().st_size / 1e6:.1f} MB)")
+    print(f"wrote {path} ({len(frames)} frames at {100.0 / every:.3g} fps, {path.stat().st_size / 1e6:.1f} MB)")
     return 0
 
 
@@ -123,6 +136,11 @@ def _film_bag(args, every: int, size) -> int:
     _terrain(terrain)
     if args.terrain and motion["terrain"] and str(args.terrain) != motion["terrain"]:
         print(f"nermo video: warning: the bag was recorded on {motion['terrain']}; drawing it on --terrain {args.terrain}")
+    t = motion["odom_t"]
+    try:
+        episode_video.check_memory(int((t[-1] - t[0]) * 100 / every) + 1, size)
+    except ValueError as exc:
+        raise CliError(f"bag {args.bag}, --fps {args.fps:g} --size {args.size}: {exc}") from None
     try:
         frames, captions = episode_video.record_bag(motion, terrain, size=size, every_s=every * 0.01)
     except episode_video.BagVideoError as exc:
@@ -132,5 +150,5 @@ def _film_bag(args, every: int, size) -> int:
                                    lines=[episode_video.caption_text(c) for c in captions])
     print(f"bag {args.bag}: {t[-1] - t[0]:.1f} s of ground truth ({t.size} poses), {len(motion['stride_t'])} "
           f"/gait/stride messages, on {terrain}")
-    print(f"wrote {path} ({len(frames)} frames at {100.0 / every:g} fps, {path.stat().st_size / 1e6:.1f} MB)")
+    print(f"wrote {path} ({len(frames)} frames at {100.0 / every:.3g} fps, {path.stat().st_size / 1e6:.1f} MB)")
     return 0

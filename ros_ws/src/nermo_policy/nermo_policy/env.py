@@ -41,8 +41,8 @@ MAX_TICKS_PER_STRIDE = 256        # > 1 / (0.5 Hz * 0.01 s) = 200
 
 
 class NermoTerrainEnv(gym.Env):
-    # one step = one stride of ~0.8 s: render() at each step is ~1.25 frames per second of
-    # simulated time; nermo_policy.episode_video renders every few control ticks instead
+    # one step = one stride, 0.5-2 s by the policy's f' (0.8 s at 1.25 Hz, the nominal rate here):
+    # render() per step is no real-time video; nermo_policy.episode_video renders every few ticks
     metadata = {"render_modes": ["rgb_array"], "render_fps": 1.25}
 
     def __init__(self, terrain: "str | list[str]" = "flat", seed: int | None = None, task=None,
@@ -53,8 +53,10 @@ class NermoTerrainEnv(gym.Env):
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
         self.render_mode = render_mode
-        from nermo_policy.episode_video import check_size
-        self._render_size = check_size(render_size)
+        self._render_size = render_size
+        if render_mode is not None:
+            from nermo_policy.episode_video import check_size
+            self._render_size = check_size(render_size)
         self._camera = None             # episode_video.ChaseCamera, made at the first render()
         # a list of specs = a terrain mix (one family, so one task file): each reset draws one
         # uniformly from the env's seeded generator; every terrain keeps its own built model
@@ -198,6 +200,15 @@ class NermoTerrainEnv(gym.Env):
             from nermo_policy.episode_video import ChaseCamera
             self._camera = ChaseCamera(*self._render_size)
         return self._camera.frame(self.sim)
+
+    def walk_state(self) -> dict:
+        """Where the episode stands now, also between two strides (a camera's captions): strides
+        walked, simulated time since the walk began (after the standing stride) and progress along
+        the terrain from the start [m]."""
+        if not self._ready:
+            raise RuntimeError("walk_state() needs an episode in progress: call reset() first")
+        return {"strides": self._strides, "time_s": float(self.sim.time - self._walk_start_time),
+                "progress_m": float(self.terrain.progress(self.sim.base_position()) - self._origin["progress"])}
 
     def close(self):
         if self._camera is not None:

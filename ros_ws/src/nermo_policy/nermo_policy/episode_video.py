@@ -16,18 +16,43 @@ from pathlib import Path
 
 import numpy as np
 
-MAX_SIZE = 1280 * 720           # the model's offscreen buffer (MuJoCo's default, vis.global offwidth x offheight)
+MIN_SIZE = 16                   # [px] the smallest frame side
+MAX_FPS = 50.0                  # browsers play GIF delays under 20 ms at 100 ms: faster would not be real time
+MIN_FPS = 0.1                   # a GIF delay is 16 bits of 10 ms; one frame per 10 s is plenty
+LONGEST_STRIDE_S = 2.0          # the decoder's slowest stride (f' >= 0.5 Hz): bounds an episode's frames
+MEMORY_LIMIT = 4 * 2 ** 30      # [bytes] of frames a film may keep before it is written
 
 
 def check_size(size) -> tuple[int, int]:
-    """(width, height) in pixels: whole numbers >= 16 and within the 1280 x 720 offscreen buffer."""
-    try:
-        w, h = (int(v) for v in size)
-    except (TypeError, ValueError):
-        raise ValueError(f"render size must be (width, height) in pixels, got {size!r}") from None
-    if not (16 <= w <= 1280 and 16 <= h <= 720) or any(float(v) != int(v) for v in size):
-        raise ValueError(f"render size must be whole pixels, 16-1280 wide and 16-720 high, got {tuple(size)}")
+    """(width, height) in whole pixels, from 16 up to the model's offscreen buffer (1280 x 720)."""
+    from nermo_sim.model import OFFSCREEN_SIZE
+    W, H = OFFSCREEN_SIZE
+    if (not isinstance(size, (tuple, list)) or len(size) != 2
+            or not all(isinstance(v, (int, np.integer)) and not isinstance(v, bool) for v in size)):
+        raise ValueError(f"render size must be (width, height), two whole numbers of pixels, got {size!r}")
+    w, h = int(size[0]), int(size[1])
+    if not (MIN_SIZE <= w <= W and MIN_SIZE <= h <= H):
+        raise ValueError(f"render size must be {MIN_SIZE}-{W} wide and {MIN_SIZE}-{H} high (the offscreen buffer), "
+                         f"got {w} x {h}")
     return w, h
+
+
+def ticks_per_frame(fps: float) -> int:
+    """Control ticks (10 ms) between frames for `fps` frames per second of simulated time, in
+    [MIN_FPS, MAX_FPS]: the nearest whole number of ticks, so the rate is 100 / that."""
+    if not (math.isfinite(fps) and MIN_FPS <= fps <= MAX_FPS):
+        raise ValueError(f"fps must be {MIN_FPS:g}-{MAX_FPS:g} (GIF frame delays are whole 10 ms ticks; browsers "
+                         f"slow delays under 20 ms down), got {fps:g}")
+    return max(2, round(100.0 / fps))
+
+
+def check_memory(n_frames: int, size) -> None:
+    """ValueError if `n_frames` frames of `size` would not fit in MEMORY_LIMIT (frames are kept
+    until the GIF is written)."""
+    need = n_frames * size[0] * size[1] * 3
+    if need > MEMORY_LIMIT:
+        raise ValueError(f"up to {n_frames} frames of {size[0]} x {size[1]} would need {need / 2 ** 30:.1f} GiB of "
+                         f"memory (the limit is {MEMORY_LIMIT / 2 ** 30:.0f} GiB): lower the fps or the size")
 
 
 def parse_size(text: str) -> tuple[int, int]:
@@ -84,59 +109,82 @@ class ChaseCamera:
 
 
 def record_episode(env, policy, seed: int, every_ticks: int = 10, progress=None):
-    """Run one protocol episode of `policy` in `env` (made with render_mode='rgb_array'),
-    rendering a frame every `every_ticks` control ticks from the first walking tick on.
-    Returns (frames: list of (H, W, 3) uint8, captions: one dict per frame, the episode's
-    evaluate.run_episode result). `progress`: called with (strides, max_strides) after each stride."""
+    """Run one protocol episode of `policy` in `env` (a NermoTerrainEnv made with
+    render_mode='rgb_array', or gym.make's wrapper of one), rendering a frame at the start of the
+    walk, every `every_ticks` control ticks and where the episode ends (unless it diverged: the
+    simulation has reset itself by then). Returns (frames: list of (H, W, 3) uint8, captions: one
+    dict per frame, the episode's evaluate.run_episode result). `progress`: called with
+    (strides, max_strides) after each stride."""
+    from nermo_policy.env import NermoTerrainEnv
     from nermo_policy.evaluate import run_episode
+    env = getattr(env, "unwrapped", env)
+    if not isinstance(env, NermoTerrainEnv):
+        raise ValueError(f"record_episode films a NermoTerrainEnv, got {type(env).__name__}")
     if env.render_mode != "rgb_array":
         raise ValueError("record_episode needs an env made with render_mode='rgb_array'")
     if not (isinstance(every_ticks, (int, np.integer)) and every_ticks >= 1):
         raise ValueError(f"every_ticks must be a whole number >= 1, got {every_ticks!r}")
     frames, captions = [], []
-    state = {"ticks": 0, "walking": False, "strides": 0}
-    sim_step = type(env.sim).step
+    ticks = [0]
 
-    def step_and_film(sim, targets):
-        res = sim_step(sim, targets)
-        if state["walking"]:
-            state["ticks"] += 1
-            if state["ticks"] % every_ticks == 0:
-                frames.append(env.render())
-                captions.append({"time_s": sim.time - env._walk_start_time, "strides": state["strides"],
-                                 "progress_m": float(env.terrain.progress(sim.base_position())
-                                                     - env._origin["progress"])})
-        return res
+    def film(result):
+        ticks[0] += 1
+        if ticks[0] % every_ticks == 0:
+            frames.append(env.render())
+            walk = env.walk_state()
+            walk["strides"] += 1                # the stride being walked
+            captions.append(walk)
+        return result
 
     class Filmed:
-        """The policy, with the stride being walked counted for the captions."""
+        """The policy; its first action starts the film (reset and the standing stride are done)."""
 
         def act(self, obs):
-            if state["strides"] == 0:           # the first action: reset and its standing stride are done
-                state["walking"] = True
+            walk = env.walk_state()
+            if walk["strides"] == 0 and not frames:
                 frames.append(env.render())
-                captions.append({"time_s": 0.0, "strides": 0, "progress_m": 0.0})
+                captions.append(walk)
             elif progress is not None:
-                progress(state["strides"], env.max_strides)
-            state["strides"] += 1
+                progress(walk["strides"], env.max_strides)
             return policy.act(obs)
 
-    sims = list(env._sims)
+    # hook each terrain's simulation (a mix has several), on top of any hook already there
+    # (fall_report and open_loop_sweep use the same idiom), and restore exactly what was there
+    saved = []
+    for sim in env._sims:
+        own = vars(sim).get("step")
+        saved.append((sim, own))
+        inner = sim.step
+
+        def step_and_film(targets, _inner=inner, _sim=sim):
+            res = _inner(targets)
+            return film(res) if frames and _sim is env.sim else res
+        sim.step = step_and_film
     old_tick_mode = env.tick_by_tick
-    env.tick_by_tick = True
-    for sim in sims:                # an instance attribute shadows Simulation.step for this env only
-        sim.step = step_and_film.__get__(sim)
+    env.tick_by_tick = True             # every tick through sim.step: the same physics (the env's tests)
     try:
         episode = run_episode(env, Filmed(), seed)
     finally:
         env.tick_by_tick = old_tick_mode
-        for sim in sims:
-            del sim.step
-    frames.append(env.render())          # where the episode ended, captioned with its outcome
-    captions.append({"time_s": episode["time_s"], "strides": episode["strides"], "progress_m": episode["progress_m"]})
+        for sim, own in saved:
+            if own is None:
+                del sim.step
+            else:
+                sim.step = own
+    if episode["reason"] != "diverged":
+        frames.append(env.render())          # where the episode ended, captioned with its outcome
+        captions.append({"time_s": episode["time_s"], "strides": episode["strides"], "progress_m": episode["progress_m"]})
     if progress is not None:
         progress(episode["strides"], env.max_strides)
     return frames, captions, episode
+
+
+def outcome_text(episode: dict) -> str:
+    """'success after 52 strides, 59.0 s, progress 3.04 m' (a diverged episode has no time or progress)."""
+    if episode["reason"] == "diverged":
+        return f"diverged after {episode['strides']} strides (MuJoCo's state blew up; the simulation reset itself)"
+    return (f"{episode['reason']} after {episode['strides']} strides, {episode['time_s']:.1f} s, "
+            f"progress {episode['progress_m']:.2f} m")
 
 
 def caption_text(caption: dict, max_strides: int | None = None) -> str:
@@ -148,13 +196,18 @@ def caption_text(caption: dict, max_strides: int | None = None) -> str:
 def write_gif(frames, path, frame_ms: int, header: str = "", lines=(), footer: str = "") -> Path:
     """An animated GIF of `frames` at `frame_ms` per frame (GIF stores hundredths of a second:
     frame_ms must be a multiple of 10), the `header` on every frame, `lines[i]` on frame i and the
-    `footer` (the episode's outcome) on the last frame, which is held for 2 s."""
+    `footer` (the episode's outcome) on the last frame, which is held for at least 2 s."""
     from PIL import Image, ImageDraw, ImageFont
     if not frames:
         raise ValueError("no frames to write")
-    if frame_ms < 10 or frame_ms % 10:
-        raise ValueError(f"frame_ms must be a multiple of 10 ms (GIF timing), got {frame_ms}")
+    if frame_ms < 10 or frame_ms % 10 or frame_ms > 655350:
+        raise ValueError(f"frame_ms must be a multiple of 10 ms up to 655350 (GIF timing), got {frame_ms}")
     font = ImageFont.load_default(size=max(10, frames[0].shape[0] // 22))
+    # one palette for the whole episode, from frames spread over it: the GIF's frames then differ
+    # only where the picture does (a third smaller than a palette per frame, and 10x faster)
+    picks = frames[::max(1, len(frames) // 12)]
+    sample = Image.fromarray(np.concatenate([np.asarray(f, dtype=np.uint8) for f in picks], axis=0))
+    palette = sample.quantize(colors=128, method=Image.Quantize.MEDIANCUT)
     images = []
     for i, f in enumerate(frames):
         im = Image.fromarray(np.asarray(f, dtype=np.uint8))
@@ -164,15 +217,7 @@ def write_gif(frames, path, frame_ms: int, header: str = "", lines=(), footer: s
         if text:
             d.multiline_text((7, 6), text, fill=(0, 0, 0), font=font, spacing=3)
             d.multiline_text((6, 5), text, fill=(255, 255, 255), font=font, spacing=3)
-        images.append(im)
-    # one palette for the whole episode, from frames spread over it: the GIF's frames then differ
-    # only where the picture does (a third smaller than a palette per frame, and 10x faster)
-    picks = images[::max(1, len(images) // 12)]
-    sample = Image.new("RGB", (picks[0].width, picks[0].height * len(picks)))
-    for k, im in enumerate(picks):
-        sample.paste(im, (0, k * im.height))
-    palette = sample.quantize(colors=128, method=Image.Quantize.MEDIANCUT)
-    images = [im.quantize(palette=palette, dither=Image.Dither.NONE) for im in images]
+        images.append(im.quantize(palette=palette, dither=Image.Dither.NONE))      # 1 byte a pixel from here
     durations = [frame_ms] * len(images)
     durations[-1] = max(frame_ms, 2000)
     path = Path(path)

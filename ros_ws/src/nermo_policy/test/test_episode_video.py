@@ -29,7 +29,7 @@ def test_render_without_a_mode_is_none_and_a_wrong_mode_or_size_is_refused():
         assert env.render() is None
     with pytest.raises(ValueError, match=r"render_mode must be one of \['rgb_array'\]"):
         NermoTerrainEnv("flat", render_mode="human")
-    for size in [(8, 64), (2000, 100), (96.5, 64), "96x64"]:
+    for size in [(8, 64), (2000, 100), (96.5, 64), "96x64", ("96", "64"), (True, 64), (96, 64, 3)]:
         with pytest.raises(ValueError, match="render size"):
             NermoTerrainEnv("flat", render_mode="rgb_array", render_size=size)
 
@@ -170,3 +170,41 @@ def test_video_of_a_bag_from_the_cli(tmp_path, capsys):
         assert gif.n_frames == 5 and gif.info["duration"] == 100
     assert main(["video", "--bag", str(bag), "--policy", "open-loop", "--out", str(out)]) == 2
     assert "--policy is for a new episode" in capsys.readouterr().err
+
+
+def test_a_gym_made_env_is_filmed_and_a_hook_already_on_the_simulation_still_sees_every_tick():
+    import gymnasium as gym
+    policy = load_policy("open-loop")
+    env = gym.make("NermoTerrain-v0", terrain="flat", seed=1, max_strides=2, render_mode="rgb_array", render_size=SIZE)
+    sim = env.unwrapped.sim
+    seen = []
+    plain = sim.step
+
+    def counting(targets):          # e.g. fall_report's hook
+        seen.append(sim.time)
+        return plain(targets)
+    sim.step = counting
+    env.unwrapped.tick_by_tick = True
+    scored = run_episode(env.unwrapped, policy, 1)
+    before = len(seen)
+    frames, _, filmed = episode_video.record_episode(env, policy, 1, every_ticks=25)
+    assert filmed == scored and len(seen) == 2 * before       # the hook saw the filmed episode's ticks too
+    assert vars(sim)["step"] is counting                         # and is put back as it was
+    assert len(frames) == 1 + round(filmed["time_s"] / 0.01) // 25 + 1
+
+
+def test_a_diverged_episode_says_so_without_a_time():
+    text = episode_video.outcome_text({"reason": "diverged", "strides": 3, "time_s": float("nan"),
+                                       "progress_m": float("nan")})
+    assert text.startswith("diverged after 3 strides") and "nan" not in text
+
+
+@pytest.mark.parametrize("fps, ticks", [(10, 10), (5, 20), (15, 7), (50, 2), (0.1, 1000)])
+def test_fps_is_a_whole_number_of_ticks(fps, ticks):
+    assert episode_video.ticks_per_frame(fps) == ticks
+
+
+@pytest.mark.parametrize("fps", [0, 0.05, 51, 100, float("nan"), float("inf")])
+def test_fps_outside_what_a_gif_plays_in_real_time_is_refused(fps):
+    with pytest.raises(ValueError, match="fps must be 0.1-50"):
+        episode_video.ticks_per_frame(fps)

@@ -13,6 +13,7 @@ from nermo_sim.robot import LEG_ORDER, RobotDescription, load_description
 from nermo_sim.terrain import Terrain
 
 PHYSICS_DT = 0.002
+OFFSCREEN_SIZE = (1280, 720)              # [px] the offscreen buffer (visual/global): the largest rendered frame
 FOOT_FRICTION = (1.0, 0.005, 0.0001)   # sliding, torsional, rolling (rubber-tipped feet on wood/PLA)
 
 
@@ -97,7 +98,7 @@ def build_mjcf(terrain: "Terrain | str" = "flat", description: RobotDescription 
   <option timestep="{PHYSICS_DT}" integrator="implicitfast" gravity="0 0 -9.81"/>
   <size memory="8M"/>
   <visual>
-    <global offwidth="1280" offheight="720"/>
+    <global offwidth="{OFFSCREEN_SIZE[0]}" offheight="{OFFSCREEN_SIZE[1]}"/>
     <headlight ambient="0.35 0.35 0.35" diffuse="0.6 0.6 0.6"/>
   </visual>
   <asset>
