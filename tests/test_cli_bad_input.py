@@ -227,3 +227,16 @@ def test_video_writes_the_episode_eval_scores(capsys, tmp_path):
     with Image.open(out) as gif:
         assert gif.size == (64, 48) and gif.n_frames >= 3 and gif.info["duration"] == 200
     assert lines[1] == f"wrote {out} ({gif.n_frames} frames at 5 fps, {out.stat().st_size / 1e6:.1f} MB)"
+
+
+def test_a_terrain_family_without_its_task_file_is_one_line(capsys, no_work, monkeypatch, tmp_path):
+    """A new family in TERRAINS before its config/tasks/<family>.yaml exists (docs/extending.md):
+    eval, video and up say which file is missing instead of a traceback from inside the env."""
+    from nermo_policy import reward
+    from nermo_sim import terrain
+    monkeypatch.setitem(terrain.TERRAINS, "bumps", {})
+    monkeypatch.setitem(reward.TASK_FOR_TERRAIN, "bumps", "bumps")
+    for argv in (["eval", "--policy", "open-loop", "--terrain", "bumps"],
+                 ["video", "--policy", "open-loop", "--terrain", "bumps", "--out", "{tmp}/b.gif"],
+                 ["up", "--terrain", "bumps", "--policy", "open-loop"]):
+        one_error_line(capsys, argv, "--terrain bumps: cannot read task file", tmp_path)

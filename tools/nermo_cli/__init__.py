@@ -28,6 +28,23 @@ def check_seed(option: str, value: int) -> int:
     return value
 
 
+def check_terrain(spec: str, option: str = "--terrain"):
+    """The TerrainSpec of `spec`, with its family's task file read (the reward and the episode
+    rules every verb that runs an episode needs), else a CliError: a bad spec, or a new family
+    whose config/tasks/<family>.yaml is missing or broken, is one line before the work."""
+    from nermo_policy.reward import RewardTask, TaskFileError
+    from nermo_sim.terrain import TerrainSpecError, parse_terrain
+    try:
+        terrain = parse_terrain(spec)
+    except TerrainSpecError as exc:
+        raise CliError(str(exc)) from None
+    try:
+        RewardTask.for_terrain(terrain.name)
+    except TaskFileError as exc:
+        raise CliError(f"{option} {spec}: {exc}") from None
+    return terrain
+
+
 def _nearest_existing(path):
     from pathlib import Path
     p = Path(path).absolute()

@@ -7,7 +7,7 @@ import argparse
 import shlex
 import sys
 
-from nermo_cli import FIGURE_SUFFIXES, CliError, check_number, check_output, check_seed
+from nermo_cli import FIGURE_SUFFIXES, CliError, check_number, check_output, check_seed, check_terrain
 
 HELP = "evaluate a policy by the paper's protocol (success rate, time cost), or --summary JSON files into a table"
 
@@ -88,12 +88,8 @@ def run(args: argparse.Namespace) -> int:
         check_output("--plot", args.plot, suffixes=FIGURE_SUFFIXES)
     if args.max_strides is not None:
         check_number("--max-strides", args.max_strides, 1, note=" (or left out for the task file's)")
-    from nermo_sim.terrain import TerrainSpecError, parse_terrain
     from nermo_policy.policy_io import PolicyFileError, load_policy_checked
-    try:
-        parse_terrain(args.terrain)
-    except TerrainSpecError as exc:
-        raise CliError(str(exc)) from None
+    check_terrain(args.terrain)
     try:
         policy = load_policy_checked(args.policy)      # its config's gait and action range too
     except PolicyFileError as exc:

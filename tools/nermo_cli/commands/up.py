@@ -28,7 +28,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from nermo_cli import CliError, check_number, check_output
+from nermo_cli import CliError, check_number, check_output, check_terrain
 
 HELP = "start the stack (sim, perception, policy, decoder; or --via-bridge), run one evaluation episode, print a summary"
 NODE_NAMES = ("sim", "perception", "policy", "decoder")
@@ -225,11 +225,7 @@ def await_last_features(monitor, judge, timeout: float = 1.0) -> bool:
 def check_args(args) -> tuple[list[str], "str | None"]:
     """Check the options before anything starts (or, in `demo`, is deleted); returns (nodes, policy)."""
     nodes = parse_nodes(args.nodes)
-    from nermo_sim.terrain import TerrainSpecError, parse_terrain
-    try:
-        args.terrain = str(parse_terrain(args.terrain))
-    except TerrainSpecError as exc:
-        raise CliError(str(exc)) from None
+    args.terrain = str(check_terrain(args.terrain))       # its task file too: the episode is judged by it
     check_number("--duration", args.duration, note=" simulated seconds")
     check_number("--real-time-factor", args.real_time_factor, note=" (0 = as fast as possible)")
     check_number("--seed", args.seed)

@@ -8,7 +8,7 @@ import argparse
 import shlex
 from pathlib import Path
 
-from nermo_cli import CliError, check_number, check_output, check_seed
+from nermo_cli import CliError, check_number, check_output, check_seed, check_terrain
 
 HELP = ("film one evaluation episode (the one `eval --episodes 1 --seed S` scores), or a recorded bag's, "
         "as an animated GIF")
@@ -36,15 +36,6 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
-def _terrain(spec: str) -> str:
-    from nermo_sim.terrain import TerrainSpecError, parse_terrain
-    try:
-        parse_terrain(spec)
-    except TerrainSpecError as exc:
-        raise CliError(str(exc)) from None
-    return spec
-
-
 def run(args: argparse.Namespace) -> int:
     from nermo_policy import episode_video
     if args.bag is not None:
@@ -69,12 +60,8 @@ def run(args: argparse.Namespace) -> int:
         check_number("--max-strides", args.max_strides, 1, note=" (or left out for the task file's)")
     if args.bag is None:        # the longest episode's frames must fit in memory: known before it is filmed
         from nermo_policy.reward import RewardTask
-        from nermo_sim.terrain import TerrainSpecError, parse_terrain
-        try:
-            family = parse_terrain(args.terrain).name
-        except TerrainSpecError as exc:
-            raise CliError(str(exc)) from None
-        strides = args.max_strides or RewardTask.resolve(None, family).max_strides
+        family = check_terrain(args.terrain).name
+        strides = args.max_strides or RewardTask.for_terrain(family).max_strides
         longest = (strides + 1) * episode_video.LONGEST_STRIDE_S * 100 / every + 2
         try:
             episode_video.check_memory(int(longest), size)
@@ -82,7 +69,7 @@ def run(args: argparse.Namespace) -> int:
             raise CliError(f"--fps {args.fps:g} --size {args.size}: {exc}") from None
     check_output("--out", args.out, suffixes=(".gif",))
     if args.terrain is not None:
-        _terrain(args.terrain)
+        check_terrain(args.terrain)
     if args.bag is not None:
         return _film_bag(args, every, size)
     from nermo_policy.evaluate import evaluation_env
@@ -133,7 +120,7 @@ def _film_bag(args, every: int, size) -> int:
     terrain = args.terrain or motion["terrain"]
     if terrain is None:
         raise CliError(f"bag {args.bag} names no terrain (no sim_node /diagnostics in it): give --terrain SPEC")
-    _terrain(terrain)
+    check_terrain(terrain, "the bag's terrain" if not args.terrain else "--terrain")
     if args.terrain and motion["terrain"] and str(args.terrain) != motion["terrain"]:
         print(f"nermo video: warning: the bag was recorded on {motion['terrain']}; drawing it on --terrain {args.terrain}")
     t = motion["odom_t"]

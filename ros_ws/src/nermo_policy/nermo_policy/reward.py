@@ -1,5 +1,5 @@
 """The paper's multifunctional reward (Section IV-C, eqs. re_all, reward_ge, penalty),
-driven by a YAML task file per terrain family (config/tasks/{flat,ramp,stairs,spiral}.yaml).
+driven by a YAML task file per terrain family (config/tasks/<family>.yaml, one per nermo_sim.terrain.TERRAINS).
 
     R = P_f                                   if |omega_d| > omega_f (or the trunk tipped over)
         sum_{s required} r(s) + L0 + L1       else
@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, fields
+from typing import ClassVar
 from pathlib import Path
 
 import yaml
@@ -39,10 +40,10 @@ SCHEMA: dict[str, dict[str, tuple]] = {
     "drift": {"k": (float, True), "delta": (float, True), "alpha": (float, True), "beta": (float, True)},
     "episode": {"success_progress": (float, True), "max_lateral_offset": (float, True),
                 "max_strides": (int, True), "goal": (str, True)},
-    "rocking": {"onset": (float, True), "k": (float, True)},
 }
-OPTIONAL_SECTIONS = ("rocking",)       # absent = that loss is not part of the task
-TOP_KEYS = ("name", "description", "gait", "sub_rewards", *SCHEMA)
+# optional sections (absent = that loss is not part of the task): section -> its loss class,
+# registered below the classes; SCHEMA and OPTIONAL_SECTIONS follow OPTIONAL_LOSSES
+OPTIONAL_LOSSES: dict[str, type] = {}
 GAIT_NAMES = tuple(GAITS)              # the footfall patterns a task file may name
 GOALS = ("progress", "platform")
 TASK_FOR_TERRAIN = {family: family for family in TERRAINS}   # config/tasks/<family>.yaml per terrain family
@@ -85,13 +86,30 @@ class DriftLoss:
 @dataclass(frozen=True)
 class RockingLoss:
     """L2 = -k * max(0, omega_d - onset)^2: a graded cost of the roll rate below omega_f, so a
-    learner sees how close a stride came to a fall, not only the falls (docs/reward.md)."""
+    learner sees how close a stride came to a fall, not only the falls (docs/reward.md).
+
+    The shape of every optional loss (docs/extending.md, "A reward term"): its constants are the
+    dataclass fields (all floats, all required in its section), SIGNAL the StrideSignals field it
+    is computed from, TERM its name in RewardTerms.losses and in `info` (reward_<TERM>), LIMITS
+    the sign each constant must have, EXAMPLE valid constants and a signal value at which the
+    loss is not zero (the registry's round-trip test uses them)."""
     onset: float
     k: float
+    SIGNAL: ClassVar[str] = "max_roll_rate"
+    TERM: ClassVar[str] = "L2"
+    LIMITS: ClassVar[dict] = {"onset": ("> 0", lambda v: v > 0), "k": (">= 0 (L2 is a loss)", lambda v: v >= 0)}
+    EXAMPLE: ClassVar[tuple] = ({"onset": 4.0, "k": 0.5}, 5.5)
 
     def __call__(self, max_roll_rate: float) -> float:
         excess = max_roll_rate - self.onset
         return -self.k * excess * excess if excess > 0.0 else 0.0
+
+
+OPTIONAL_LOSSES["rocking"] = RockingLoss
+for _section_name, _cls in OPTIONAL_LOSSES.items():
+    SCHEMA[_section_name] = {f.name: (float, True) for f in fields(_cls)}
+OPTIONAL_SECTIONS = tuple(OPTIONAL_LOSSES)
+TOP_KEYS = ("name", "description", "gait", "sub_rewards", *SCHEMA)
 
 
 @dataclass
@@ -106,6 +124,11 @@ class StrideSignals:
     max_roll_rate: float         # max |omega_x| in the stride [rad/s]
     tilt: float                  # max(|roll|, |pitch|) at the end of the stride [rad]
 
+    def as_info(self) -> dict:
+        """Every signal by its name, for an env's `info` (duration is the env's stride_period,
+        lateral_offset its judge's): a new signal shows there without another list to edit."""
+        return {f.name: getattr(self, f.name) for f in fields(self) if f.name not in ("duration", "lateral_offset")}
+
 
 @dataclass
 class RewardTerms:
@@ -115,11 +138,17 @@ class RewardTerms:
     sub_rewards: dict = field(default_factory=dict)   # signal -> r(s) (required ones only)
     L0: float = 0.0
     L1: float = 0.0
-    L2: float = 0.0                             # rocking loss (0 when the task has none)
+    losses: dict = field(default_factory=dict)  # TERM -> value of the task's optional losses (L2: rocking)
+
+    @property
+    def L2(self) -> float:
+        """The rocking loss (0 when the task has none)."""
+        return self.losses.get("L2", 0.0)
 
     def as_info(self) -> dict:
-        d = {"reward_total": self.total, "reward_fall": self.fall_penalty, "reward_L0": self.L0, "reward_L1": self.L1,
-             "reward_L2": self.L2}
+        d = {"reward_total": self.total, "reward_fall": self.fall_penalty, "reward_L0": self.L0, "reward_L1": self.L1}
+        for cls in OPTIONAL_LOSSES.values():         # every registered one, 0 when the task has none
+            d[f"reward_{cls.TERM}"] = self.losses.get(cls.TERM, 0.0)
         for name in SIGNALS:
             d[f"reward_{name}"] = self.sub_rewards.get(name, 0.0)
         return d
@@ -174,8 +203,13 @@ class RewardTask:
     max_strides: int
     goal: str                    # 'progress' (>= success_progress) or 'platform' (spiral top)
     gait: str = "trot"           # footfall pattern the decoder uses for this task (decoder.GAITS)
-    rocking: RockingLoss | None = None   # L2 (optional section 'rocking')
+    losses: dict = field(default_factory=dict)   # section -> loss of the optional sections present (OPTIONAL_LOSSES)
     source: str = field(default="", compare=False)   # where it was read from (messages only)
+
+    @property
+    def rocking(self) -> "RockingLoss | None":
+        """L2 (optional section 'rocking'), None when the task has none."""
+        return self.losses.get("rocking")
 
     @staticmethod
     def load(path: str | Path) -> "RewardTask":
@@ -225,9 +259,15 @@ class RewardTask:
         heading = _section(p, raw, "heading")
         drift = _section(p, raw, "drift")
         episode = _section(p, raw, "episode")
-        rocking = _section(p, raw, "rocking")
-        if rocking is not None and not rocking["onset"] > 0:
-            raise TaskFileError(f"{p}: key 'rocking.onset' must be > 0, got {rocking['onset']}")
+        losses = {}
+        for section, cls in OPTIONAL_LOSSES.items():
+            consts = _section(p, raw, section)
+            if consts is None:
+                continue
+            for key, (allowed, ok) in cls.LIMITS.items():
+                if not ok(consts[key]):
+                    raise TaskFileError(f"{p}: key '{section}.{key}' must be {allowed}, got {consts[key]}")
+            losses[section] = cls(**consts)
         if episode["goal"] not in GOALS:
             raise TaskFileError(f"{p}: key 'episode.goal' must be one of {', '.join(GOALS)}, got {episode['goal']!r}")
         for where, v in (("fall.roll_rate", fall["roll_rate"]), ("fall.tilt", fall["tilt"]),
@@ -242,8 +282,6 @@ class RewardTask:
                  ("drift.k", drift["k"], ">= 0 (L1 = -k (|l_x| + delta)^alpha + beta is a loss)", drift["k"] >= 0),
                  ("drift.delta", drift["delta"], ">= 0 (|l_x| + delta is raised to the power alpha)", drift["delta"] >= 0),
                  ("drift.alpha", drift["alpha"], "> 0 (the loss grows with the offset)", drift["alpha"] > 0)]
-        if rocking is not None:
-            signs.append(("rocking.k", rocking["k"], ">= 0 (L2 is a loss)", rocking["k"] >= 0))
         for where, v, allowed, ok in signs:
             if not ok:
                 raise TaskFileError(f"{p}: key '{where}' must be {allowed}, got {v}")
@@ -254,7 +292,7 @@ class RewardTask:
             drift=DriftLoss(**drift),
             success_progress=episode["success_progress"], max_lateral_offset=episode["max_lateral_offset"],
             max_strides=episode["max_strides"], goal=episode["goal"], gait=gait,
-            rocking=RockingLoss(**rocking) if rocking is not None else None, source=source)
+            losses=losses, source=source)
 
     @staticmethod
     def for_terrain(terrain_name: str) -> "RewardTask":
@@ -265,7 +303,7 @@ class RewardTask:
 
     @staticmethod
     def resolve(task, terrain_name: str) -> "RewardTask":
-        """task: None (by terrain family), a RewardTask, a task name (flat|ramp|stairs|spiral) or a path."""
+        """task: None (by terrain family), a RewardTask, a family's task name (TERRAINS) or a path."""
         if task is None:
             return RewardTask.for_terrain(terrain_name)
         if isinstance(task, RewardTask):
@@ -289,9 +327,9 @@ class RewardTask:
             return RewardTerms(total=self.fall_penalty, fell=True, fall_penalty=self.fall_penalty)
         subs = {name: r(getattr(s, name)) for name, r in self.sub_rewards.items()}
         l0, l1 = self.L0(s), self.L1(s)
-        l2 = self.rocking(s.max_roll_rate) if self.rocking is not None else 0.0
-        return RewardTerms(total=sum(subs.values()) + l0 + l1 + l2, fell=False, fall_penalty=0.0,
-                           sub_rewards=subs, L0=l0, L1=l1, L2=l2)
+        losses = {loss.TERM: loss(getattr(s, loss.SIGNAL)) for loss in self.losses.values()}
+        return RewardTerms(total=sum(subs.values()) + l0 + l1 + sum(losses.values()), fell=False, fall_penalty=0.0,
+                           sub_rewards=subs, L0=l0, L1=l1, losses=losses)
 
     def as_dict(self) -> dict:
         """The task's constants as a task-file mapping: from_mapping(as_dict()) == self (but
@@ -303,6 +341,6 @@ class RewardTask:
                "drift": dict(vars(self.drift)),
                "episode": {"success_progress": self.success_progress, "max_lateral_offset": self.max_lateral_offset,
                            "max_strides": self.max_strides, "goal": self.goal}}
-        if self.rocking is not None:
-            out["rocking"] = dict(vars(self.rocking))
+        for section, loss in self.losses.items():
+            out[section] = {f.name: getattr(loss, f.name) for f in fields(loss)}
         return out

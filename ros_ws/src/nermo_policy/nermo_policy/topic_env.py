@@ -331,9 +331,7 @@ class TopicEnv(gym.Env):
             "progress": progress, "lateral_offset": lateral, "fell": v.fell, "off_line": v.off_line,
             "success": v.success, "reason": v.reason, "strides": self._strides, "sim_time": rec.stamp,
             "episode_time": float(rec.stamp - self._walk_start_time), "stride_period": float(signals.duration),
-            "forward_velocity": signals.forward_velocity, "upward_velocity": signals.upward_velocity,
-            "yaw_rate": signals.yaw_rate, "heading_deviation": signals.heading_deviation,
-            "max_roll_rate": signals.max_roll_rate, "tilt": signals.tilt, "position": np.array(end["position"]),
+            **signals.as_info(), "position": np.array(end["position"]),
             "features_valid": rec.valid, "features_reason": rec.reason, "stride_index": rec.index,
             "late": rec.index > self._obs_record.index + 1, "timeout": False, "episode_return": self._return,
         })

@@ -5,7 +5,8 @@ import pytest
 import yaml
 
 from nermo_policy.paths import tasks_dir
-from nermo_policy.reward import RewardTask, StrideSignals, TaskFileError, sigmoid_reward
+from nermo_policy.reward import OPTIONAL_LOSSES, SCHEMA, RewardTask, StrideSignals, TaskFileError, sigmoid_reward
+from nermo_sim.terrain import TERRAINS
 
 
 def signals(**kw):
@@ -31,7 +32,7 @@ def test_sigmoid_sub_reward_hand_values():
     assert sigmoid_reward(1e6, 3.0, 1.0, 0.0, 0.25) == pytest.approx(2.25)
 
 
-@pytest.mark.parametrize("name", ["flat", "ramp", "stairs", "spiral"])
+@pytest.mark.parametrize("name", sorted(TERRAINS))
 def test_every_task_file_loads(name):
     t = RewardTask.for_terrain(name)
     assert t.name == name and t.fall_penalty == -10.0 and t.max_strides == 60
@@ -179,3 +180,27 @@ def test_constants_of_the_wrong_sign_are_refused(tmp_path, mutate, match):
 def test_a_zero_heading_loss_and_drift_delta_are_allowed(tmp_path):
     t = RewardTask.load(write_task(tmp_path, lambda r: (r["heading"].update(loss=0.0), r["drift"].update(delta=0.0))))
     assert t.heading_loss == 0.0 and t.drift.delta == 0.0
+
+
+@pytest.mark.parametrize("section", sorted(OPTIONAL_LOSSES))
+def test_every_optional_loss_is_read_computed_reported_and_written_back(tmp_path, section):
+    """Registering a loss in OPTIONAL_LOSSES is all it takes: its section is validated, reaches
+    compute()'s total and `info`, and survives as_dict() (a run's config.yaml), so no step of
+    docs/extending.md's recipe can be forgotten silently."""
+    cls = OPTIONAL_LOSSES[section]
+    consts, at = cls.EXAMPLE
+    assert set(consts) == set(SCHEMA[section]) and cls.SIGNAL in StrideSignals.__dataclass_fields__
+    t = RewardTask.load(write_task(tmp_path, lambda r: r.update({section: consts})))
+    assert t.losses[section] == cls(**consts)
+    s = signals(forward_velocity=0.05, **{cls.SIGNAL: at})
+    with_loss, without = t.compute(s), RewardTask.for_terrain("ramp").compute(s)
+    term = with_loss.losses[cls.TERM]
+    assert term != 0.0 and term == cls(**consts)(at)
+    assert with_loss.total == pytest.approx(without.total + term)
+    assert with_loss.as_info()[f"reward_{cls.TERM}"] == term and without.as_info()[f"reward_{cls.TERM}"] == 0.0
+    again = RewardTask.from_mapping(t.as_dict(), "config.yaml")
+    assert again == t and again.compute(s).total == with_loss.total
+    for key, (allowed, ok) in cls.LIMITS.items():      # a constant of the wrong sign is refused, naming it
+        bad = dict(consts, **{key: -abs(consts[key]) - 1.0})
+        with pytest.raises(TaskFileError, match=f"'{section}.{key}' must be"):
+            RewardTask.load(write_task(tmp_path, lambda r: r.update({section: bad})))

@@ -24,7 +24,8 @@ class TerrainSpecError(ValueError):
     """A terrain spec string that names an unknown terrain or key, or a bad value."""
 
 
-# name -> key -> (default, lower, upper, meaning). None default = required.
+# name -> key -> (default, lower, upper, meaning). None default = required. A key whose bounds
+# are written as whole numbers (`(5, 1, 30, ...)`) takes whole numbers only (is_integer_key).
 TERRAINS: dict[str, dict[str, tuple]] = {
     "flat": {},
     "ramp": {
@@ -55,7 +56,12 @@ TERRAINS: dict[str, dict[str, tuple]] = {
         "walls": (1, 0, 1, "side walls on (1) or off (0)"),
     },
 }
-INTEGER_KEYS = {"steps", "walls"}
+
+
+def is_integer_key(family: str, key: str) -> bool:
+    """A key of a family that counts things (steps, walls on/off): its bounds are ints."""
+    _, lo, hi, _ = TERRAINS[family][key]
+    return isinstance(lo, int) and isinstance(hi, int)
 
 START_ZONE_SIZE = (0.5, 0.2)     # along x, across y [m] (Section V-C)
 WALL_THICKNESS = 0.01
@@ -121,7 +127,7 @@ def parse_terrain(spec: "str | TerrainSpec") -> TerrainSpec:
         _, lo, hi, meaning = keys[key]
         if not (math.isfinite(v) and lo <= v <= hi):
             raise TerrainSpecError(f"terrain {name!r}: {key}={value.strip()} is out of range [{lo:g}, {hi:g}] ({meaning})")
-        if key in INTEGER_KEYS:
+        if is_integer_key(name, key):
             if v != int(v):
                 raise TerrainSpecError(f"terrain {name!r}: {key}={value.strip()} must be an integer")
             v = int(v)
@@ -132,8 +138,9 @@ def parse_terrain(spec: "str | TerrainSpec") -> TerrainSpec:
                 raise TerrainSpecError(f"terrain {name!r} needs {key} in [{lo:g}, {hi:g}] ({meaning}), "
                                        f"e.g. '{name}:{key}={(lo + hi) / 2:g}'")
             values[key] = default
-    if name == "spiral":
-        _check_spiral(values)
+    check = FAMILY_CHECKS.get(name)
+    if check is not None:       # what no single key's range can say (TerrainSpecError naming the limit)
+        check(values)
     return TerrainSpec(name, values)
 
 
@@ -175,6 +182,11 @@ def _check_spiral(p: dict) -> None:
         raise TerrainSpecError(f"terrain 'spiral': the top platform (platform_length={Lp:g}) reaches back into the "
                                f"approach corridor (x < {x0:g}, |y| < {c:g}); use a shorter platform, fewer steps or "
                                "a shorter tread")
+
+
+# family -> a check of its keys together (after each key's own range): a new family's geometric
+# limits go here, so a spec that cannot be built is one error line, not a failure in its builder
+FAMILY_CHECKS = {"spiral": _check_spiral}
 
 
 def _rectangles_overlap(a, b) -> bool:

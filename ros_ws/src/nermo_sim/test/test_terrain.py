@@ -220,3 +220,20 @@ def test_an_allowed_spiral_near_the_limit_does_not_overlap_its_approach():
                     x = b.center[0] + c * sx * b.half[0] - s * sy * b.half[1]
                     y = b.center[1] + s * sx * b.half[0] + c * sy * b.half[1]
                     assert not (x < x0 - 1e-9 and abs(y) < W / 2), (spec, b.name, x, y)
+
+
+def test_keys_that_count_take_whole_numbers_in_every_family():
+    from nermo_sim.terrain import TERRAINS, TerrainSpecError, is_integer_key, parse_terrain
+    counted = []
+    for family, keys in TERRAINS.items():
+        for key, (default, lo, hi, _) in keys.items():
+            # bounds of one kind: an int and a float bound would make the key's kind a guess
+            assert isinstance(lo, int) == isinstance(hi, int), (family, key)
+            if not is_integer_key(family, key):
+                continue
+            counted.append(f"{family}.{key}")
+            required = ",".join(f"{k}={v[2]}" for k, v in keys.items() if v[0] is None and k != key)
+            with pytest.raises(TerrainSpecError, match=f"{key}={lo + 0.5} must be an integer"):
+                parse_terrain(f"{family}:{key}={lo + 0.5}" + ("," + required if required else ""))
+            assert isinstance(parse_terrain(f"{family}:{key}={lo}" + ("," + required if required else "")).params[key], int)
+    assert {"stairs.steps", "spiral.steps", "stairs.walls"} <= set(counted)
