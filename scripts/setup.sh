@@ -21,27 +21,36 @@ find_python() {
 
 system_ros() { [ -f /opt/ros/jazzy/setup.bash ]; }
 
-offscreen_gl_works() {  # MuJoCo opens an offscreen EGL context (what scripts/env.sh's MUJOCO_GL=egl uses)
-  MUJOCO_GL=egl .venv/bin/python -c 'import mujoco; c = mujoco.GLContext(16, 16); c.make_current(); c.free()' >/dev/null 2>&1
+offscreen_gl_works() {  # MuJoCo opens an offscreen context with the MUJOCO_GL scripts/env.sh will use
+  MUJOCO_GL="${MUJOCO_GL:-egl}" .venv/bin/python -c \
+    'import mujoco; c = mujoco.GLContext(16, 16); c.make_current(); c.free()' >/dev/null 2>&1
 }
 
 offscreen_gl() {
   # Offscreen rendering (./nermo video, make demo's GIF, env.render(), nermo_sim.render and their
-  # tests) needs EGL and Mesa's software driver: a Debian-like machine has them or gets them here
+  # tests) needs EGL and Mesa's software driver: a Debian-like machine has them or gets them here.
+  # Only rendering needs them, so a failure to install is a warning, not the end of the set-up.
   offscreen_gl_works && return 0
-  local pkgs="libegl1 libegl-mesa0 libgl1-mesa-dri" sudo=""
+  local pkgs="libegl1 libegl-mesa0 libgl1-mesa-dri" sudo="" why=""
   [ "$(id -u)" -eq 0 ] || sudo="sudo"
-  if command -v apt-get >/dev/null && { [ -z "$sudo" ] || command -v sudo >/dev/null; }; then
+  if ! command -v apt-get >/dev/null; then
+    why="there is no apt-get here"
+  elif [ -n "$sudo" ] && ! command -v sudo >/dev/null; then
+    why="installing needs root or sudo"
+  else
     echo "[setup] MuJoCo cannot render offscreen yet: installing EGL and Mesa ($pkgs)"
-    $sudo apt-get update -qq || { echo "error: apt-get update failed; install $pkgs by hand" >&2; return 1; }
-    DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends $pkgs >/dev/null ||
-      { echo "error: apt-get install $pkgs failed" >&2; return 1; }
-    offscreen_gl_works && return 0
-    echo "error: $pkgs are installed but MuJoCo still cannot open an EGL context (MUJOCO_GL=egl)" >&2
-    return 1
+    if ! $sudo apt-get update -qq; then
+      why="apt-get update failed"
+    elif ! $sudo env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends $pkgs >/dev/null; then
+      why="apt-get install failed"
+    elif offscreen_gl_works; then
+      return 0
+    else
+      why="they are installed, but MuJoCo still cannot open a context (MUJOCO_GL=${MUJOCO_GL:-egl})"
+    fi
   fi
-  echo "[setup] warning: MuJoCo cannot render offscreen and there is no apt-get here: install EGL and Mesa" \
-       "($pkgs on Debian/Ubuntu); ./nermo video, the demo's GIF and the rendering tests need them" >&2
+  echo "[setup] warning: MuJoCo cannot render offscreen ($why): install EGL and Mesa ($pkgs on" \
+       "Debian/Ubuntu); ./nermo video, the demo's GIF and the rendering tests need them" >&2
 }
 
 do_venv() {

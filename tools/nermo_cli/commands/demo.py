@@ -120,13 +120,12 @@ def film(bag: Path, gif: Path, terrain: str) -> None:
     """The episode the bag recorded as a GIF (`./nermo video --bag`, 5 fps, 320 x 180: ~5 s); a bag
     without the sim's ground truth (--via-bridge) gets none, and says so."""
     from nermo_policy import episode_video
-    if gif.exists():
-        gif.unlink()                # never a previous demo's video beside this demo's bag
     try:
+        episode_video.check_rendering()
         motion = episode_video.read_bag_motion(bag)
         frames, captions = episode_video.record_bag(motion, terrain, size=(320, 180),
                                                     every_s=0.2)
-    except episode_video.BagVideoError as exc:
+    except (episode_video.BagVideoError, RuntimeError) as exc:
         print(f"nermo demo: no video: {exc}")
         return
     episode_video.write_gif(frames, gif, frame_ms=200, header=f"make demo: {terrain}",
@@ -160,6 +159,8 @@ def run(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     if bag.exists():
         shutil.rmtree(bag)
+    if (out / "demo.gif").exists():
+        (out / "demo.gif").unlink()     # never a previous demo's video beside this demo's bag
     t0 = time.monotonic()
     result = up.run_stack(ns)
     total = time.monotonic() - t0

@@ -68,8 +68,10 @@ def run(args: argparse.Namespace) -> int:
         except ValueError as exc:
             raise CliError(f"--fps {args.fps:g} --size {args.size}: {exc}") from None
     check_output("--out", args.out, suffixes=(".gif",))
-    if args.terrain is not None:
-        check_terrain(args.terrain)
+    try:
+        episode_video.check_rendering()
+    except RuntimeError as exc:
+        raise CliError(str(exc)) from None
     if args.bag is not None:
         return _film_bag(args, every, size)
     from nermo_policy.evaluate import evaluation_env
@@ -117,12 +119,14 @@ def _film_bag(args, every: int, size) -> int:
         motion = episode_video.read_bag_motion(args.bag)
     except episode_video.BagVideoError as exc:
         raise CliError(str(exc)) from None
-    terrain = args.terrain or motion["terrain"]
-    if terrain is None:
+    if args.terrain is None and motion["terrain"] is None:
         raise CliError(f"bag {args.bag} names no terrain (no sim_node /diagnostics in it): give --terrain SPEC")
-    check_terrain(terrain, "the bag's terrain" if not args.terrain else "--terrain")
-    if args.terrain and motion["terrain"] and str(args.terrain) != motion["terrain"]:
-        print(f"nermo video: warning: the bag was recorded on {motion['terrain']}; drawing it on --terrain {args.terrain}")
+    if args.terrain is None:
+        terrain = str(check_terrain(motion["terrain"], "the bag's terrain"))
+    else:
+        terrain = str(check_terrain(args.terrain))
+        if motion["terrain"] is not None and terrain != str(check_terrain(motion["terrain"], "the bag's terrain")):
+            print(f"nermo video: warning: the bag was recorded on {motion['terrain']}; drawing it on --terrain {terrain}")
     t = motion["odom_t"]
     try:
         episode_video.check_memory(int((t[-1] - t[0]) * 100 / every) + 1, size)
@@ -132,7 +136,6 @@ def _film_bag(args, every: int, size) -> int:
         frames, captions = episode_video.record_bag(motion, terrain, size=size, every_s=every * 0.01)
     except episode_video.BagVideoError as exc:
         raise CliError(str(exc)) from None
-    t = motion["odom_t"]
     path = episode_video.write_gif(frames, args.out, frame_ms=10 * every, header=f"bag {args.bag}\n{terrain}",
                                    lines=[episode_video.caption_text(c) for c in captions])
     print(f"bag {args.bag}: {t[-1] - t[0]:.1f} s of ground truth ({t.size} poses), {len(motion['stride_t'])} "

@@ -53,10 +53,8 @@ class NermoTerrainEnv(gym.Env):
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
         self.render_mode = render_mode
-        self._render_size = render_size
-        if render_mode is not None:
-            from nermo_policy.episode_video import check_size
-            self._render_size = check_size(render_size)
+        from nermo_policy.episode_video import check_size
+        self._render_size = check_size(render_size)
         self._camera = None             # episode_video.ChaseCamera, made at the first render()
         # a list of specs = a terrain mix (one family, so one task file): each reset draws one
         # uniformly from the env's seeded generator; every terrain keeps its own built model
@@ -205,8 +203,8 @@ class NermoTerrainEnv(gym.Env):
         """Where the episode stands now, also between two strides (a camera's captions): strides
         walked, simulated time since the walk began (after the standing stride) and progress along
         the terrain from the start [m]."""
-        if not self._ready:
-            raise RuntimeError("walk_state() needs an episode in progress: call reset() first")
+        if not self._ready or self._walk_start_time is None:
+            raise RuntimeError("walk_state() needs a walk in progress: after reset() (and its standing stride)")
         return {"strides": self._strides, "time_s": float(self.sim.time - self._walk_start_time),
                 "progress_m": float(self.terrain.progress(self.sim.base_position()) - self._origin["progress"])}
 
@@ -237,6 +235,7 @@ class NermoTerrainEnv(gym.Env):
         self._start_state = self._boundary_state()
         self._origin = self._start_state
         self._divergences = 0
+        self._walk_start_time = None       # set after the standing stride: the walk begins there
         self._nonfinite_actions = 0
         self._strides = 0
         self._return = 0.0

@@ -37,6 +37,22 @@ def check_size(size) -> tuple[int, int]:
     return w, h
 
 
+def check_rendering() -> None:
+    """RuntimeError naming MUJOCO_GL unless MuJoCo can open an offscreen GL context here (checked
+    before a film starts; scripts/setup.sh installs EGL and Mesa where they are missing)."""
+    import os
+
+    import mujoco
+    try:
+        ctx = mujoco.GLContext(MIN_SIZE, MIN_SIZE)
+        ctx.make_current()
+        ctx.free()
+    except Exception as exc:        # noqa: BLE001 - mujoco raises several kinds; all mean "cannot render"
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise RuntimeError(f"MuJoCo cannot render offscreen here (MUJOCO_GL={os.environ.get('MUJOCO_GL', '')!r}: "
+                           f"{first}); make setup installs EGL and Mesa (libegl1 libegl-mesa0 libgl1-mesa-dri)") from None
+
+
 def ticks_per_frame(fps: float) -> int:
     """Control ticks (10 ms) between frames for `fps` frames per second of simulated time, in
     [MIN_FPS, MAX_FPS]: the nearest whole number of ticks, so the rate is 100 / that."""
@@ -158,7 +174,8 @@ def record_episode(env, policy, seed: int, every_ticks: int = 10, progress=None)
 
         def step_and_film(targets, _inner=inner, _sim=sim):
             res = _inner(targets)
-            return film(res) if frames and _sim is env.sim else res
+            # a diverged tick has already reset the simulation: no frame of the start pose
+            return film(res) if frames and _sim is env.sim and not res.diverged else res
         sim.step = step_and_film
     old_tick_mode = env.tick_by_tick
     env.tick_by_tick = True             # every tick through sim.step: the same physics (the env's tests)

@@ -106,10 +106,19 @@ class RockingLoss:
 
 
 OPTIONAL_LOSSES["rocking"] = RockingLoss
-for _section_name, _cls in OPTIONAL_LOSSES.items():
-    SCHEMA[_section_name] = {f.name: (float, True) for f in fields(_cls)}
-OPTIONAL_SECTIONS = tuple(OPTIONAL_LOSSES)
-TOP_KEYS = ("name", "description", "gait", "sub_rewards", *SCHEMA)
+BASE_TERMS = ("L0", "L1")              # the paper's losses: an optional loss's TERM must be another name
+
+
+def section_schema(name: str) -> dict:
+    """key -> (type, required) of a task file's section: SCHEMA's, or an optional loss's fields
+    (read from the registry each time, so a loss registered later is a section at once)."""
+    if name in OPTIONAL_LOSSES:
+        return {f.name: (float, True) for f in fields(OPTIONAL_LOSSES[name])}
+    return SCHEMA[name]
+
+
+def top_keys() -> tuple:
+    return ("name", "description", "gait", "sub_rewards", *SCHEMA, *OPTIONAL_LOSSES)
 
 
 @dataclass
@@ -168,8 +177,8 @@ def _check_number(path, where, value, kind):
 
 def _section(path, raw, name):
     sec = raw.get(name)
-    schema = SCHEMA[name]
-    if sec is None and name in OPTIONAL_SECTIONS:
+    schema = section_schema(name)
+    if sec is None and name in OPTIONAL_LOSSES:
         return None
     if sec is None:
         raise TaskFileError(f"{path}: missing section '{name}' (a mapping with keys {', '.join(schema)})")
@@ -225,11 +234,12 @@ class RewardTask:
         """A task from its task-file mapping (a loaded YAML file, or the 'task' section of a
         training config.yaml); source names it in the error messages."""
         p = source
+        keys = top_keys()
         if not isinstance(raw, dict):
-            raise TaskFileError(f"{p}: expected a mapping with keys {', '.join(TOP_KEYS)}")
-        unknown = set(raw) - set(TOP_KEYS)
+            raise TaskFileError(f"{p}: expected a mapping with keys {', '.join(keys)}")
+        unknown = set(raw) - set(keys)
         if unknown:
-            raise TaskFileError(f"{p}: unknown key '{sorted(unknown)[0]}'; allowed keys: {', '.join(TOP_KEYS)}")
+            raise TaskFileError(f"{p}: unknown key '{sorted(unknown)[0]}'; allowed keys: {', '.join(keys)}")
         name = raw.get("name")
         if not isinstance(name, str):
             raise TaskFileError(f"{p}: key 'name' must be a string, got {name!r}")

@@ -270,6 +270,7 @@ class TopicEnv(gym.Env):
             self._epoch_now = self._epoch
         self._obs_record = rec
         self._strides = 0
+        self._nonfinite_actions = 0
         self._return = 0.0
         self._walk_start_time = rec.stamp
         self._ready = True
@@ -283,6 +284,8 @@ class TopicEnv(gym.Env):
         if not self._ready:
             raise RuntimeError("call reset() before step()")
         a = policy_action(action, ACTION_SIZE)
+        if not np.isfinite(np.asarray(action, dtype=np.float64)).all():
+            self._nonfinite_actions += 1    # taken as 0 (NaN) or the bound (inf), counted as the env does
         self._prev_action = a.astype(np.float32)
         self._strides += 1
         self.counts["steps"] += 1
@@ -334,6 +337,7 @@ class TopicEnv(gym.Env):
             **signals.as_info(), "position": np.array(end["position"]),
             "features_valid": rec.valid, "features_reason": rec.reason, "stride_index": rec.index,
             "late": rec.index > self._obs_record.index + 1, "timeout": False, "episode_return": self._return,
+            "nonfinite_actions": self._nonfinite_actions,
         })
         self._obs_record = rec
         if v.done:

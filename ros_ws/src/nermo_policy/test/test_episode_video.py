@@ -59,6 +59,7 @@ def test_the_filmed_episode_is_the_episode_the_protocol_scores(tmp_path):
     seen = []
     frames, captions, filmed = episode_video.record_episode(env, policy, 5, every_ticks=20,
                                                             progress=lambda done, total: seen.append((done, total)))
+    env.close()
     assert filmed == scored                     # filming changes nothing in the episode
     assert env.tick_by_tick is False and "step" not in vars(env.sim)      # the env is left as it was
     # a frame at the start, one every 20 ticks (0.2 s) of the walk, one at the end
@@ -188,6 +189,7 @@ def test_a_gym_made_env_is_filmed_and_a_hook_already_on_the_simulation_still_see
     scored = run_episode(env.unwrapped, policy, 1)
     before = len(seen)
     frames, _, filmed = episode_video.record_episode(env, policy, 1, every_ticks=25)
+    env.close()
     assert filmed == scored and len(seen) == 2 * before       # the hook saw the filmed episode's ticks too
     assert vars(sim)["step"] is counting                         # and is put back as it was
     assert len(frames) == 1 + round(filmed["time_s"] / 0.01) // 25 + 1
@@ -208,3 +210,30 @@ def test_fps_is_a_whole_number_of_ticks(fps, ticks):
 def test_fps_outside_what_a_gif_plays_in_real_time_is_refused(fps):
     with pytest.raises(ValueError, match="fps must be 0.1-50"):
         episode_video.ticks_per_frame(fps)
+
+
+def test_a_tick_that_diverges_gets_no_frame_nor_does_the_reset_after_it():
+    """A diverged tick has reset the simulation to its start: filming it would show the start pose."""
+    policy = load_policy("open-loop")
+    env = evaluation_env(policy, "flat", seed=2, max_strides=3, render_mode="rgb_array", render_size=SIZE)
+    sim = env.sim
+    plain = sim.step
+    walking_ticks = []
+
+    def diverge_on_a_frame_tick(targets):
+        res = plain(targets)
+        try:
+            second_stride = env.walk_state()["strides"] == 1
+        except RuntimeError:                                    # reset's standing stride
+            second_stride = False
+        if second_stride:
+            walking_ticks.append(sim.time)
+            if len(walking_ticks) == 20:                       # a frame tick with every_ticks=10
+                return sim._diverged(sim.data.time)            # what Simulation.step does: reset, say so
+        return res
+    sim.step = diverge_on_a_frame_tick
+    frames, captions, episode = episode_video.record_episode(env, policy, 2, every_ticks=10)
+    env.close()
+    assert episode["reason"] == "diverged" and episode["strides"] == 2
+    assert all(c["time_s"] >= 0 for c in captions) and captions[-1]["strides"] == 2   # the last frame before it
+    assert len(frames) == len(captions)

@@ -5,7 +5,8 @@ import pytest
 import yaml
 
 from nermo_policy.paths import tasks_dir
-from nermo_policy.reward import OPTIONAL_LOSSES, SCHEMA, RewardTask, StrideSignals, TaskFileError, sigmoid_reward
+from nermo_policy.reward import (BASE_TERMS, OPTIONAL_LOSSES, RewardTask, StrideSignals, TaskFileError,
+                                 section_schema, sigmoid_reward)
 from nermo_sim.terrain import TERRAINS
 
 
@@ -189,7 +190,7 @@ def test_every_optional_loss_is_read_computed_reported_and_written_back(tmp_path
     docs/extending.md's recipe can be forgotten silently."""
     cls = OPTIONAL_LOSSES[section]
     consts, at = cls.EXAMPLE
-    assert set(consts) == set(SCHEMA[section]) and cls.SIGNAL in StrideSignals.__dataclass_fields__
+    assert set(consts) == set(section_schema(section)) and cls.SIGNAL in StrideSignals.__dataclass_fields__
     t = RewardTask.load(write_task(tmp_path, lambda r: r.update({section: consts})))
     assert t.losses[section] == cls(**consts)
     s = signals(forward_velocity=0.05, **{cls.SIGNAL: at})
@@ -204,3 +205,29 @@ def test_every_optional_loss_is_read_computed_reported_and_written_back(tmp_path
         bad = dict(consts, **{key: -abs(consts[key]) - 1.0})
         with pytest.raises(TaskFileError, match=f"'{section}.{key}' must be"):
             RewardTask.load(write_task(tmp_path, lambda r: r.update({section: bad})))
+
+
+def test_optional_losses_have_their_own_names_in_info():
+    terms = [cls.TERM for cls in OPTIONAL_LOSSES.values()]
+    assert len(set(terms)) == len(terms) and not set(terms) & set(BASE_TERMS)
+
+
+def test_a_loss_registered_later_is_a_task_file_section_at_once(tmp_path, monkeypatch):
+    from dataclasses import dataclass
+    from typing import ClassVar
+
+    from nermo_policy import reward
+
+    @dataclass(frozen=True)
+    class TiltLoss:
+        k: float
+        SIGNAL: ClassVar[str] = "tilt"
+        TERM: ClassVar[str] = "L9"
+        LIMITS: ClassVar[dict] = {"k": (">= 0", lambda v: v >= 0)}
+        EXAMPLE: ClassVar[tuple] = ({"k": 2.0}, 0.1)
+
+        def __call__(self, tilt):
+            return -self.k * tilt
+    monkeypatch.setitem(reward.OPTIONAL_LOSSES, "posture", TiltLoss)
+    t = RewardTask.load(write_task(tmp_path, lambda r: r.update(posture={"k": 2.0})))
+    assert t.compute(signals(tilt=0.1)).as_info()["reward_L9"] == pytest.approx(-0.2)
