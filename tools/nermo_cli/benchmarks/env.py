@@ -16,6 +16,7 @@ Target (issue 5): >= 60 strides/s on one core.
 """
 from __future__ import annotations
 
+import math
 import sys
 import time
 
@@ -155,8 +156,19 @@ def breakdown(terrain: str = "flat", strides: int = 40) -> dict:
         stride_features(stamps[sl], gyro[sl], accel[sl], stamps[sl][0], stamps[sl][0] + per * sim.CONTROL_DT,
                         sorted_stamps=True)
     t_perc = time.perf_counter() - t0
+    # the decoder as the env runs it: the boundary tick, the tick that takes the new action, the
+    # rest of the stride in one Decoder.ticks_ahead slice (the same targets, test_decoder.py)
+    ahead = Decoder(start_mode="open_loop")
+    t0 = time.perf_counter()
+    for s in range(strides):
+        ahead.tick(float(s))
+        ahead.submit(OPEN_LOOP_TROT)
+        ahead.tick(math.nan)
+        ahead.ticks_ahead(ahead.ticks_to_boundary())
+    t_ahead = time.perf_counter() - t0
     return {"sim_ms": 1e3 * t_sim / strides, "block_ms": 1e3 * t_block / strides, "block_same": same,
-            "decoder_ms": 1e3 * t_dec / strides, "perception_ms": 1e3 * t_perc / strides}
+            "decoder_ms": 1e3 * t_dec / strides, "decoder_ahead_ms": 1e3 * t_ahead / strides,
+            "perception_ms": 1e3 * t_perc / strides}
 
 
 def run(quick: bool = False) -> int:
@@ -177,10 +189,11 @@ def run(quick: bool = False) -> int:
         print(f"{terrain:26s} tick by tick {r['tick_strides_per_s']:6.1f} strides/s, blocks {r['block_strides_per_s']:6.1f}: "
               f"{r['speedup']:.2f}x, same observations and rewards: {'yes' if r['same'] else 'NO'}")
     b = breakdown(strides=20 if quick else 60)
-    total = b["block_ms"] + b["decoder_ms"] + b["perception_ms"]
+    total = b["block_ms"] + b["decoder_ahead_ms"] + b["perception_ms"]
     print(f"per stride (0.8 s, 80 ticks): physics + IMU {b['sim_ms']:.2f} ms tick by tick (Simulation.step), "
           f"{b['block_ms']:.2f} ms in one Simulation.step_block (same stream: {'yes' if b['block_same'] else 'NO'}); "
-          f"decoder {b['decoder_ms']:.2f} ms, perception {b['perception_ms']:.2f} ms (sum with the block {total:.2f} ms)")
+          f"decoder {b['decoder_ms']:.2f} ms tick by tick, {b['decoder_ahead_ms']:.2f} ms as the env runs it "
+          f"(Decoder.ticks_ahead); perception {b['perception_ms']:.2f} ms (sum with the block and ticks_ahead {total:.2f} ms)")
     worst = min(r["strides_per_s"] for r in rows)
     print(f"target >= 60 strides/s on one core: {'met' if worst >= 60 else 'NOT met'} (slowest row {worst:.1f})")
     return 0

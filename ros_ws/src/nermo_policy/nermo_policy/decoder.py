@@ -584,6 +584,29 @@ class Decoder:
         c = self.clock
         return c.ticks_per_stride - c.tick_in_stride - 1 if c.ticks_per_stride else 0
 
+    def ticks_ahead(self, n: int) -> np.ndarray:
+        """The servo targets of the next `n` ticks at once, (n, 13): exactly what n tick(nan) calls
+        would return, when none of them can start a stride (n <= ticks_to_boundary()) and no action
+        is pending (ValueError otherwise). Such ticks read no time and change nothing but the
+        clock's tick and the clip counter, so they are one slice of the stride's table: the env
+        steps a stride's physics in one block and gets its targets this way (~1 ms a stride less
+        than 80 tick() calls)."""
+        c = self.clock
+        if self._pending is not None or not 0 <= n <= self.ticks_to_boundary():
+            raise ValueError(f"ticks_ahead({n}): only ticks before the next boundary ({self.ticks_to_boundary()}) "
+                             "with no action pending")
+        self._last_now = math.nan
+        k = c.tick_in_stride + 1
+        c.tick_in_stride += n
+        if self.standing:
+            return np.tile(self.standing_targets, (n, 1))
+        key = (self._action_version, c.ticks_per_stride)
+        if key != self._table_key:
+            self._table, self._table_clips = self.stride_table(c.ticks_per_stride, self.action)
+            self._table_key = key
+        self.counters.joint_targets_clipped += int(self._table_clips[k:k + n].sum())
+        return self._table[k:k + n].copy()
+
     def tick(self, now: float) -> DecoderTick:
         """One control tick at time `now` [s]: apply a pending action, advance the clock,
         return the servo targets (and the StrideInfo when a stride starts)."""

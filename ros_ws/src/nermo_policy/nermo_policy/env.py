@@ -145,9 +145,10 @@ class NermoTerrainEnv(gym.Env):
             # the rest of the stride in one block: its targets do not depend on the physics
             # (the decoder reads the time only at a boundary), so the decoder runs ahead and
             # the simulation steps them all at once, bit for bit as tick by tick
-            rows = [tick.targets]
-            for _ in range(min(dec.ticks_to_boundary(), limit - n - 1)):
-                rows.append(dec.tick(math.nan).targets)
+            ahead = dec.ticks_ahead(min(dec.ticks_to_boundary(), limit - n - 1))
+            rows = np.empty((ahead.shape[0] + 1, ahead.shape[1]))
+            rows[0] = tick.targets
+            rows[1:] = ahead
             blk = sim.step_block(rows)
             k = blk.stamps.size
             stamps[n:n + k] = blk.stamps

@@ -461,3 +461,33 @@ def test_the_early_lift_gait_keeps_its_own_envelope_and_rejects_a_range_beyond_i
         Decoder(bounds=b.with_range({"rho": {"low": 0.0, "high": 0.03}}), gait="walk_step_surge_early")
     with pytest.raises(ActionBoundsError, match="walk_step_surge_early.*theta may reach 0.88 rad.*asks for 0.9"):
         Decoder(bounds=b.with_range({"theta": {"low": 0.0, "high": 0.9}}), gait="walk_step_surge_early")
+
+
+@pytest.mark.parametrize("gait", sorted(GAITS))
+def test_ticks_ahead_is_the_ticks_it_replaces(gait):
+    """The env's block path: the rest of a stride in one slice, bit for bit n tick(nan) calls
+    (targets, clip counter, the clock's tick), and the next tick is still the boundary."""
+    rng = np.random.default_rng(3)
+    a, b = Decoder(gait=gait), Decoder(gait=gait)
+    for stride in range(12):
+        act = rng.uniform(-1.2, 1.2, 12)              # beyond the bounds too: clipped targets counted
+        for d in (a, b):
+            d.submit_normalised(act)
+        assert np.array_equal(a.tick(0.5 * stride).targets, b.tick(0.5 * stride).targets)
+        n = a.ticks_to_boundary()
+        one_by_one = np.array([a.tick(math.nan).targets for _ in range(n)]).reshape(n, -1)
+        assert np.array_equal(b.ticks_ahead(n), one_by_one)
+        assert a.counters == b.counters and a.clock.tick_in_stride == b.clock.tick_in_stride
+        ta, tb = a.tick(0.5 * stride + 0.4), b.tick(0.5 * stride + 0.4)
+        assert ta.stride is not None and tb.stride is not None and np.array_equal(ta.targets, tb.targets)
+
+
+def test_ticks_ahead_refuses_a_boundary_or_a_pending_action():
+    d = Decoder()
+    d.submit_normalised(np.zeros(12))
+    with pytest.raises(ValueError, match="no action pending"):
+        d.ticks_ahead(1)
+    d.tick(0.0)
+    with pytest.raises(ValueError, match="before the next boundary"):
+        d.ticks_ahead(d.ticks_to_boundary() + 1)
+    assert d.ticks_ahead(0).shape == (0, 13)
