@@ -18,7 +18,7 @@ from pathlib import Path
 
 from nermo_cli import CliError, check_output
 
-HELP = "run the whole stack for one evaluation episode; leave a bag, a PNG and a summary in out/demo/"
+HELP = "run the whole stack for one evaluation episode; leave a bag, a PNG, a GIF and a summary in out/demo/"
 ROOT = Path(__file__).resolve().parents[3]
 DEFAULT_TERRAIN = "ramp:slope_deg=10"
 
