@@ -22,6 +22,7 @@
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
+  <exec_depend>python3-pil</exec_depend>  <!-- episode_video's GIFs; MuJoCo's offscreen rendering needs libegl1 + Mesa -->
   <!-- pip only: gymnasium, stable-baselines3, torch (CPU), mujoco (also through nermo_sim), see requirements/python.txt -->
 
   <test_depend>python3-pytest</test_depend>
