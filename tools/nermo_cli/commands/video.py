@@ -28,7 +28,7 @@ def register(p: argparse.ArgumentParser) -> None:
                    help="footfall pattern (default: the policy's training gait, else the task's)")
     p.add_argument("--max-strides", type=int, default=None, metavar="N",
                    help="end the episode after N strides instead of the task file's (not the protocol)")
-    p.add_argument("--out", default="episode.gif", help="the GIF to write (default episode.gif)")
+    p.add_argument("--out", default="out/episode.gif", help="the GIF to write (default out/episode.gif; out/ is git-ignored)")
     p.add_argument("--fps", type=float, default=10.0,
                    help="frames per second of simulated time, 0.1-50, taken to a whole number of 10 ms control "
                         "ticks per frame (15 -> 14.3); the GIF plays in real time (default 10)")
