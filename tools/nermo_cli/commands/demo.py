@@ -117,8 +117,9 @@ def plot(result, terrain: str, path: Path) -> None:
 
 
 def film(bag: Path, gif: Path, terrain: str) -> None:
-    """The episode the bag recorded as a GIF (`./nermo video --bag`, 5 fps, 320 x 180: ~5 s); a bag
-    without the sim's ground truth (--via-bridge) gets none, and says so."""
+    """The episode the bag recorded as a GIF (`./nermo video --bag`, 5 fps, 320 x 180: ~5 s), from
+    sim_node's or (--via-bridge) robot_emulator's ground truth; a bag without one gets none, and
+    says so."""
     from nermo_policy import episode_video
     try:
         episode_video.check_rendering()

@@ -28,6 +28,9 @@ def register(p: argparse.ArgumentParser) -> None:
                    help="footfall pattern (default: the policy's training gait, else the task's)")
     p.add_argument("--max-strides", type=int, default=None, metavar="N",
                    help="end the episode after N strides instead of the task file's (not the protocol)")
+    p.add_argument("--fixed-base", action="store_true",
+                   help="with --bag: hold the trunk still (as on a bench stand) and draw only the joint angles; "
+                        "for a bag of the real robot, which has no body pose")
     p.add_argument("--out", default="out/episode.gif", help="the GIF to write (default out/episode.gif; out/ is git-ignored)")
     p.add_argument("--fps", type=float, default=10.0,
                    help="frames per second of simulated time, 0.1-50, taken to a whole number of 10 ms control "
@@ -46,6 +49,8 @@ def run(args: argparse.Namespace) -> int:
                            "for a new episode: leave {} out".format('it' if len(given) == 1 else 'them'))
     elif not args.policy or not args.terrain:
         raise CliError("need --policy PATH|open-loop and --terrain SPEC (or --bag BAG)")
+    elif args.fixed_base:
+        raise CliError("--fixed-base is for --bag BAG (a recorded episode of the real robot)")
     seed = 1000 if args.seed is None else args.seed
     check_seed("--seed", seed)
     try:
@@ -116,9 +121,11 @@ def run(args: argparse.Namespace) -> int:
 def _film_bag(args, every: int, size) -> int:
     from nermo_policy import episode_video
     try:
-        motion = episode_video.read_bag_motion(args.bag)
+        motion = episode_video.read_bag_motion(args.bag, fixed_base=args.fixed_base)
     except episode_video.BagVideoError as exc:
         raise CliError(str(exc)) from None
+    if args.terrain is None and motion["terrain"] is None and args.fixed_base:
+        motion["terrain"] = "flat"              # a bench: the floor under the stand
     if args.terrain is None and motion["terrain"] is None:
         raise CliError(f"bag {args.bag} names no terrain (no sim_node /diagnostics in it): give --terrain SPEC")
     if args.terrain is None:
@@ -136,9 +143,11 @@ def _film_bag(args, every: int, size) -> int:
         frames, captions = episode_video.record_bag(motion, terrain, size=size, every_s=every * 0.01)
     except episode_video.BagVideoError as exc:
         raise CliError(str(exc)) from None
-    path = episode_video.write_gif(frames, args.out, frame_ms=10 * every, header=f"bag {args.bag}\n{terrain}",
+    held = ", trunk held still" if args.fixed_base else ""
+    path = episode_video.write_gif(frames, args.out, frame_ms=10 * every, header=f"bag {args.bag}\n{terrain}{held}",
                                    lines=[episode_video.caption_text(c) for c in captions])
-    print(f"bag {args.bag}: {t[-1] - t[0]:.1f} s of ground truth ({t.size} poses), {len(motion['stride_t'])} "
+    what = f"joint states ({t.size} samples; the trunk held still)" if args.fixed_base else f"ground truth ({t.size} poses)"
+    print(f"bag {args.bag}: {t[-1] - t[0]:.1f} s of {what}, {len(motion['stride_t'])} "
           f"/gait/stride messages, on {terrain}")
     print(f"wrote {path} ({len(frames)} frames at {100.0 / every:.3g} fps, {path.stat().st_size / 1e6:.1f} MB)")
     return 0

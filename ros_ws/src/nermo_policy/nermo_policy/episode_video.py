@@ -248,11 +248,18 @@ class BagVideoError(ValueError):
     """A bag this module cannot film: what is missing, in one line."""
 
 
-def read_bag_motion(path) -> dict:
+BENCH_LIFT = 0.04               # [m] the trunk above its standing height with fixed_base: the feet swing free
+
+
+def read_bag_motion(path, fixed_base: bool = False) -> dict:
     """What a bag of the stack says about the robot's motion: the sim's ground-truth pose
     (/odom/ground_truth: stamps, positions (N, 3), quaternions wxyz (N, 4)), /joint_states (stamps,
     names, positions (M, J)), /gait/stride (stamps and stride_index) and the terrain sim_node names
-    on /diagnostics (None if it never did). Sorted by header stamp."""
+    on /diagnostics (None if it never did). Sorted by header stamp.
+
+    fixed_base: the trunk held still, as on a bench stand, whatever pose the bag has: a bag of the
+    real robot (serial_bridge) has joint states but no body pose, and this films what its servos
+    did (the frame times are then the joint states')."""
     import nermo_topics
     from nermo_perception.bagio import nermo_typestore
     from rosbags.rosbag2 import Reader, ReaderError
@@ -262,11 +269,15 @@ def read_bag_motion(path) -> dict:
     try:
         with Reader(path) as reader:
             have = {c.topic for c in reader.connections}
-            if nermo_topics.ODOM_GROUND_TRUTH not in have or nermo_topics.JOINT_STATES not in have:
-                missing = [t for t in want[:2] if t not in have]
-                raise BagVideoError(f"bag {path} has no {' and no '.join(missing)}: filming needs the sim's ground-truth "
-                                    f"pose and the joint angles (a bag of the real robot has no body pose); it has "
+            if nermo_topics.JOINT_STATES not in have:
+                raise BagVideoError(f"bag {path} has no {nermo_topics.JOINT_STATES}: filming needs the joint angles; "
+                                    f"it has {', '.join(sorted(have)) or 'no topics'}")
+            if nermo_topics.ODOM_GROUND_TRUTH not in have and not fixed_base:
+                raise BagVideoError(f"bag {path} has no {nermo_topics.ODOM_GROUND_TRUTH}: no body pose (a bag of the "
+                                    f"real robot has none); film it with the trunk held still (--fixed-base); it has "
                                     f"{', '.join(sorted(have)) or 'no topics'}")
+            if fixed_base:
+                want = (None, *want[1:])
             conns = [c for c in reader.connections if c.topic in want]
             for conn, _, raw in reader.messages(connections=conns):
                 m = store.deserialize_cdr(raw, conn.msgtype)
@@ -287,14 +298,16 @@ def read_bag_motion(path) -> dict:
     except (ReaderError, OSError) as exc:
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise BagVideoError(f"cannot read bag {path} ({first}); give a rosbag2 bag directory (mcap or sqlite3)") from None
-    if not odom or not joints:
-        raise BagVideoError(f"bag {path}: no {'/odom/ground_truth' if not odom else '/joint_states'} messages to film")
-    o = np.array(sorted(odom), float)
+    if not joints or not (odom or fixed_base):
+        raise BagVideoError(f"bag {path}: no {'/joint_states' if not joints else '/odom/ground_truth'} messages to film")
     j = np.array(sorted(joints), float)
+    if fixed_base:                  # the trunk still at the origin, at each joint state's stamp
+        odom = [(t, 0.0, 0.0, math.nan, 1.0, 0.0, 0.0, 0.0) for t in j[:, 0]]
+    o = np.array(sorted(odom), float)
     g = np.array(sorted(strides), float).reshape(-1, 2)
     return {"odom_t": o[:, 0], "position": o[:, 1:4], "quat": o[:, 4:8], "joint_t": j[:, 0],
             "joint_names": names, "joint_position": j[:, 1:], "stride_t": g[:, 0], "stride_index": g[:, 1].astype(int),
-            "terrain": terrain}
+            "terrain": terrain, "fixed_base": bool(fixed_base)}
 
 
 def record_bag(motion: dict, terrain: str, size=(480, 270), every_s: float = 0.1):
@@ -313,6 +326,8 @@ def record_bag(motion: dict, terrain: str, size=(480, 270), every_s: float = 0.1
     if unknown:
         raise BagVideoError(f"the bag's /joint_states names joints the model lacks: {', '.join(unknown)}")
     qadr = [m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n)] for n in motion["joint_names"]]
+    if motion.get("fixed_base"):    # on a stand above the start: the height the bag could not give
+        motion = dict(motion, position=np.tile([0.0, 0.0, sim.stand_height + BENCH_LIFT], (motion["odom_t"].size, 1)))
     t0, t1 = motion["odom_t"][0], motion["odom_t"][-1]
     camera = ChaseCamera(*size)
     start_progress = sim.terrain.progress(motion["position"][0])

@@ -152,8 +152,8 @@ def test_a_recorded_bag_is_filmed_as_it_was_recorded(tmp_path):
     assert not np.array_equal(frames[0], other[0])      # the joint angles of the bag are drawn
 
 
-def test_a_bag_without_ground_truth_cannot_be_filmed(tmp_path):
-    with pytest.raises(episode_video.BagVideoError, match="has no /odom/ground_truth.*real robot has no body pose"):
+def test_a_bag_without_ground_truth_is_refused_unless_the_trunk_is_held(tmp_path):
+    with pytest.raises(episode_video.BagVideoError, match="has no /odom/ground_truth: no body pose.*--fixed-base"):
         episode_video.read_bag_motion(write_stack_bag(tmp_path / "real", odom=False))
     with pytest.raises(episode_video.BagVideoError, match="give a rosbag2 bag directory"):
         episode_video.read_bag_motion(tmp_path)
@@ -237,3 +237,27 @@ def test_a_tick_that_diverges_gets_no_frame_nor_does_the_reset_after_it():
     assert episode["reason"] == "diverged" and episode["strides"] == 2
     assert all(c["time_s"] >= 0 for c in captions) and captions[-1]["strides"] == 2   # the last frame before it
     assert len(frames) == len(captions)
+
+
+def test_a_bag_without_a_body_pose_is_filmed_on_a_stand_with_fixed_base(tmp_path):
+    """The real robot through serial_bridge: joint states, no ground truth. With fixed_base the
+    trunk is held above the floor and the joints move as recorded."""
+    bent = episode_video.read_bag_motion(write_stack_bag(tmp_path / "a", odom=False, knee=1.6), fixed_base=True)
+    straight = episode_video.read_bag_motion(write_stack_bag(tmp_path / "b", odom=False, knee=0.2), fixed_base=True)
+    assert bent["fixed_base"] and bent["odom_t"].size == 100
+    frames, captions = episode_video.record_bag(bent, "flat", size=SIZE, every_s=0.5)
+    other, _ = episode_video.record_bag(straight, "flat", size=SIZE, every_s=0.5)
+    assert len(frames) == 2 and not np.array_equal(frames[0], other[0])      # the knees are drawn
+    assert all(c["progress_m"] == 0.0 for c in captions)
+
+
+def test_video_of_a_real_robot_bag_from_the_cli(tmp_path, capsys):
+    from nermo_cli.__main__ import main
+    bag = write_stack_bag(tmp_path / "real", seconds=0.5, odom=False)
+    out = tmp_path / "real.gif"
+    assert main(["video", "--bag", str(bag), "--out", str(out), "--size", "64x48"]) == 2
+    assert "film it with the trunk held still (--fixed-base)" in capsys.readouterr().err
+    assert main(["video", "--bag", str(bag), "--fixed-base", "--out", str(out), "--size", "64x48"]) == 0
+    assert "0.5 s of joint states (50 samples; the trunk held still)" in capsys.readouterr().out
+    assert main(["video", "--policy", "open-loop", "--terrain", "flat", "--fixed-base", "--out", str(out)]) == 2
+    assert "--fixed-base is for --bag" in capsys.readouterr().err
