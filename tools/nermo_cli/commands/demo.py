@@ -124,13 +124,9 @@ def film(bag: Path, gif: Path, terrain: str) -> None:
     try:
         episode_video.check_rendering()
         motion = episode_video.read_bag_motion(bag)
-        frames, captions = episode_video.record_bag(motion, terrain, size=(320, 180),
-                                                    every_s=0.2)
+        episode_video.film_bag(motion, terrain, gif, size=(320, 180), every_ticks=20, header=f"make demo: {terrain}")
     except (episode_video.BagVideoError, RuntimeError) as exc:
         print(f"nermo demo: no video: {exc}")
-        return
-    episode_video.write_gif(frames, gif, frame_ms=200, header=f"make demo: {terrain}",
-                            lines=[episode_video.caption_text(c) for c in captions])
 
 
 def run(args: argparse.Namespace) -> int:

@@ -139,15 +139,14 @@ def _film_bag(args, every: int, size) -> int:
         episode_video.check_memory(int((t[-1] - t[0]) * 100 / every) + 1, size)
     except ValueError as exc:
         raise CliError(f"bag {args.bag}, --fps {args.fps:g} --size {args.size}: {exc}") from None
+    held = ", trunk held still" if args.fixed_base else ""
     try:
-        frames, captions = episode_video.record_bag(motion, terrain, size=size, every_s=every * 0.01)
+        path, n_frames = episode_video.film_bag(motion, terrain, args.out, size=size, every_ticks=every,
+                                                header=f"bag {args.bag}\n{terrain}{held}")
     except episode_video.BagVideoError as exc:
         raise CliError(str(exc)) from None
-    held = ", trunk held still" if args.fixed_base else ""
-    path = episode_video.write_gif(frames, args.out, frame_ms=10 * every, header=f"bag {args.bag}\n{terrain}{held}",
-                                   lines=[episode_video.caption_text(c) for c in captions])
     what = f"joint states ({t.size} samples; the trunk held still)" if args.fixed_base else f"ground truth ({t.size} poses)"
     print(f"bag {args.bag}: {t[-1] - t[0]:.1f} s of {what}, {len(motion['stride_t'])} "
           f"/gait/stride messages, on {terrain}")
-    print(f"wrote {path} ({len(frames)} frames at {100.0 / every:.3g} fps, {path.stat().st_size / 1e6:.1f} MB)")
+    print(f"wrote {path} ({n_frames} frames at {100.0 / every:.3g} fps, {path.stat().st_size / 1e6:.1f} MB)")
     return 0

@@ -567,15 +567,19 @@ class Decoder:
         c = np.clip(q, self.lower, self.upper)
         return c, np.count_nonzero(c != q, axis=1)
 
-    def _targets(self) -> tuple[np.ndarray, int]:
+    def _stride_table(self) -> tuple[np.ndarray, np.ndarray]:
         # the targets of a whole stride are computed once per (action, stride length):
         # the per-tick cost is then a row lookup (the env runs ~5000 ticks/s)
         key = (self._action_version, self.clock.ticks_per_stride)
         if key != self._table_key:
             self._table, self._table_clips = self.stride_table(self.clock.ticks_per_stride, self.action)
             self._table_key = key
+        return self._table, self._table_clips
+
+    def _targets(self) -> tuple[np.ndarray, int]:
+        table, clips = self._stride_table()
         k = self.clock.tick_in_stride
-        return self._table[k].copy(), int(self._table_clips[k])
+        return table[k].copy(), int(clips[k])
 
     def ticks_to_boundary(self) -> int:
         """How many tick() calls will return before the next one starts a stride (0: the next
@@ -600,12 +604,9 @@ class Decoder:
         c.tick_in_stride += n
         if self.standing:
             return np.tile(self.standing_targets, (n, 1))
-        key = (self._action_version, c.ticks_per_stride)
-        if key != self._table_key:
-            self._table, self._table_clips = self.stride_table(c.ticks_per_stride, self.action)
-            self._table_key = key
-        self.counters.joint_targets_clipped += int(self._table_clips[k:k + n].sum())
-        return self._table[k:k + n].copy()
+        table, clips = self._stride_table()
+        self.counters.joint_targets_clipped += int(clips[k:k + n].sum())
+        return table[k:k + n].copy()
 
     def tick(self, now: float) -> DecoderTick:
         """One control tick at time `now` [s]: apply a pending action, advance the clock,

@@ -59,7 +59,7 @@ def ticks_per_frame(fps: float) -> int:
     if not (math.isfinite(fps) and MIN_FPS <= fps <= MAX_FPS):
         raise ValueError(f"fps must be {MIN_FPS:g}-{MAX_FPS:g} (GIF frame delays are whole 10 ms ticks; browsers "
                          f"slow delays under 20 ms down), got {fps:g}")
-    return max(2, round(100.0 / fps))
+    return round(100.0 / fps)                   # 2 .. 1000 ticks
 
 
 def check_memory(n_frames: int, size) -> None:
@@ -98,6 +98,8 @@ class ChaseCamera:
         if self._model is not model:        # a terrain mix: each terrain has its own model
             self.close()
             self._renderer = mujoco.Renderer(model, self.height, self.width)
+            for flag in (mujoco.mjtRndFlag.mjRND_SHADOW, mujoco.mjtRndFlag.mjRND_REFLECTION):
+                self._renderer.scene.flags[flag] = 0        # kept by every update_scene after
             self._model = model
         return self._renderer
 
@@ -113,8 +115,6 @@ class ChaseCamera:
         cam.elevation = self.ELEVATION
         cam.azimuth = math.degrees(heading) + self.AZIMUTH_FROM_HEADING
         r.update_scene(sim.data, cam)
-        for flag in (mujoco.mjtRndFlag.mjRND_SHADOW, mujoco.mjtRndFlag.mjRND_REFLECTION):
-            r.scene.flags[flag] = 0
         return r.render().copy()
 
     def close(self):
@@ -262,6 +262,7 @@ def read_bag_motion(path, fixed_base: bool = False) -> dict:
     did (the frame times are then the joint states')."""
     import nermo_topics
     from nermo_perception.bagio import nermo_typestore
+    from nermo_topics.stamps import to_seconds
     from rosbags.rosbag2 import Reader, ReaderError
     store = nermo_typestore()
     want = (nermo_topics.ODOM_GROUND_TRUTH, nermo_topics.JOINT_STATES, nermo_topics.STRIDE, nermo_topics.DIAGNOSTICS)
@@ -283,14 +284,14 @@ def read_bag_motion(path, fixed_base: bool = False) -> dict:
                 m = store.deserialize_cdr(raw, conn.msgtype)
                 if conn.topic == want[0]:
                     p, q = m.pose.pose.position, m.pose.pose.orientation
-                    odom.append((m.header.stamp.sec + m.header.stamp.nanosec * 1e-9, p.x, p.y, p.z, q.w, q.x, q.y, q.z))
+                    odom.append((to_seconds(m.header.stamp), p.x, p.y, p.z, q.w, q.x, q.y, q.z))
                 elif conn.topic == want[1]:
                     if names is None:
                         names = list(m.name)
                     if list(m.name) == names and len(m.position) == len(names):
-                        joints.append((m.header.stamp.sec + m.header.stamp.nanosec * 1e-9, *m.position))
+                        joints.append((to_seconds(m.header.stamp), *m.position))
                 elif conn.topic == want[2]:
-                    strides.append((m.header.stamp.sec + m.header.stamp.nanosec * 1e-9, m.stride_index))
+                    strides.append((to_seconds(m.header.stamp), m.stride_index))
                 elif terrain is None:
                     for s in m.status:
                         if s.name.startswith("nermo_sim"):
@@ -301,9 +302,11 @@ def read_bag_motion(path, fixed_base: bool = False) -> dict:
     if not joints or not (odom or fixed_base):
         raise BagVideoError(f"bag {path}: no {'/joint_states' if not joints else '/odom/ground_truth'} messages to film")
     j = np.array(sorted(joints), float)
-    if fixed_base:                  # the trunk still at the origin, at each joint state's stamp
-        odom = [(t, 0.0, 0.0, math.nan, 1.0, 0.0, 0.0, 0.0) for t in j[:, 0]]
-    o = np.array(sorted(odom), float)
+    if fixed_base:                  # the trunk level at the origin at each joint state's stamp (record_bag lifts it)
+        o = np.zeros((j.shape[0], 8))
+        o[:, 0], o[:, 4] = j[:, 0], 1.0
+    else:
+        o = np.array(sorted(odom), float)
     g = np.array(sorted(strides), float).reshape(-1, 2)
     return {"odom_t": o[:, 0], "position": o[:, 1:4], "quat": o[:, 4:8], "joint_t": j[:, 0],
             "joint_names": names, "joint_position": j[:, 1:], "stride_t": g[:, 0], "stride_index": g[:, 1].astype(int),
@@ -347,3 +350,12 @@ def record_bag(motion: dict, terrain: str, size=(480, 270), every_s: float = 0.1
     finally:
         camera.close()
     return frames, captions
+
+
+def film_bag(motion: dict, terrain: str, out, size=(480, 270), every_ticks: int = 10, header: str = "") -> tuple[Path, int]:
+    """record_bag's frames of `motion`, every `every_ticks` control ticks, as a GIF at `out` that
+    plays in real time with each frame's caption (`./nermo video --bag`, `make demo`'s GIF).
+    Returns (the GIF's path, the number of frames)."""
+    frames, captions = record_bag(motion, terrain, size=size, every_s=every_ticks * 0.01)
+    path = write_gif(frames, out, frame_ms=10 * every_ticks, header=header, lines=[caption_text(c) for c in captions])
+    return path, len(frames)
