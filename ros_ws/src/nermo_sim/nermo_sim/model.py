@@ -7,6 +7,7 @@ nothing here restates a dimension. Terrain boxes come from nermo_sim.terrain.
 """
 from __future__ import annotations
 
+import re
 from xml.sax.saxutils import quoteattr
 
 from nermo_sim.robot import LEG_ORDER, RobotDescription, load_description
@@ -15,6 +16,15 @@ from nermo_sim.terrain import Terrain
 PHYSICS_DT = 0.002
 OFFSCREEN_SIZE = (1280, 720)              # [px] the offscreen buffer (visual/global): the largest rendered frame
 FOOT_FRICTION = (1.0, 0.005, 0.0001)   # sliding, torsional, rolling (rubber-tipped feet on wood/PLA)
+
+# The terrain's colours, after the paper's Fig. 3 (purple walls, pink ramps, steps told apart by
+# colour), on a 5 cm checker so that a slope or a riser reads in a rendered frame. Visual only:
+# no physics field depends on them.
+WALL_RGBA = (0.55, 0.35, 0.75, 0.15)
+RAMP_RGBA = (0.95, 0.6, 0.72, 1.0)
+LEVEL_RGBA = (0.85, 0.85, 0.88, 1.0)      # plateau, landing, platform
+STEP_RGBAS = ((0.95, 0.75, 0.35, 1.0), (0.55, 0.8, 0.55, 1.0), (0.5, 0.7, 0.95, 1.0))
+CHECKER_PER_M = 10                        # texture repeats per metre (two squares each: 5 cm)
 
 
 def _v(*xs) -> str:
@@ -74,12 +84,24 @@ def robot_body_xml(d: RobotDescription) -> str:
     </body>"""
 
 
+def terrain_rgba(box) -> tuple:
+    """The colour of a terrain box, by its role and name (steps cycle through STEP_RGBAS by index)."""
+    if box.role == "wall":
+        return WALL_RGBA
+    if box.name.startswith("ramp"):
+        return RAMP_RGBA
+    step = re.fullmatch(r"(?:\w+_)?step_(?:up_|down_)?(\d+)", box.name)
+    if step:
+        return STEP_RGBAS[int(step.group(1)) % len(STEP_RGBAS)]
+    return LEVEL_RGBA
+
+
 def terrain_xml(t: Terrain) -> str:
     out = []
     for b in t.boxes:
         cls = "wall" if b.role == "wall" else "terrain"
         out.append(f'    <geom name={quoteattr(b.name)} class="{cls}" type="box" pos="{_v(*b.center)}" '
-                   f'size="{_v(*b.half)}" quat="{_v(*b.quat())}"/>')
+                   f'size="{_v(*b.half)}" quat="{_v(*b.quat())}" rgba="{_v(*terrain_rgba(b))}"/>')
     return "\n".join(out)
 
 
@@ -104,6 +126,8 @@ def build_mjcf(terrain: "Terrain | str" = "flat", description: RobotDescription 
   <asset>
     <texture name="grid" type="2d" builtin="checker" width="512" height="512" rgb1="0.55 0.6 0.65" rgb2="0.45 0.5 0.55"/>
     <material name="grid" texture="grid" texrepeat="20 20" reflectance="0.05"/>
+    <texture name="terrain_checker" type="2d" builtin="checker" width="64" height="64" rgb1="1 1 1" rgb2="0.9 0.9 0.9"/>
+    <material name="terrain_checker" texture="terrain_checker" texrepeat="{CHECKER_PER_M} {CHECKER_PER_M}" texuniform="true"/>
     <texture name="sky" type="skybox" builtin="gradient" rgb1="0.8 0.85 0.9" rgb2="0.3 0.35 0.45" width="256" height="256"/>
   </asset>
   <default>
@@ -117,10 +141,10 @@ def build_mjcf(terrain: "Terrain | str" = "flat", description: RobotDescription 
       <geom type="sphere" condim="3" rgba="0.15 0.15 0.15 1"/>
     </default>
     <default class="terrain">
-      <geom contype="0" conaffinity="1" rgba="0.7 0.62 0.5 1" solref="0.01 1"/>
+      <geom contype="0" conaffinity="1" material="terrain_checker" solref="0.01 1"/>
     </default>
     <default class="wall">
-      <geom contype="0" conaffinity="1" rgba="0.6 0.7 0.8 0.25" solref="0.01 1"/>
+      <geom contype="0" conaffinity="1" solref="0.01 1"/>
     </default>
   </default>
   <worldbody>

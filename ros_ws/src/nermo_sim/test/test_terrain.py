@@ -237,3 +237,32 @@ def test_keys_that_count_take_whole_numbers_in_every_family():
                 parse_terrain(f"{family}:{key}={lo + 0.5}" + ("," + required if required else ""))
             assert isinstance(parse_terrain(f"{family}:{key}={lo}" + ("," + required if required else "")).params[key], int)
     assert {"stairs.steps", "spiral.steps", "stairs.walls"} <= set(counted)
+
+
+@pytest.mark.parametrize("spec", ["ramp:slope_deg=10", "stairs:step_height=0.015", "spiral:step_height=0.015"])
+def test_the_terrain_is_coloured_as_in_the_paper_and_neighbouring_steps_differ(spec):
+    """Paper Fig. 3: purple walls, pink ramps, steps told apart by colour; every terrain box on the
+    checker material, so a slope or a riser reads in a rendered frame."""
+    from nermo_sim.model import RAMP_RGBA, STEP_RGBAS, WALL_RGBA
+    m = mujoco.MjModel.from_xml_string(build_mjcf(spec))
+    checker = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_MATERIAL, "terrain_checker")
+    boxes = Terrain(spec).boxes
+    assert checker >= 0 and boxes
+    steps = {}
+    for b in boxes:
+        g = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, b.name)
+        rgba = tuple(np.round(m.geom_rgba[g], 6))
+        if b.role == "wall":
+            assert rgba == WALL_RGBA and rgba[3] < 0.5, b.name      # see-through: the feet stay visible
+            continue
+        assert m.geom_matid[g] == checker, b.name
+        if b.name.startswith("ramp"):
+            assert rgba == RAMP_RGBA, b.name
+        elif "step_" in b.name:
+            assert rgba in STEP_RGBAS, b.name
+            steps[b.name] = rgba
+    if "ramp" not in spec:
+        names = [b.name for b in boxes if b.name in steps]           # in the order they are climbed
+        ups = [n for n in names if "down" not in n]
+        assert len(ups) >= 5
+        assert all(steps[a] != steps[b] for a, b in zip(ups, ups[1:]))
