@@ -13,7 +13,10 @@ x-nermo: &nermo
 services:
   sim:
     <<: *nermo
-    command: [run, nermo_sim, sim_node, --ros-args, -p, "terrain:=ramp:slope_deg=10"]
+    # the clock starts once the three listeners subscribe (containers start in any order), as in
+    # the launch file and ./nermo up
+    command: [run, nermo_sim, sim_node, --ros-args, -p, "terrain:=ramp:slope_deg=10",
+              -p, "wait_for_nodes:=[perception_node,policy_node,decoder_node]"]
   perception:
     <<: *nermo
     command: [run, nermo_perception, perception_node, --ros-args, -p, use_sim_time:=true]

@@ -127,3 +127,28 @@ def test_every_relative_link_in_the_docs_resolves():
                 if anchor not in {github_anchor(h) for h in headings}:
                     broken.append(f"{where}: no heading gives #{anchor}")
     assert not broken, "broken links:\n" + "\n".join(broken)
+
+
+def setup_keyword(setup_py: Path, name: str):
+    """The literal value of keyword `name` in a setup.py's setup(...) call (None if absent)."""
+    for node in ast.walk(ast.parse(setup_py.read_text())):
+        if isinstance(node, ast.Call) and getattr(node.func, "id", "") == "setup":
+            for kw in node.keywords:
+                if kw.arg == name:
+                    return ast.literal_eval(kw.value)
+    return None
+
+
+@pytest.mark.parametrize("package", PYTHON_PACKAGES + ["nermo_msgs"])
+def test_colcon_test_runs_each_packages_pytest_files(package):
+    """`colcon test` runs pytest in an ament_python package only if setup.py names pytest under
+    extras_require['test'] (else it falls back to unittest, which finds none of these tests), and in
+    an ament_cmake package only through an ament_add_pytest_test of its test/ folder."""
+    assert list((SRC / package / "test").glob("test_*.py")), package
+    if package == "nermo_msgs":
+        cmake = (SRC / package / "CMakeLists.txt").read_text()
+        assert re.search(r"if\(BUILD_TESTING\)[^}]*ament_add_pytest_test\(\w+ test\b", cmake, re.S), cmake
+        assert "<test_depend>ament_cmake_pytest</test_depend>" in (SRC / package / "package.xml").read_text()
+    else:
+        extras = setup_keyword(SRC / package / "setup.py", "extras_require") or {}
+        assert "pytest" in extras.get("test", []), f"{package}/setup.py: extras_require={extras!r}"

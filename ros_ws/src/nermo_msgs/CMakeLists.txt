@@ -20,4 +20,10 @@ rosidl_generate_interfaces(${PROJECT_NAME}
 ament_python_install_package(nermo_topics PACKAGE_DIR python/nermo_topics)
 
 ament_export_dependencies(rosidl_default_runtime)
+
+if(BUILD_TESTING)
+  # test/ holds pytest files (message round trips, stamp helpers): `colcon test` runs them
+  find_package(ament_cmake_pytest REQUIRED)
+  ament_add_pytest_test(nermo_msgs_pytest test TIMEOUT 120)
+endif()
 ament_package()

@@ -1,4 +1,3 @@
-
 from setuptools import find_packages, setup
 
 package_name = 'nermo_perception'
@@ -12,6 +11,7 @@ setup(
         ('share/' + package_name, ['package.xml']),
     ],
     install_requires=['setuptools'],
+    extras_require={'test': ['pytest']},     # colcon test runs pytest only when the package names it here
     zip_safe=False,
     maintainer='NeRmo stack developers',
     maintainer_email='dev@nermo-stack.org',

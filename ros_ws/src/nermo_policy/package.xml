@@ -23,7 +23,9 @@
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
   <exec_depend>python3-pil</exec_depend>  <!-- episode_video's GIFs; MuJoCo's offscreen rendering needs libegl1 + Mesa -->
-  <!-- pip only: gymnasium, stable-baselines3, torch (CPU), mujoco (also through nermo_sim), see requirements/python.txt -->
+  <exec_depend>ros2launch</exec_depend>  <!-- launch/nermo_stack.launch.py imports launch and launch_ros -->
+  <!-- pip only, at the versions pinned in requirements/python.txt: gymnasium, stable-baselines3,
+       torch (CPU), rosbags (episode_video's bags), mujoco (also through nermo_sim) -->
 
   <test_depend>python3-pytest</test_depend>
 

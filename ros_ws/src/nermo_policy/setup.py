@@ -17,6 +17,7 @@ setup(
         ('share/' + package_name + '/launch', glob('launch/*.launch.py')),
     ],
     install_requires=['setuptools'],
+    extras_require={'test': ['pytest']},     # colcon test runs pytest only when the package names it here
     zip_safe=False,
     maintainer='NeRmo stack developers',
     maintainer_email='dev@nermo-stack.org',

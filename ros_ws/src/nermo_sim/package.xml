@@ -21,7 +21,9 @@
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
-  <!-- not in rosdep's apt keys: mujoco (pip 'mujoco'), see requirements/python.txt -->
+  <!-- pip: mujoco at the version pinned in requirements/python.txt (every result is bit for bit on
+       that version). rosdep's pip key python3-mujoco-pip is not declared: it would install an
+       unpinned MuJoCo into the system Python. -->
 
   <test_depend>python3-pytest</test_depend>
 

@@ -12,6 +12,7 @@ setup(
     ],
     package_data={package_name: ['models/*/*']},
     install_requires=['setuptools'],
+    extras_require={'test': ['pytest']},     # colcon test runs pytest only when the package names it here
     zip_safe=False,
     maintainer='NeRmo stack developers',
     maintainer_email='dev@nermo-stack.org',

@@ -12,7 +12,7 @@ from pathlib import Path
 
 def config_dir() -> Path:
     source = Path(__file__).resolve().parent.parent / "config"
-    if source.is_dir():
+    if (source / "tasks").is_dir():     # the source tree (a plain install puts site-packages/ here)
         return source
     try:
         from ament_index_python.packages import get_package_share_directory

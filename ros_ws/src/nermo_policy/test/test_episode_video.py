@@ -1,5 +1,6 @@
 """Watching an episode: the env's render(), episode_video's filmed episode (the very episode
 the protocol scores) and its GIF."""
+from pathlib import Path
 import numpy as np
 import pytest
 
@@ -7,6 +8,8 @@ from nermo_policy import episode_video
 from nermo_policy.env import NermoTerrainEnv
 from nermo_policy.evaluate import evaluation_env, run_episode
 from nermo_policy.policy_io import load_policy
+
+ROOT = Path(__file__).resolve().parents[4]     # the repository: colcon test runs from the package folder
 
 SIZE = (96, 64)
 
@@ -52,7 +55,7 @@ def test_bad_sizes_say_what_is_allowed(text):
 
 
 def test_the_filmed_episode_is_the_episode_the_protocol_scores(tmp_path):
-    policy = load_policy("policies/stairs10/policy.npz")
+    policy = load_policy(ROOT / "policies/stairs10/policy.npz")
     terrain = "stairs:step_height=0.01"
     scored = run_episode(evaluation_env(policy, terrain, seed=5, max_strides=4), policy, 5)
     env = evaluation_env(policy, terrain, seed=5, max_strides=4, render_mode="rgb_array", render_size=SIZE)

@@ -1,10 +1,13 @@
 """walked_line: where on the climb a policy walks and what that line asks of it."""
+from pathlib import Path
 import pytest
 
 from nermo_sim.terrain import Terrain
 from nermo_policy.policy_io import load_policy
 from nermo_policy.reward import RewardTask
 from nermo_policy.walked_line import line_demand, main, report, walked_line
+
+ROOT = Path(__file__).resolve().parents[4]     # the repository: colcon test runs from the package folder
 
 
 def test_the_line_decides_the_spiral_tread_and_path_but_not_the_straight_ones():
@@ -21,7 +24,7 @@ def test_the_line_decides_the_spiral_tread_and_path_but_not_the_straight_ones():
 
 
 def test_a_policy_on_its_stairs_is_measured_only_on_the_climb():
-    line = walked_line(load_policy("policies/stairs10"), "stairs:step_height=0.01", range(2000, 2002))
+    line = walked_line(load_policy(ROOT / "policies/stairs10"), "stairs:step_height=0.01", range(2000, 2002))
     assert line.seeds == 2 and len(line.offsets) == len(line.strides) > 5
     assert all(abs(o) < 0.2 for o in line.offsets)                 # inside the corridor
     assert 0.005 < sum(line.strides) / len(line.strides) < 0.07     # it climbs, within the gait's 67 mm sweep
@@ -32,7 +35,7 @@ def test_a_policy_on_its_stairs_is_measured_only_on_the_climb():
 
 def test_cli_rejects_a_terrain_without_steps(capsys):
     with pytest.raises(SystemExit) as exc:
-        main(["--policy", "policies/ramp5", "--terrain", "ramp:slope_deg=5", "--episodes", "1"])
+        main(["--policy", str(ROOT / "policies/ramp5"), "--terrain", "ramp:slope_deg=5", "--episodes", "1"])
     assert exc.value.code == 2 and "has no steps up" in capsys.readouterr().err
 
 
@@ -47,6 +50,6 @@ def test_the_pace_budget_counts_the_strides_the_path_takes_at_the_measured_paces
     assert rows[1].startswith("at these paces the goal takes 111 strides") and "in 96" in rows[1] and "in 15" in rows[1]
     assert rows[1].endswith("approach pace: 63")
     assert pace_budget(WalkedLine(1, (), (), ()), spiral, task) == []    # nothing measured: no budget
-    measured = walked_line(load_policy("policies/stairs10"), "stairs:step_height=0.01", range(2000, 2001))
+    measured = walked_line(load_policy(ROOT / "policies/stairs10"), "stairs:step_height=0.01", range(2000, 2001))
     assert measured.approach_progress and measured.climb_progress
     assert 0.02 < sum(measured.approach_progress) / len(measured.approach_progress) < 0.09
