@@ -11,8 +11,8 @@ import tty
 
 import pytest
 
-rclpy = pytest.importorskip("rclpy")
-pytest.importorskip("serial")
+import rclpy
+import serial  # noqa: F401  (a pinned requirement: missing is a failure, not a skip)
 from rclpy._rclpy_pybind11 import RCLError  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 

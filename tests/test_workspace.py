@@ -71,9 +71,18 @@ def test_run_unknown_executable_names_what_exists():
 
 
 def test_help_lists_verbs():
+    """Every verb module in nermo_cli/commands is listed with its one-line help."""
+    import importlib
+    import pkgutil
+    from nermo_cli import commands
     r = nermo("--help")
     assert r.returncode == 0
-    assert "run" in r.stdout
+    verbs = [m.name for m in pkgutil.iter_modules(commands.__path__) if not m.name.startswith("_")]
+    assert {"run", "up", "train", "eval", "video", "demo"} <= set(verbs)
+    for name in verbs:
+        module = importlib.import_module(f"nermo_cli.commands.{name}")
+        verb = getattr(module, "VERB", name)
+        assert re.search(rf"^\s+{re.escape(verb)}\s+{re.escape(module.HELP[:20])}", r.stdout, re.M), (verb, r.stdout)
 
 
 def test_readme_results_tables_are_the_committed_results():

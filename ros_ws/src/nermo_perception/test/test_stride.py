@@ -39,7 +39,7 @@ def test_state_order_and_values_match_env_vector():
         assert np.array_equal(f.per_channel[name], f.vector[7 * i:7 * i + 7])
     assert CHANNEL_NAMES == ("gyro_x", "gyro_y", "gyro_z", "accel_x")
     assert f.per_channel["accel_x"][6] == pytest.approx(-0.8, abs=0.01)   # C = DC
-    assert np.all(np.abs(f.vector) < 3e38) and np.array_equal(f.vector.astype(np.float32), f.vector.astype(np.float32))
+    assert np.isfinite(f.vector.astype(np.float32)).all()     # fits the message's float32 fields
 
 
 @pytest.mark.parametrize("drop", [[37], [10, 11], [0], [99], [20, 55, 80]])

@@ -5,7 +5,7 @@ import time
 import numpy as np
 import pytest
 
-rclpy = pytest.importorskip("rclpy")
+import rclpy
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from nermo_msgs.msg import FootPolarAction, StrideEvent  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-gym = pytest.importorskip("gymnasium")
+import gymnasium as gym
 from gymnasium.utils.env_checker import check_env  # noqa: E402
 
 import nermo_policy  # noqa: E402,F401  (registers the env)

@@ -20,6 +20,10 @@ def test_open_loop_two_episodes_json_and_summary(tmp_path):
     assert d["n"] == 2 and d["policy_kind"] == "open-loop" and d["terrain"] == "flat"
     from nermo_policy.train import git_commit
     assert d["git_commit"] == git_commit() and d["git_commit"] != "unknown"      # the code behind the numbers
+    # the episodes are those the library scores in-process, and the summary is made from them
+    again = ev.evaluate(OpenLoopPolicy(), "flat", episodes=2, seed=3, progress=False)
+    assert d["episodes"] == json.loads(json.dumps(again["episodes"]))
+    assert d["successes"] == again["successes"] and d["failures"] == again["failures"]
     assert 0.0 <= d["success_rate"] <= 1.0 and d["successes"] == sum(e["success"] for e in d["episodes"])
     assert sum(d["failures"].values()) + d["successes"] == 2
     assert [e["seed"] for e in d["episodes"]] == [3, 4]

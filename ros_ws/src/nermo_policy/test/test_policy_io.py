@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-pytest.importorskip("stable_baselines3")
+import stable_baselines3  # noqa: F401  (a pinned requirement: missing is a failure, not a skip)
 import gymnasium as gym  # noqa: E402
 from stable_baselines3 import PPO  # noqa: E402
 from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize  # noqa: E402

@@ -6,7 +6,7 @@ import time
 import numpy as np
 import pytest
 
-rclpy = pytest.importorskip("rclpy")
+import rclpy
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from nermo_msgs.msg import EnvFeatures, FootPolarAction  # noqa: E402
@@ -140,17 +140,21 @@ def test_node_answers_features_with_an_action_over_dds(ros_context):
         while pub.get_subscription_count() == 0 or probe.count_publishers(nermo_topics.ACTION) == 0:
             ex.spin_once(timeout_sec=0.01)
             assert time.monotonic() < end, "no discovery"
+        t_sent = time.monotonic()
         pub.publish(_msg(np.full(28, 0.2), index=41))
         end = time.monotonic() + 5.0
         while not got and time.monotonic() < end:
             ex.spin_once(timeout_sec=0.005)
         assert got, "no FootPolarAction"
+        round_trip_ms = (got[0][0] - t_sent) * 1e3
         m = got[0][1]
         assert m.stride_index == 42
         assert np.allclose(m.rho, OPEN_LOOP_TROT.rho) and np.allclose(m.theta, OPEN_LOOP_TROT.theta)
         assert np.allclose(m.frequency, OPEN_LOOP_TROT.frequency)
         vals = node.diagnostics_values()
-        assert vals["actions_published"] == 1 and float(vals["latency_ms_max"]) < 50.0
+        # the node's latency (features in -> action out, in ms) lies within the round trip the probe saw
+        # (not a speed target: those are measured by `./nermo bench`)
+        assert vals["actions_published"] == 1 and 0.0 < float(vals["latency_ms_max"]) <= round_trip_ms
     finally:
         ex.shutdown()
         node.destroy_node()

@@ -1,6 +1,7 @@
 """./nermo train: a tiny run writes every artefact; same seed + config -> the same first update;
 the saved config.yaml reproduces the run's config; bad config keys are one clear error."""
 import csv
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -9,7 +10,7 @@ import numpy as np
 import pytest
 import yaml
 
-pytest.importorskip("stable_baselines3")
+import stable_baselines3  # noqa: F401  (a pinned requirement: missing is a failure, not a skip)
 from nermo_policy import train as T  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[4]
@@ -38,7 +39,9 @@ def test_tiny_run_writes_every_artefact(run_dir):
     cfg = yaml.safe_load((run_dir / "config.yaml").read_text())
     assert cfg["terrain"] == "flat" and cfg["seed"] == 5 and cfg["n_envs"] == 2 and cfg["total_timesteps"] == 512
     assert cfg["ppo"]["n_steps"] == 128 and cfg["ppo"]["learning_rate"] == pytest.approx(3e-4)
-    assert "--steps 512" in cfg["meta"]["command"] and len(cfg["meta"]["git_commit"]) >= 7
+    assert "--steps 512" in cfg["meta"]["command"]
+    commit = cfg["meta"]["git_commit"]          # this checkout's HEAD ("unknown" only without git, e.g. in the image)
+    assert re.fullmatch(r"[0-9a-f]{40}(-dirty)?", commit) if (ROOT / ".git").exists() else commit == "unknown", commit
     rows = list(csv.DictReader(l for l in open(run_dir / "monitor/env0.monitor.csv") if not l.startswith("#")))
     assert rows and {"r", "l", "success", "progress"} <= set(rows[0])
     assert all(1 <= int(r["l"]) <= 60 for r in rows)

@@ -6,8 +6,8 @@ import tty
 
 import pytest
 
-pytest.importorskip("rclpy")
-pytest.importorskip("serial")
+import rclpy  # noqa: F401  (a pinned requirement: missing is a failure, not a skip)
+import serial  # noqa: F401  (a pinned requirement: missing is a failure, not a skip)
 from rclpy.parameter import Parameter  # noqa: E402
 
 from nermo_sim.robot import load_description  # noqa: E402

@@ -162,7 +162,6 @@ def test_emulator_counts_a_servo_command_with_appended_bytes_as_bad():
 
 
 def test_emulator_refuses_a_non_finite_start_in_one_line(capsys):
-    pytest.importorskip("mujoco")
     from nermo_sim.serial.emulator import main
     assert main(["--start", "nan", "0", "0", "--duration", "1"]) == 2     # (without the check: runs 1 s, exits 0)
     err = capsys.readouterr().err.strip()
@@ -170,7 +169,6 @@ def test_emulator_refuses_a_non_finite_start_in_one_line(capsys):
 
 
 def test_lockstep_emulation_is_deterministic():
-    pytest.importorskip("mujoco")
     from nermo_sim.serial.emulator import SimBackend
     rng = random.Random(9)
     stand = [P.rad_to_centideg(standing_pose()[n]) for n in NAMES]

@@ -5,7 +5,7 @@ import threading
 import numpy as np
 import pytest
 
-pytest.importorskip("rclpy")
+import rclpy  # noqa: F401  (a pinned requirement: missing is a failure, not a skip)
 from diagnostic_msgs.msg import DiagnosticStatus  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
@@ -44,8 +44,8 @@ def test_reset_to_a_new_terrain_with_seed_below_0_continues_the_sequence(ros_con
     """seed < 0 continues the sequence: the same node seed replays the same episodes after a
     terrain change (it used to seed the new simulation from OS entropy)."""
     runs = []
-    for _ in range(2):
-        node = _node(ros_context, seed=3, start_mode="random")
+    for node_seed in (3, 3, 4):             # the third, another node seed: the check can tell seeds apart
+        node = _node(ros_context, seed=node_seed, start_mode="random")
         try:
             res = node.on_reset(ResetSimulation.Request(terrain="stairs:step_height=0.01", seed=-1),
                                 ResetSimulation.Response())
@@ -55,8 +55,9 @@ def test_reset_to_a_new_terrain_with_seed_below_0_continues_the_sequence(ros_con
                          np.concatenate([sim.step().imu.gyro for _ in range(5)])))
         finally:
             node.destroy_node()
-    for a, b in zip(*runs):
+    for a, b, other in zip(*runs):
         assert np.array_equal(a, b)
+    assert not any(np.array_equal(a, other) for a, _, other in zip(*runs))
 
 
 def test_a_fixed_start_changed_to_nan_refuses_the_reset(ros_context):
