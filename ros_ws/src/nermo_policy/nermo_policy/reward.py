@@ -91,14 +91,14 @@ class RockingLoss:
     The shape of every optional loss (docs/extending.md, "A reward term"): its constants are the
     dataclass fields (all floats, all required in its section), SIGNAL the StrideSignals field it
     is computed from, TERM its name in RewardTerms.losses and in `info` (reward_<TERM>), LIMITS
-    the sign each constant must have, EXAMPLE valid constants and a signal value at which the
-    loss is not zero (the registry's round-trip test uses them)."""
+    the sign each constant must have, EXAMPLE valid constants, a signal value at which the loss is
+    not zero and the loss there worked out by hand (the registry's round-trip test checks it)."""
     onset: float
     k: float
     SIGNAL: ClassVar[str] = "max_roll_rate"
     TERM: ClassVar[str] = "L2"
     LIMITS: ClassVar[dict] = {"onset": ("> 0", lambda v: v > 0), "k": (">= 0 (L2 is a loss)", lambda v: v >= 0)}
-    EXAMPLE: ClassVar[tuple] = ({"onset": 4.0, "k": 0.5}, 5.5)
+    EXAMPLE: ClassVar[tuple] = ({"onset": 4.0, "k": 0.5}, 5.5, -1.125)     # -0.5 (5.5 - 4)^2
 
     def __call__(self, max_roll_rate: float) -> float:
         excess = max_roll_rate - self.onset

@@ -189,14 +189,14 @@ def test_every_optional_loss_is_read_computed_reported_and_written_back(tmp_path
     compute()'s total and `info`, and survives as_dict() (a run's config.yaml), so no step of
     docs/extending.md's recipe can be forgotten silently."""
     cls = OPTIONAL_LOSSES[section]
-    consts, at = cls.EXAMPLE
+    consts, at, by_hand = cls.EXAMPLE
     assert set(consts) == set(section_schema(section)) and cls.SIGNAL in StrideSignals.__dataclass_fields__
     t = RewardTask.load(write_task(tmp_path, lambda r: r.update({section: consts})))
     assert t.losses[section] == cls(**consts)
     s = signals(forward_velocity=0.05, **{cls.SIGNAL: at})
     with_loss, without = t.compute(s), RewardTask.for_terrain("ramp").compute(s)
     term = with_loss.losses[cls.TERM]
-    assert term != 0.0 and term == cls(**consts)(at)
+    assert term != 0.0 and term == pytest.approx(by_hand, rel=1e-12)
     assert with_loss.total == pytest.approx(without.total + term)
     assert with_loss.as_info()[f"reward_{cls.TERM}"] == term and without.as_info()[f"reward_{cls.TERM}"] == 0.0
     again = RewardTask.from_mapping(t.as_dict(), "config.yaml")
@@ -224,7 +224,7 @@ def test_a_loss_registered_later_is_a_task_file_section_at_once(tmp_path, monkey
         SIGNAL: ClassVar[str] = "tilt"
         TERM: ClassVar[str] = "L9"
         LIMITS: ClassVar[dict] = {"k": (">= 0", lambda v: v >= 0)}
-        EXAMPLE: ClassVar[tuple] = ({"k": 2.0}, 0.1)
+        EXAMPLE: ClassVar[tuple] = ({"k": 2.0}, 0.1, -0.2)
 
         def __call__(self, tilt):
             return -self.k * tilt
