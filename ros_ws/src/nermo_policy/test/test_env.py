@@ -6,7 +6,7 @@ import gymnasium as gym
 from gymnasium.utils.env_checker import check_env  # noqa: E402
 
 import nermo_policy  # noqa: E402,F401  (registers the env)
-from nermo_policy.decoder import OPEN_LOOP_TROT, ActionBounds  # noqa: E402
+from nermo_policy.decoder import CONTROL_DT, OPEN_LOOP_TROT, ActionBounds  # noqa: E402
 from nermo_policy.env import OBS_SIZE, NermoTerrainEnv  # noqa: E402
 
 TROT = ActionBounds.load().to_normalised(OPEN_LOOP_TROT.as_vector()).astype(np.float32)
@@ -218,3 +218,77 @@ def test_non_finite_actions_are_counted_in_info():
     assert counts == [0, 1, 1, 2]
     env.reset(seed=1)
     assert env.step(TROT)[4]["nonfinite_actions"] == 0       # per episode
+
+
+@pytest.mark.parametrize("tick_by_tick", [True, False], ids=["tick_by_tick", "step_block"])
+def test_observation_is_the_perception_of_the_simulated_imu_stream(tick_by_tick):
+    """What the policy sees in training is what the ROS nodes would give it: obs[:28] is
+    nermo_perception.stride_features of exactly the GY-521 samples the env's Simulation produced
+    in the stride (stamps in [previous_start, start) of the decoder's stride event, as
+    decoder_node publishes it), and matches perception_node's path (StrideWindower.window on the
+    whole stream); obs[28:] is the previous action clipped to [-1, 1] (the standing action after
+    reset). The samples are recorded by hooks on sim.step / sim.step_block, in both stepping modes.
+
+    The windower's result is compared to 1e-6, not bit for bit: it interpolates onto the nominal
+    grid with one neighbour sample past the window, while the stamps sit ~1e-13 s off the grid
+    (t - 1000 s, Simulation.TIME_ORIGIN), so its float64 features differ by ~1e-9 and can round
+    to the neighbouring float32 (1 ulp, ~1e-7)."""
+    from nermo_perception import StrideWindower, stride_features
+    env = NermoTerrainEnv(terrain="flat", seed=0, max_strides=4)
+    env.tick_by_tick = tick_by_tick
+    sim, dec = env.sim, env.decoder
+    samples, strides = [], []           # (stamp, gyro, accel) as sim_node publishes them; StrideInfo
+    inner_step, inner_block, inner_tick = sim.step, sim.step_block, dec.tick
+
+    def step(targets=None):
+        res = inner_step(targets)
+        assert not res.diverged
+        samples.append((float(res.imu.stamp), np.array(res.imu.gyro, float), np.array(res.imu.accel, float)))
+        return res
+
+    def step_block(rows):
+        blk = inner_block(rows)
+        assert not blk.diverged
+        samples.extend((float(t), np.array(y[:3], float), np.array(y[3:], float)) for t, y in zip(blk.stamps, blk.imu))
+        return blk
+
+    def tick(now):
+        out = inner_tick(now)
+        if out.stride is not None:
+            strides.append(out.stride)
+        return out
+    sim.step, sim.step_block, dec.tick = step, step_block, tick
+
+    # the standing action (rho = theta = 0, 1.25 Hz) normalised by hand: x -> 2 (x - low) / (high - low) - 1
+    b = env.bounds
+    prev = 2.0 * (np.r_[np.zeros(8), np.full(4, 1.25)] - b.low) / (b.high - b.low) - 1.0
+    actions = [TROT.copy() for _ in range(3)]
+    actions[1][0], actions[1][5] = 1.6, -1.4            # out of range: the env clips them
+    actions[2][3] = 7.0
+    obs, _ = env.reset(seed=0, options={"start": (0.0, 0.0, 0.0)})
+    for k in range(len(actions) + 1):
+        if k:
+            obs, _, te, tr, _ = env.step(actions[k - 1])
+            assert not (te or tr)
+            prev = np.clip(actions[k - 1], -1.0, 1.0)
+        assert obs.dtype == np.float32 and obs.shape == (40,)
+        event = strides[-1]                             # the boundary that ended the observed stride
+        assert event.stride_index == k + 1
+        t0, t1 = event.previous_start, event.start
+        stamps = np.array([s[0] for s in samples])
+        inside = (stamps >= t0 - CONTROL_DT / 2) & (stamps < t1 - CONTROL_DT / 2)    # one sample per tick
+        # one sample per control tick of the stride; the standing stride after reset lacks the
+        # one stamped at its start (no tick ran before the reset instant)
+        assert inside.sum() == round((t1 - t0) / CONTROL_DT) - (k == 0)
+        gyro = np.array([s[1] for s in samples])[inside]
+        accel = np.array([s[2] for s in samples])[inside]
+        feats = stride_features(stamps[inside], gyro, accel, t0, t1, 1.0 / CONTROL_DT)
+        assert feats.valid
+        assert np.array_equal(obs[:28], feats.vector.astype(np.float32))
+        windower = StrideWindower()                     # perception_node: every sample pushed, cut at the event
+        for t, g, a in samples:
+            windower.push(t, g, a)
+        node = windower.window(t0, t1)
+        assert node.valid and node.sample_count == inside.sum()
+        assert np.allclose(obs[:28], node.vector, rtol=0, atol=1e-6)
+        assert np.array_equal(obs[28:], prev.astype(np.float32))

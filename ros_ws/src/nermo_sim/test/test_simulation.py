@@ -185,3 +185,81 @@ def test_imu_sample_is_the_state_one_physics_step_before_its_stamp():
     y = np.concatenate([res.imu.gyro, res.imu.accel])
     assert np.allclose(y, at_t_minus_2ms, rtol=1e-12, atol=1e-12)
     assert not np.allclose(y, at_t, rtol=1e-3, atol=1e-3)
+
+
+def _leg_geometry_in_model(pose, qfree=(0.3, -0.2, 0.25, 0.9, 0.1, -0.3, 0.2)):
+    """Put a joint pose {name: rad} into the generated MuJoCo model (free joint at an arbitrary
+    pose, every other joint 0 unless given), run mj_kinematics and return, per leg in LEG_ORDER,
+    the foot site and the knee (shank body origin) relative to the hip joint's anchor (thigh body
+    origin), in the base frame [m]."""
+    import mujoco
+    from nermo_sim.model import build_mjcf
+    from nermo_sim.robot import LEG_ORDER
+    model = mujoco.MjModel.from_xml_string(build_mjcf("flat"))
+    data = mujoco.MjData(model)
+    q = np.array(qfree, float)
+    q[3:] /= np.linalg.norm(q[3:])
+    data.qpos[:7] = q
+    for name, value in pose.items():
+        data.qpos[model.jnt_qposadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)]] = value
+    mujoco.mj_kinematics(model, data)
+    base = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "base_link")
+    rot = data.xmat[base].reshape(3, 3)                    # base -> world
+    feet, knees = [], []
+    for leg in LEG_ORDER:
+        n = leg.lower()
+        hip = data.xpos[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, f"{n}_thigh")]
+        knee = data.xpos[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, f"{n}_shank")]
+        foot = data.site_xpos[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, f"{n}_foot")]
+        feet.append(rot.T @ (foot - hip))
+        knees.append(rot.T @ (knee - hip))
+    return np.array(feet), np.array(knees)
+
+
+def test_leg_ik_puts_the_models_foot_at_the_commanded_polar_target():
+    """LegKinematics.inverse agrees with the MuJoCo model itself (not with its own FK): for foot
+    targets (r, psi) across the workspace, the (hip, knee) it returns, set into the generated
+    model, put each foot site at distance r from its hip anchor, in the leg's sagittal (x-z)
+    plane of the base frame, at angle psi from the downward vertical (positive forward), with
+    the knee behind the hip-foot line (docs/decoder.md). Catches e.g. thigh/shank lengths
+    swapped in the IK (the knee angle is symmetric in them, the hip angle is not)."""
+    from nermo_sim.kinematics import LegKinematics
+    from nermo_sim.robot import LEG_ORDER
+    d = load_description()
+    kin = LegKinematics(d)
+    radii = [0.028, 0.040, 0.052, 0.064, 0.072]           # inside the annulus [5 mm, 75 mm]
+    angles = [-0.7, -0.35, 0.0, 0.3, 0.8]
+    targets = [(r, p) for r in radii for p in angles]
+    hip_lo, hip_hi = d.joint("lf_hip").lower, d.joint("lf_hip").upper
+    knee_lo, knee_hi = d.joint("lf_knee").lower, d.joint("lf_knee").upper
+    for k in range(len(targets)):
+        # a different target on every leg at once (leg i gets target k + 7 i)
+        r_cmd = np.array([targets[(k + 7 * i) % len(targets)][0] for i in range(4)])
+        psi_cmd = np.array([targets[(k + 7 * i) % len(targets)][1] for i in range(4)])
+        q1, q2 = kin.inverse(r_cmd, psi_cmd)
+        assert np.all((hip_lo <= q1) & (q1 <= hip_hi)) and np.all((knee_lo <= q2) & (q2 <= knee_hi))
+        pose = {}
+        for i, leg in enumerate(LEG_ORDER):
+            hip, knee = d.leg_joints(leg)
+            pose[hip], pose[knee] = float(q1[i]), float(q2[i])
+        feet, knees = _leg_geometry_in_model(pose)
+        x, y, z = feet.T
+        assert np.allclose(y, 0.0, atol=1e-9)                                   # sagittal plane
+        # the polar target as a point: r from the hip, psi from the downward vertical, + forward (+x)
+        assert np.allclose(x, r_cmd * np.sin(psi_cmd), atol=1e-6, rtol=0)
+        assert np.allclose(z, -r_cmd * np.cos(psi_cmd), atol=1e-6, rtol=0)
+        # knee behind the hip-foot line: the cross product foot x knee (x-z plane) is negative
+        cross = x * knees[:, 2] - z * knees[:, 0]
+        assert np.all(cross < -1e-6)
+
+
+def test_standing_pose_puts_every_foot_under_its_hip_in_the_model():
+    """standing_pose() in the MuJoCo model: every foot site straight below its hip anchor
+    (x and y equal in the base frame: psi0 = 0) at the neutral radius of robot.yaml."""
+    from nermo_sim.kinematics import standing_pose
+    d = load_description()
+    r0 = d.raw["leg"]["neutral_radius"]
+    feet, knees = _leg_geometry_in_model(standing_pose(d))
+    assert np.allclose(feet[:, :2], 0.0, atol=1e-6)
+    assert np.allclose(feet[:, 2], -r0, atol=1e-6)
+    assert np.all(knees[:, 0] < -1e-3)                    # knees behind the vertical hip-foot line
