@@ -2,8 +2,10 @@
 
 Reads RUN/monitor/env*.monitor.csv (SB3 Monitor: one row per episode, r = undiscounted
 episode reward of the *raw* env, l = strides, t = wall seconds since the start, plus
-success/progress), orders the episodes of all workers by their end time, and puts each
-at the cumulative number of timesteps (strides) trained when it ended. Plot: reward per
+success/progress), orders the episodes of all workers by the strides their worker had
+stepped when they ended (SB3's workers step in lockstep, so that is the order they ended in,
+and unlike the wall-clock column `t` it is the same in every re-run of the training), and
+puts each at the cumulative number of timesteps (strides) of the episodes ended by then. Plot: reward per
 episode (moving average) vs timesteps, one line per run, and the success rate (moving
 average of the success flag) beneath it. A curriculum stage (`--init-from`) whose parent
 run is plotted too starts where its parent ended, so the x axis counts every stride of
@@ -33,20 +35,30 @@ def read_episodes(run_dir) -> dict:
         raise RunDirError(f"{run}: no monitor/*.monitor.csv (not a ./nermo train run directory)")
     rows = []
     for f in files:
+        worker = _worker_index(f)
+        stepped = 0                             # this worker's strides when the episode ended
         with open(f) as fh:
             first = fh.readline()
             if not first.startswith("#"):
                 fh.seek(0)
             for row in csv.DictReader(fh):
                 try:
-                    rows.append((float(row["t"]), float(row["r"]), int(row["l"]),
+                    length = int(row["l"])
+                    stepped += length
+                    rows.append((stepped, worker, float(row["r"]), length,
                                  str(row.get("success", "False")) == "True", float(row.get("progress") or "nan")))
                 except (KeyError, ValueError) as exc:
                     raise RunDirError(f"{f}: malformed monitor row ({exc})") from None
-    rows.sort(key=lambda r: r[0])
-    a = np.array(rows, dtype=float).reshape(-1, 5)
-    return {"timesteps": np.cumsum(a[:, 2]), "reward": a[:, 1], "length": a[:, 2], "success": a[:, 3],
-            "progress": a[:, 4]}
+    rows.sort(key=lambda r: (r[0], r[1]))       # ties: workers in index order, as the VecEnv steps them
+    a = np.array([r[2:] for r in rows], dtype=float).reshape(-1, 4)
+    return {"timesteps": np.cumsum(a[:, 1]), "reward": a[:, 0], "length": a[:, 1], "success": a[:, 2],
+            "progress": a[:, 3]}
+
+
+def _worker_index(monitor_file: Path) -> int:
+    """The worker number in env<N>.monitor.csv (train.py's names; 0 for any other name)."""
+    digits = "".join(c for c in monitor_file.name.split(".")[0] if c.isdigit())
+    return int(digits) if digits else 0
 
 
 def smooth(y, window: int) -> np.ndarray:

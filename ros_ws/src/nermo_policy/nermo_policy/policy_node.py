@@ -98,6 +98,14 @@ class PolicyCore:
         return self.last_physical, ok
 
 
+def load_to_continue(zip_path, venv, cfg: dict):
+    """The SB3 model at `zip_path`, to go on training in `venv` with this run's PPO settings and
+    seed. The seed must be passed: PPO.load reseeds Python's, numpy's and torch's generators and
+    the env with the *saved* run's seed otherwise, and the node's `seed` would change nothing."""
+    from stable_baselines3 import PPO
+    return PPO.load(zip_path, env=venv, device="cpu", seed=cfg["seed"], **cfg["ppo"])
+
+
 def _continue_paths(path: str):
     """(model .zip, VecNormalize .pkl or None) to continue training from a run directory or SB3 zip."""
     from nermo_policy import policy_io
@@ -187,7 +195,7 @@ class OnlineTrainer:
             else:
                 venv = VecNormalize(vec, norm_obs=norm["obs"], norm_reward=norm["reward"], clip_obs=norm["clip_obs"],
                                     clip_reward=norm["clip_reward"], gamma=cfg["ppo"]["gamma"])
-            model = PPO.load(zip_path, env=venv, device="cpu", **cfg["ppo"])
+            model = load_to_continue(zip_path, venv, cfg)
             self.log(f"continuing from {zip_path} ({model.num_timesteps} timesteps before)")
         else:
             venv = VecNormalize(vec, norm_obs=norm["obs"], norm_reward=norm["reward"], clip_obs=norm["clip_obs"],

@@ -23,6 +23,19 @@ def test_episodes_are_placed_at_the_cumulative_strides(tmp_path):
     assert d["reward"].tolist() == [-1.0, 0.0, 1.0] and d["success"].tolist() == [0, 1, 0]
 
 
+def test_workers_episodes_are_merged_by_their_strides_not_by_the_wall_clock(tmp_path):
+    """Two workers stepping in lockstep: an episode ends when its worker has stepped the sum of
+    its lengths; the merge follows that (ties: worker 0 first), whatever the wall-clock column says,
+    so a re-run of the same training draws the same curve."""
+    run = make_run(tmp_path, "w", [10, 20])                   # worker 0 ends episodes at 10 and 30 strides
+    # worker 1 ends at 5, 10 and 40 strides; its t column claims it finished everything first
+    (run / "monitor" / "env1.monitor.csv").write_text(
+        '#{"t_start": 0}\nr,l,t,success,progress\n5.0,5,0.01,True,1\n6.0,5,0.02,False,1\n7.0,30,0.03,False,1\n')
+    d = read_episodes(run)
+    assert d["reward"].tolist() == [5.0, -1.0, 6.0, 0.0, 7.0]   # at 5 (w1), 10 (w0, then w1), 30 (w0), 40 (w1)
+    assert d["timesteps"].tolist() == [5, 15, 20, 40, 70]
+
+
 def test_a_curriculum_stage_starts_where_its_plotted_parent_ended(tmp_path):
     a = make_run(tmp_path, "stage_a", [100, 50])                          # 150 strides
     b = make_run(tmp_path, "stage_b", [40], init_from="runs/stage_a")     # after a

@@ -253,3 +253,24 @@ def test_online_training_refuses_to_continue_a_policy_in_another_range(ros_conte
             Parameter("mode", value="train"), Parameter("terrain", value="flat"), Parameter("policy", value=str(run)),
             Parameter("config", value=str(cfg)), Parameter("out", value=str(tmp_path / "online"))])
     assert not (tmp_path / "online").exists()
+
+
+def test_online_training_continues_a_model_with_the_nodes_own_seed(tmp_path):
+    """policy_node mode:=train policy:=RUN continues the SB3 model with the node's `seed`: the
+    generators after loading are those of that seed, not of the saved run's (PPO.load reseeds
+    with the saved seed unless told otherwise), so two seeds give two runs."""
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.utils import set_random_seed
+    from stable_baselines3.common.vec_env import DummyVecEnv
+    from nermo_policy.env import NermoTerrainEnv
+    from nermo_policy.policy_node import load_to_continue
+    venv = DummyVecEnv([lambda: NermoTerrainEnv(terrain="flat", seed=0, max_strides=2)])
+    PPO("MlpPolicy", venv, seed=1, n_steps=16, batch_size=16, device="cpu").save(tmp_path / "parent.zip")
+    cfg = {"seed": 7, "ppo": {"learning_rate": 1e-4}}
+    model = load_to_continue(tmp_path / "parent.zip", venv, cfg)
+    after_load = np.random.rand()
+    set_random_seed(7)
+    assert model.seed == 7 and model.learning_rate == 1e-4
+    assert after_load == np.random.rand()              # numpy's stream is seed 7's
+    again = load_to_continue(tmp_path / "parent.zip", venv, dict(cfg, seed=8))
+    assert again.seed == 8 and np.random.rand() != after_load

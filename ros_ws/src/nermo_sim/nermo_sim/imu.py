@@ -60,7 +60,7 @@ class ImuConfig:
 
     @classmethod
     def ideal(cls) -> "ImuConfig":
-        """Every error switched off: filtered, decimated truth."""
+        """Every error switched off (the DLPF too): the true rates and specific force at each sample."""
         return cls(noise=False, bias=False, scale_errors=False, dlpf=False, quantise=False, saturate=False)
 
     def with_(self, **kw) -> "ImuConfig":
