@@ -116,6 +116,28 @@ def test_reward_and_protocol_are_the_in_process_envs_functions():
     assert idx == info["stride_index"] and np.allclose(phys, env.bounds.to_physical(np.zeros(12)))
 
 
+def test_both_envs_report_a_stride_with_the_same_protocol_keys():
+    """A stride's `info` as the in-process env and the topic env give it: the same reward terms,
+    signals and protocol keys (SB3's `is_success` at an episode's end included), so a monitor, a
+    callback or a log line reads either (they had drifted: the topic env lacked is_success)."""
+    from nermo_policy.env import NermoTerrainEnv
+    protocol = {"progress", "lateral_offset", "fell", "off_line", "success", "reason", "terrain", "strides",
+                "sim_time", "episode_time", "stride_period", "position", "features_valid", "features_reason",
+                "episode_return", "nonfinite_actions"}
+    in_process = NermoTerrainEnv(terrain="flat", seed=0, max_strides=1)
+    in_process.reset(seed=0)
+    *_, a_term, a_trunc, a = in_process.step(np.zeros(12, np.float32))
+    env = _env(max_strides=1)
+    FakeStack(env, speed=0.07)
+    env.reset()
+    *_, b_term, b_trunc, b = env.step(np.zeros(12))
+    assert (a_term or a_trunc) and (b_term or b_trunc)        # one stride is the whole episode here
+    shared = protocol | {"is_success"} | {k for k in a if k.startswith("reward_")}
+    assert shared <= set(a) and shared <= set(b), (shared - set(a), shared - set(b))
+    assert {k for k in a if k.startswith("reward_")} == {k for k in b if k.startswith("reward_")}
+    assert a["reason"] == b["reason"] == "max_strides" and a["terrain"] == b["terrain"] == "flat"
+
+
 def test_an_invalid_window_is_observed_as_zeros_as_in_the_in_process_env():
     """What is trained is what runs: an invalid window enters the observation as zeros (what
     NermoTerrainEnv sees of it), even if the message carries numbers; the action rides along."""
@@ -157,6 +179,8 @@ def test_a_fall_terminates_with_the_fall_penalty():
     _, r, term, trunc, info = env.step(np.zeros(12))
     stack._odom = orig
     assert term and not trunc and info["fell"] and r == env.task.fall_penalty
+    # the episode's end as the in-process env reports it: SB3's success key, the terrain, the reason
+    assert info["is_success"] is False and info["terrain"] == "flat" and info["reason"] == "fall"
 
 
 def test_missing_features_truncate_then_raise_a_clear_error():

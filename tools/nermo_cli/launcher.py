@@ -9,7 +9,7 @@ last lines of its log. A node gets SIGTERM if the launcher dies, even by SIGKILL
 
     stack = Launcher(log_dir)
     stack.start(NodeSpec("sim", "nermo_sim", "sim_node", params={"terrain": "flat"}))
-    dead = stack.poll()            # [(spec, returncode)] of nodes that died
+    dead = stack.poll()            # [(Running, returncode)] of nodes that died (r.spec.name names one)
     stack.stop()                   # SIGINT, then SIGTERM, then SIGKILL after timeouts
 """
 from __future__ import annotations

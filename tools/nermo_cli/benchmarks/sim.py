@@ -8,7 +8,6 @@ Targets (issue 3): Simulation / bare >= 0.8. Figures are printed, not asserted.
 from __future__ import annotations
 
 import math
-import statistics
 import subprocess
 import time
 from pathlib import Path

@@ -259,7 +259,7 @@ def check_args(args) -> tuple[list[str], "str | None"]:
 
 
 def run_stack(args, quiet: bool = False) -> StackResult:
-    """Everything `up` does, returning the result instead of printing only (used by `demo` and tests)."""
+    """Everything `up` does, returning the result instead of printing only (used by `demo`)."""
     from nermo_cli.launcher import STOP_SIGNALS, Launcher, trap_signals
     say = (lambda *a: None) if quiet else (lambda *a: print(*a, flush=True))
     nodes, policy = check_args(args)

@@ -9,7 +9,6 @@ nermo_msgs types registered from their .msg files. No rclpy; needs rosbags insta
 """
 from __future__ import annotations
 
-import math
 import os
 from pathlib import Path
 

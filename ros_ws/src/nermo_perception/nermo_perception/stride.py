@@ -163,9 +163,8 @@ def stride_features(stamps, gyro, accel, t_start: float, t_end: float, rate_hz: 
         if saturated is not None:
             saturated = np.asarray(saturated)[order]
     period = 1.0 / rate
-    half = 0.5 * period
     last_grid = t_start + (m - 1) * period
-    # real samples of the window (for sample_count): t_start - half/2 .. t_end (rounded to the grid)
+    # real samples of the window (for sample_count): t_start - period/4 .. t_end (rounded to the grid)
     i0 = int(np.searchsorted(stamps, t_start - 0.25 * period, side="left"))
     i1 = int(np.searchsorted(stamps, t_end - 0.25 * period, side="left"))
     count = i1 - i0

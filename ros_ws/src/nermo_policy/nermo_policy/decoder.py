@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -22,7 +22,6 @@ from nermo_sim.robot import LEG_ORDER, RobotDescription, load_description
 from nermo_policy.paths import config_dir
 
 CONTROL_DT = 0.01                       # [s] the robot's (and the sim's) 100 Hz control tick
-N_LEGS = 4
 ACTION_SIZE = 12                        # [rho x4, theta x4, frequency x4]
 PARAMETERS = ("rho", "theta", "frequency")
 #: Trot: the diagonal pairs LF+RH and RF+LH move together, the pairs half a stride apart.

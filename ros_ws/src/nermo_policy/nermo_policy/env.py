@@ -24,8 +24,6 @@ arriving early forfeits reward (docs/reward.md).
 """
 from __future__ import annotations
 
-import math
-
 import gymnasium as gym
 import numpy as np
 
@@ -36,7 +34,6 @@ from nermo_policy.protocol import (FEATURE_SIZE, OBS_SIZE, boundary_state, judge
                                    observation, policy_action, stride_signals)
 from nermo_policy.reward import RewardTask
 
-ENV_ID = "NermoTerrain-v0"
 MAX_TICKS_PER_STRIDE = 256        # > 1 / (0.5 Hz * 0.01 s) = 200
 
 
@@ -92,7 +89,6 @@ class NermoTerrainEnv(gym.Env):
         self._stamps = np.zeros(n)
         self._gyro = np.zeros((n, 3))
         self._accel = np.zeros((n, 3))
-        self._sat = np.zeros(n, dtype=bool)
         self._stand_norm = self.bounds.to_normalised(STAND.as_vector()).astype(np.float32)
         self._prev_action = self._stand_norm.copy()
         self._ready = False
@@ -117,7 +113,7 @@ class NermoTerrainEnv(gym.Env):
         The boundary tick (tick 0 of the new stride) runs before the policy can answer,
         as on the robot, so its sample becomes slot 1 of the next window."""
         sim, dec = self.sim, self.decoder
-        stamps, gyro, accel, sat = self._stamps, self._gyro, self._accel, self._sat
+        stamps, gyro, accel = self._stamps, self._gyro, self._accel
         n = self._n_buf
         max_roll = 0.0
         qvel = sim.data.qvel
@@ -136,7 +132,6 @@ class NermoTerrainEnv(gym.Env):
                 stamps[n] = imu.stamp
                 gyro[n] = imu.gyro
                 accel[n] = imu.accel
-                sat[n] = imu.saturated
                 n += 1
                 w = abs(qvel[3])
                 if w > max_roll:
@@ -154,7 +149,6 @@ class NermoTerrainEnv(gym.Env):
             stamps[n:n + k] = blk.stamps
             gyro[n:n + k] = blk.imu[:, :3]
             accel[n:n + k] = blk.imu[:, 3:]
-            sat[n:n + k] = blk.saturated
             n += k
             if blk.diverged:
                 return None, None, True
@@ -166,16 +160,16 @@ class NermoTerrainEnv(gym.Env):
         end = self._boundary_state()
         m = n - 1
         # saturation is judged by perception on the channels the state uses (the sim's
-        # per-sample flag also covers accel_z, which clips on foot impacts)
+        # per-sample flag also covers accel_z, which clips on foot impacts: not passed on)
         feats = stride_features(stamps[:m], gyro[:m], accel[:m], info.previous_start, info.start, 1.0 / CONTROL_DT,
                                 sorted_stamps=True)
-        stamps[0], gyro[0], accel[0], sat[0] = stamps[m], gyro[m], accel[m], sat[m]
+        stamps[0], gyro[0], accel[0] = stamps[m], gyro[m], accel[m]
         self._window_stride = info.stride_index
         self._stride_info = info
         res = sim.step(tick.targets)
         if res.diverged:
             return None, None, True
-        stamps[1], gyro[1], accel[1], sat[1] = res.imu.stamp, res.imu.gyro, res.imu.accel, res.imu.saturated
+        stamps[1], gyro[1], accel[1] = res.imu.stamp, res.imu.gyro, res.imu.accel
         self._n_buf = 2
         rpy = sim.base_roll_pitch_yaw()
         # per stride, the RL timestep: success is counted in strides (3 m within 60), so
@@ -283,7 +277,8 @@ class NermoTerrainEnv(gym.Env):
         info = terms.as_info()
         info.update({
             "progress": progress, "lateral_offset": lateral, "fell": bool(fell), "off_line": bool(off_line),
-            "success": bool(success), "terrain": self._terrain_label, "strides": self._strides, "sim_time": float(self.sim.time),
+            "success": bool(success), "reason": v.reason, "terrain": self._terrain_label, "strides": self._strides,
+            "sim_time": float(self.sim.time),
             "episode_time": float(self.sim.time - self._walk_start_time), "stride_period": float(signals.duration),
             **signals.as_info(), "position": pos.copy(),
             "features_valid": bool(feats.valid), "features_reason": feats.reason,

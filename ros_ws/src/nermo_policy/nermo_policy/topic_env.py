@@ -332,7 +332,8 @@ class TopicEnv(gym.Env):
         info = terms.as_info()
         info.update({
             "progress": progress, "lateral_offset": lateral, "fell": v.fell, "off_line": v.off_line,
-            "success": v.success, "reason": v.reason, "strides": self._strides, "sim_time": rec.stamp,
+            "success": v.success, "reason": v.reason, "terrain": str(self.terrain.spec), "strides": self._strides,
+            "sim_time": rec.stamp,
             "episode_time": float(rec.stamp - self._walk_start_time), "stride_period": float(signals.duration),
             **signals.as_info(), "position": np.array(end["position"]),
             "features_valid": rec.valid, "features_reason": rec.reason, "stride_index": rec.index,
@@ -342,6 +343,7 @@ class TopicEnv(gym.Env):
         self._obs_record = rec
         if v.done:
             self._ready = False
+            info["is_success"] = bool(v.success)    # SB3's key at an episode's end, as the env sets it
         return self._obs(rec), float(terms.total), v.terminated, v.truncated, info
 
 
