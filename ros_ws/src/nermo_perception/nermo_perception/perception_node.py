@@ -33,7 +33,7 @@ from rclpy.qos import QoSProfile, qos_profile_sensor_data
 from sensor_msgs.msg import Imu
 
 import nermo_topics
-from nermo_topics.shutdown import spin_until_shutdown
+from nermo_topics.shutdown import spin_then_close
 from nermo_topics.params import checked
 from nermo_topics.startup import init_rclpy
 from nermo_msgs.msg import EnvFeatures, StrideEvent
@@ -251,19 +251,13 @@ class PerceptionNode(Node):
 def main(args=None) -> int:
     if not init_rclpy(args, "perception_node"):
         return 2
-    node = None
     try:
         node = PerceptionNode()
-        spin_until_shutdown(node)
     except (ValueError, ParameterException) as exc:   # bad parameters: one line, not a traceback
         print(f"perception_node: error: {exc}", file=sys.stderr)
+        rclpy.try_shutdown()
         return 2
-    finally:
-        if node is not None:
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
-    return 0
+    return spin_then_close(node)        # as every node (an error while spinning is not a bad parameter)
 
 
 if __name__ == "__main__":

@@ -317,7 +317,7 @@ class PolicyNode(Node):
     def _once(self, key, text):
         if key not in self._warned:
             self._warned.add(key)
-            self.get_logger().warn(text)
+            self.get_logger().warning(text)
 
     def _on_features(self, msg: EnvFeatures) -> None:
         t0 = time.perf_counter()

@@ -177,7 +177,7 @@ class SerialBridge(Node):
                 pass
         if was and self._running:
             self.disconnects += 1
-            self.get_logger().warn(f"lost {self.port_name}: {why}; reconnecting with back-off")
+            self.get_logger().warning(f"lost {self.port_name}: {why}; reconnecting with back-off")
 
     def _write(self, data: bytes) -> bool:
         with self._lock:
