@@ -164,3 +164,83 @@ def test_main_reports_a_bad_parameter_in_one_line_and_exits_2(capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 3 and all(line.startswith("decoder_node: error:") for line in err), err
     assert "parameter gait must be a string, got 1" in err[0] and "gallop" in err[1]
+
+
+def test_on_sim_time_one_command_per_10_ms_of_clock_and_the_timeout_in_strides(ros_context):
+    """With use_sim_time the decoder ticks on /clock, not on the wall clock: stepping the clock by
+    10 ms at a time gives exactly one servo command per step, stamped with that clock time, stride
+    events one period apart, and the stand-after-4-strides timeout at its sim time, however fast
+    or slow this machine runs (the wall-clock test above can only bound the rate)."""
+    from rclpy.parameter import Parameter
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from rosgraph_msgs.msg import Clock
+    node = DecoderNode(context=ros_context, parameter_overrides=[Parameter("use_sim_time", value=True)])
+    probe = rclpy.create_node("probe_sim_time", context=ros_context)
+    servo, strides = [], []
+    probe.create_subscription(JointState, nermo_topics.SERVO_COMMANDS, servo.append, 500)
+    probe.create_subscription(StrideEvent, nermo_topics.STRIDE, strides.append, 50)
+    clock = probe.create_publisher(Clock, nermo_topics.CLOCK, QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
+    act = probe.create_publisher(FootPolarAction, nermo_topics.ACTION, 10)
+    ex = SingleThreadedExecutor(context=ros_context)
+    ex.add_node(node)
+    ex.add_node(probe)
+    t_ns = 5_000_000_000                                    # sim time starts at 5 s
+
+    def publish_clock():
+        m = Clock()
+        m.clock.sec, m.clock.nanosec = divmod(t_ns, 1_000_000_000)
+        clock.publish(m)
+
+    def step(n=1):
+        """Advance the clock by n ticks of 10 ms, waiting (wall time) for each tick's command."""
+        nonlocal t_ns
+        for _ in range(n):
+            t_ns += 10_000_000
+            before = len(servo)
+            publish_clock()
+            end = time.monotonic() + 2.0
+            while len(servo) == before and time.monotonic() < end:
+                ex.spin_once(timeout_sec=0.01)
+            assert len(servo) == before + 1, f"no command for the clock at {t_ns * 1e-9:.2f} s"
+
+    def stamp(m):
+        return m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec
+    try:
+        end = time.monotonic() + 5.0
+        while clock.get_subscription_count() == 0 or act.get_subscription_count() == 0:
+            ex.spin_once(timeout_sec=0.01)
+            assert time.monotonic() < end, "no discovery"
+        publish_clock()
+        for _ in range(20):                                 # the node takes the first clock value
+            ex.spin_once(timeout_sec=0.01)
+        servo.clear()
+        step(50)                                            # 0.5 s of sim time, standing
+        assert len(servo) == 50 and [stamp(m) for m in servo] == [t_ns - 10_000_000 * k for k in range(49, -1, -1)]
+        act.publish(fill_action(FootPolarAction(), PolarAction.uniform(0.015, 0.5, 2.0)))   # 2 Hz: 0.5 s strides
+        end = time.monotonic() + 2.0
+        while node.decoder.counters.actions_received == 0 and time.monotonic() < end:
+            ex.spin_once(timeout_sec=0.01)
+        assert node.decoder.counters.actions_received == 1
+        strides.clear()
+        # the action's frequency starts at the next boundary: the standing clock's (1.25 Hz) first, 0.8 s
+        # after the node's first tick at 5.0 s; from there 0.5 s strides. With no action after it, the
+        # decoder walks on it for 4 strides and stands at the 4th boundary: 5.8 + 4 x 0.5 = 7.8 s
+        flips = []
+        for _ in range(300):                                # 3 s of clock with no further action
+            was = node.decoder.standing
+            step()
+            if node.decoder.standing != was:
+                flips.append(t_ns)
+        starts = [stamp(s) for s in strides]
+        assert starts[:6] == [5_800_000_000 + 500_000_000 * k for k in range(6)], starts
+        assert all(s.period == pytest.approx(0.5) for s in strides[:6])
+        # walking from the first tick after the action came (5.51 s), standing again at the 4th
+        # boundary without a new one
+        assert flips == [5_510_000_000, 7_800_000_000], flips
+        assert node.decoder.counters.timeouts == 1
+        pose = standing_pose()
+        assert np.allclose(servo[-1].position, [pose[n] for n in servo[-1].name])
+    finally:
+        ex.shutdown()
+        node.destroy_node()
+        probe.destroy_node()
