@@ -33,6 +33,7 @@ from rclpy.qos import QoSProfile, qos_profile_sensor_data
 from sensor_msgs.msg import Imu
 
 import nermo_topics
+from nermo_topics.log_once import LogOnce
 from nermo_topics.shutdown import spin_then_close
 from nermo_topics.params import checked
 from nermo_topics.startup import init_rclpy
@@ -100,7 +101,7 @@ class PerceptionNode(Node):
         self.frame_id = nermo_topics.IMU_FRAME
         self.counts = Counter()
         self.latencies_ms = deque(maxlen=1000)
-        self._logged = set()
+        self._log_once = LogOnce(self.get_logger())
         self._pending = deque()        # (stride index, t_start, t_end, perf_counter at the event)
         self._fixed_anchor = None
         self._fixed_k = 0
@@ -133,11 +134,6 @@ class PerceptionNode(Node):
                 self._log_once(f"error:{what}:{type(exc).__name__}",
                                f"{what} callback failed ({type(exc).__name__}: {exc}); counted and ignored")
         return wrapped
-
-    def _log_once(self, key, text):
-        if key not in self._logged:
-            self._logged.add(key)
-            self.get_logger().warning(text)
 
     # -- callbacks --------------------------------------------------------------------
     def _handle_imu(self, msg: Imu) -> None:

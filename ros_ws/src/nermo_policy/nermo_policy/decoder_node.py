@@ -31,6 +31,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 import nermo_topics
+from nermo_topics.log_once import LogOnce
 from nermo_topics.params import param
 from nermo_topics.shutdown import spin_then_close
 from nermo_topics.stamps import to_msg_parts
@@ -102,15 +103,10 @@ class DecoderNode(Node):
         self.create_subscription(FootPolarAction, nermo_topics.ACTION, self._on_action, 10)
         self.timer = self.create_timer(CONTROL_DT, self._tick)
         self.diag_timer = self.create_timer(1.0, self._diagnostics)
-        self._warned = set()
+        self._once = LogOnce(self.get_logger())
         why = "given" if given else ("the policy's training gait" if trained else f"the {terrain} task's")
         self.get_logger().info(f"decoder_node: start_mode={mode}, gait={gait} ({why}), {1 / CONTROL_DT:.0f} Hz, "
                                f"action on {nermo_topics.ACTION}, commands on {nermo_topics.SERVO_COMMANDS}")
-
-    def _once(self, key: str, text: str, level: str = "warn") -> None:
-        if key not in self._warned:
-            self._warned.add(key)
-            getattr(self.get_logger(), level)(text)
 
     def _on_action(self, msg: FootPolarAction) -> None:
         try:

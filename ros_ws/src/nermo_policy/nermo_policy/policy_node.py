@@ -48,6 +48,7 @@ from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 
 import nermo_topics
+from nermo_topics.log_once import LogOnce
 from nermo_topics.params import param
 from nermo_topics.shutdown import is_shutdown, spin_then_close
 from nermo_topics.startup import init_rclpy
@@ -248,7 +249,7 @@ class PolicyNode(Node):
         self.mode = mode
         self.trainer = None
         self.pub_diag = self.create_publisher(DiagnosticArray, nermo_topics.DIAGNOSTICS, 10)
-        self._warned = set()
+        self._once = LogOnce(self.get_logger())
         if mode == "train":
             self._setup_training()
             self.create_timer(1.0, self._diagnostics)
@@ -313,11 +314,6 @@ class PolicyNode(Node):
             f"{nermo_topics.ENV_FEATURES} / {nermo_topics.ODOM_GROUND_TRUTH} / {nermo_topics.RESET_SIMULATION}, "
             f"{cfg['total_timesteps']} steps, n_steps {cfg['ppo']['n_steps']}, seed {cfg['seed']}, "
             f"max_strides {env.max_strides}, -> {out}" + (f" (continuing {continue_from})" if continue_from else ""))
-
-    def _once(self, key, text):
-        if key not in self._warned:
-            self._warned.add(key)
-            self.get_logger().warning(text)
 
     def _on_features(self, msg: EnvFeatures) -> None:
         t0 = time.perf_counter()

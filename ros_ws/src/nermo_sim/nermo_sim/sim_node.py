@@ -36,6 +36,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 
 import nermo_topics as topics
+from nermo_topics.log_once import LogOnce
 from nermo_topics.params import checked, checked_names, param
 from nermo_topics.stamps import to_msg_parts
 from nermo_topics.startup import init_rclpy
@@ -85,7 +86,7 @@ class SimNode(Node):
 
         self.counts = {"commands": 0, "rejected_unknown_name": 0, "rejected_nonfinite": 0,
                        "rejected_malformed": 0, "clamped": 0, "divergences": 0, "resets": 0, "imu_saturated": 0}
-        self._logged: set[str] = set()
+        self._log_once = LogOnce(self.get_logger(), " (logged once; see /diagnostics for counts)")
         self._pending_targets: np.ndarray | None = None
         self._pending_reset = None
         self.steps = 0
@@ -134,11 +135,6 @@ class SimNode(Node):
         self.imu_ideal = param(self, "imu_ideal", False)
 
     # ------------------------------------------------------------------ helpers
-    def _log_once(self, kind: str, text: str) -> None:
-        if kind not in self._logged:
-            self._logged.add(kind)
-            self.get_logger().warning(text + " (logged once; see /diagnostics for counts)")
-
     def _fixed_start(self) -> tuple[float, float, float]:
         """(start_x, start_y, start_yaw) as the parameters say now (they may be set at run time);
         ValueError names a bad one."""

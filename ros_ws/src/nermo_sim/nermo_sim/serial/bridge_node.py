@@ -29,6 +29,7 @@ from rclpy.qos import QoSProfile
 from sensor_msgs.msg import Imu, JointState
 
 import nermo_topics
+from nermo_topics.log_once import LogOnce
 from nermo_topics.params import param
 from nermo_topics.shutdown import spin_then_close
 from nermo_topics.startup import init_rclpy
@@ -115,7 +116,7 @@ class SerialBridge(Node):
         self._diag_t = time.monotonic()
         self._last_hello_tx = 0.0
         self._last_standing_tx = 0.0
-        self._logged = set()
+        self._log_once = LogOnce(self.get_logger(), " (logged once; counted on /diagnostics)")
 
         self._running = True
         self._reader = threading.Thread(target=self._reader_loop, name="serial_reader", daemon=True)
@@ -134,11 +135,6 @@ class SerialBridge(Node):
             raise SystemExit(f"serial_bridge: parameter {name} must be a {'whole ' if whole else ''}number > 0, "
                              f"got {value!r}")
         return float(value)
-    def _log_once(self, key: str, msg: str, level: str = "warn") -> None:
-        if key not in self._logged:
-            self._logged.add(key)
-            getattr(self.get_logger(), level)(msg + " (logged once; counted on /diagnostics)")
-
     # ---------------------------------------------------------------- port
     def _open(self) -> bool:
         try:
