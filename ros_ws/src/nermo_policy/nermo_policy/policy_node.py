@@ -54,6 +54,7 @@ from nermo_topics.shutdown import is_shutdown, spin_then_close
 from nermo_topics.startup import init_rclpy
 from nermo_perception import features_from_msg
 from nermo_policy.decoder import ACTION_SIZE, STAND, ActionBounds, PolarAction
+from nermo_policy.decoder_node import fill_action
 from nermo_policy.policy_io import (PolicyFileError, config_action_bounds, load_policy, trained_action_bounds,
                                     trained_gait)
 from nermo_policy.protocol import FEATURE_SIZE, features_usable, observation, policy_action
@@ -327,13 +328,8 @@ class PolicyNode(Node):
                 self._once("invalid", f"invalid features for stride {getattr(msg, 'stride_index', '?')} "
                            f"({getattr(msg, 'invalid_reason', '') or 'non-finite/malformed'}): the policy acted on "
                            "zero features, as in training (counted; further ones silently)")
-            out = FootPolarAction()
+            out = fill_action(FootPolarAction(), PolarAction.from_vector(physical), (int(msg.stride_index) + 1) & 0xFFFFFFFF)
             out.header.stamp = self.get_clock().now().to_msg()
-            out.stride_index = (int(msg.stride_index) + 1) & 0xFFFFFFFF
-            pa = PolarAction.from_vector(physical)
-            out.rho = [float(v) for v in pa.rho]
-            out.theta = [float(v) for v in pa.theta]
-            out.frequency = [float(v) for v in pa.frequency]
             self.pub.publish(out)
             self.core.counts["actions_published"] += 1
         except Exception as exc:      # never die on a message

@@ -394,13 +394,10 @@ class RosTopicLink:
 
     def publish_action(self, physical, stride_index: int) -> None:
         from nermo_policy.decoder import PolarAction
-        out = self._FootPolarAction()
+        from nermo_policy.decoder_node import fill_action
+        out = fill_action(self._FootPolarAction(), PolarAction.from_vector(np.asarray(physical, dtype=np.float64)),
+                          int(stride_index) & 0xFFFFFFFF)
         out.header.stamp = self.node.get_clock().now().to_msg()
-        out.stride_index = int(stride_index) & 0xFFFFFFFF
-        pa = PolarAction.from_vector(np.asarray(physical, dtype=np.float64))
-        out.rho = [float(v) for v in pa.rho]
-        out.theta = [float(v) for v in pa.theta]
-        out.frequency = [float(v) for v in pa.frequency]
         self.pub.publish(out)
 
     def reset(self, start, seed: int) -> tuple[bool, str]:
