@@ -95,7 +95,7 @@ class DecoderNode(Node):
         self.gait, self.trained_gait = gait, trained
         if trained is not None and gait != trained:
             self.get_logger().warning(f"gait {gait} differs from the gait {trained} policy {policy} was trained with "
-                                   "(its config.yaml): the policy runs a gait it never learned; leave gait '' to use its own")
+                                      "(its config.yaml): the policy runs a gait it never learned; leave gait '' to use its own")
         self.joint_names = list(self.decoder.joint_names)
         self.pub_servo = self.create_publisher(JointState, nermo_topics.SERVO_COMMANDS, 10)
         self.pub_stride = self.create_publisher(StrideEvent, nermo_topics.STRIDE, 10)
@@ -136,7 +136,7 @@ class DecoderNode(Node):
             self.pub_stride.publish(self._stride_msg(r.stride))
         if self.decoder.timed_out and not was_standing:
             self.get_logger().warning(f"no action for {self.decoder.stand_after_strides} strides: standing "
-                                   f"(timeout #{self.decoder.counters.timeouts}); walking resumes with the next action")
+                                      f"(timeout #{self.decoder.counters.timeouts}); walking resumes with the next action")
         if r.clipped_joints:
             self._once("joints", "joint targets clipped to the servo limits (counted; further ones silently)")
 
