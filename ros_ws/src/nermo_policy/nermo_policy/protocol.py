@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from nermo_perception import STATE_SIZE
+from nermo_sim.kinematics import rpy_of  # noqa: F401  (re-exported: the topic env and the episode monitor)
 from nermo_policy.decoder import ACTION_SIZE
 from nermo_policy.reward import RewardTask, StrideSignals
 
@@ -64,15 +65,6 @@ def policy_action(action, size: int) -> np.ndarray:
 
 def wrap_angle(a: float) -> float:
     return (a + math.pi) % (2.0 * math.pi) - math.pi
-
-
-def rpy_of(q_wxyz) -> tuple[float, float, float]:
-    """Roll, pitch, yaw [rad] of a unit quaternion (w, x, y, z), ZYX convention (as nermo_sim)."""
-    w, x, y, z = q_wxyz
-    roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
-    pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
-    yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-    return roll, pitch, yaw
 
 
 def boundary_state(terrain, position, yaw: float, t: float) -> dict:

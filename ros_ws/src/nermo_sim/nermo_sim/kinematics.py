@@ -7,6 +7,8 @@ conventions are written down there. numpy only, vectorised over legs.
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from nermo_sim.robot import RobotDescription, load_description
@@ -61,3 +63,13 @@ def standing_pose(description: RobotDescription | None = None) -> dict[str, floa
         hip, knee = d.leg_joints(leg)
         pose[hip], pose[knee] = float(q1), float(q2)
     return pose
+
+
+def rpy_of(q_wxyz) -> tuple[float, float, float]:
+    """Roll, pitch, yaw [rad] of a unit quaternion (w, x, y, z), ZYX convention: the trunk's
+    orientation from the free joint (Simulation) or from /odom/ground_truth (the topic env)."""
+    w, x, y, z = q_wxyz
+    roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
+    yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    return roll, pitch, yaw

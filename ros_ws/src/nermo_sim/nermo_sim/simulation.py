@@ -23,7 +23,7 @@ import mujoco.rollout
 import numpy as np
 
 from nermo_sim.imu import Gy521, ImuConfig, ImuSample
-from nermo_sim.kinematics import standing_pose
+from nermo_sim.kinematics import rpy_of, standing_pose
 from nermo_sim.model import PHYSICS_DT, build_mjcf
 from nermo_sim.robot import RobotDescription, load_description
 from nermo_sim.terrain import Terrain, TerrainSpec, TerrainSpecError, parse_terrain  # noqa: F401  (re-export)
@@ -320,15 +320,10 @@ class Simulation:
         return self._qvel[3:6].copy()
 
     def base_roll_pitch_yaw(self) -> np.ndarray:
-        w, x, y, z = self._qpos[3:7]
-        roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
-        pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
-        yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-        return np.array([roll, pitch, yaw])
+        return np.array(rpy_of(self._qpos[3:7]))
 
     def base_yaw(self) -> float:
-        w, x, y, z = self._qpos[3:7]
-        return math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+        return rpy_of(self._qpos[3:7])[2]
 
     def foot_positions(self) -> np.ndarray:
         """(4, 3) world positions of the feet, order LF, RF, LH, RH."""
