@@ -31,7 +31,7 @@ from nermo_perception import stride_features
 from nermo_sim import Simulation
 from nermo_policy.decoder import ACTION_SIZE, CONTROL_DT, STAND, ActionBounds, Decoder, Gait
 from nermo_policy.protocol import (FEATURE_SIZE, OBS_SIZE, boundary_state, judge_stride,  # noqa: F401 (re-exported)
-                                   observation, policy_action, stride_signals)
+                                   observation, policy_action, stride_info, stride_signals)
 from nermo_policy.reward import RewardTask
 
 MAX_TICKS_PER_STRIDE = 256        # > 1 / (0.5 Hz * 0.01 s) = 200
@@ -271,22 +271,15 @@ class NermoTerrainEnv(gym.Env):
         lateral = float(self._start_state["lateral"])
         v = judge_stride(self.task, self.terrain, signals, progress, lateral, pos, self._strides, self.max_strides,
                          stop_on_success=self.stop_on_success)
-        fell, off_line, success, terminated, truncated = v.fell, v.off_line, v.success, v.terminated, v.truncated
         self._return += terms.total
         self._last_feats = feats
-        info = terms.as_info()
-        info.update({
-            "progress": progress, "lateral_offset": lateral, "fell": bool(fell), "off_line": bool(off_line),
-            "success": bool(success), "reason": v.reason, "terrain": self._terrain_label, "strides": self._strides,
-            "sim_time": float(self.sim.time),
-            "episode_time": float(self.sim.time - self._walk_start_time), "stride_period": float(signals.duration),
-            **signals.as_info(), "position": pos.copy(),
-            "features_valid": bool(feats.valid), "features_reason": feats.reason,
-            "divergences": self._divergences, "diverged": False, "nonfinite_actions": self._nonfinite_actions,
-            "joint_targets_clipped": self.decoder.counters.joint_targets_clipped,
-            "episode_return": self._return,
-        })
-        if terminated or truncated:
+        info = stride_info(terms, v, signals, progress=progress, lateral=lateral, position=pos,
+                           terrain=self._terrain_label, strides=self._strides, sim_time=self.sim.time,
+                           episode_time=self.sim.time - self._walk_start_time, features_valid=feats.valid,
+                           features_reason=feats.reason, episode_return=self._return,
+                           nonfinite_actions=self._nonfinite_actions)
+        info.update({"divergences": self._divergences, "diverged": False,
+                     "joint_targets_clipped": self.decoder.counters.joint_targets_clipped})
+        if v.done:
             self._ready = False
-            info["is_success"] = bool(success)      # SB3's key at an episode's end: rollout/success_rate
-        return self._obs(feats), float(terms.total), bool(terminated), bool(truncated), info
+        return self._obs(feats), float(terms.total), v.terminated, v.truncated, info

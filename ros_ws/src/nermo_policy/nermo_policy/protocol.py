@@ -130,3 +130,23 @@ def judge_stride(task: RewardTask, terrain, signals: StrideSignals, progress: fl
     else:
         reason = None
     return StrideVerdict(bool(success), bool(fell), bool(off_line), bool(terminated), bool(truncated), reason)
+
+
+def stride_info(terms, verdict: StrideVerdict, signals: StrideSignals, *, progress: float, lateral: float,
+                position, terrain: str, strides: int, sim_time: float, episode_time: float, features_valid: bool,
+                features_reason: str, episode_return: float, nonfinite_actions: int) -> dict:
+    """A stride's `info`, the keys both envs (in-process and over the topics) report: each reward
+    term (RewardTerms.as_info), the signals, the verdict and the episode so far; SB3's
+    `is_success` at an episode's end (rollout/success_rate). Each env adds its own keys."""
+    info = terms.as_info()
+    info.update({
+        "progress": float(progress), "lateral_offset": float(lateral), "fell": verdict.fell,
+        "off_line": verdict.off_line, "success": verdict.success, "reason": verdict.reason, "terrain": terrain,
+        "strides": strides, "sim_time": float(sim_time), "episode_time": float(episode_time),
+        "stride_period": float(signals.duration), **signals.as_info(), "position": np.array(position, dtype=float),
+        "features_valid": bool(features_valid), "features_reason": features_reason,
+        "episode_return": episode_return, "nonfinite_actions": nonfinite_actions,
+    })
+    if verdict.done:
+        info["is_success"] = verdict.success
+    return info

@@ -48,7 +48,7 @@ import numpy as np
 
 from nermo_policy.decoder import ACTION_SIZE, CONTROL_DT, STAND, ActionBounds
 from nermo_policy.protocol import (FEATURE_SIZE, OBS_SIZE, boundary_state, features_usable, judge_stride,  # noqa: F401
-                                   observation, policy_action, rpy_of, stride_signals)
+                                   observation, policy_action, rpy_of, stride_info, stride_signals)
 from nermo_policy.reward import RewardTask
 
 STAMP_TOLERANCE = 0.006          # [s] odometry sample "at" a boundary: within this of its stamp (100 Hz)
@@ -329,21 +329,15 @@ class TopicEnv(gym.Env):
         if not rec.valid:
             self.counts["invalid_features"] += 1
         self._return += terms.total
-        info = terms.as_info()
-        info.update({
-            "progress": progress, "lateral_offset": lateral, "fell": v.fell, "off_line": v.off_line,
-            "success": v.success, "reason": v.reason, "terrain": str(self.terrain.spec), "strides": self._strides,
-            "sim_time": rec.stamp,
-            "episode_time": float(rec.stamp - self._walk_start_time), "stride_period": float(signals.duration),
-            **signals.as_info(), "position": np.array(end["position"]),
-            "features_valid": rec.valid, "features_reason": rec.reason, "stride_index": rec.index,
-            "late": rec.index > self._obs_record.index + 1, "timeout": False, "episode_return": self._return,
-            "nonfinite_actions": self._nonfinite_actions,
-        })
+        info = stride_info(terms, v, signals, progress=progress, lateral=lateral, position=end["position"],
+                           terrain=str(self.terrain.spec), strides=self._strides, sim_time=rec.stamp,
+                           episode_time=rec.stamp - self._walk_start_time, features_valid=rec.valid,
+                           features_reason=rec.reason, episode_return=self._return,
+                           nonfinite_actions=self._nonfinite_actions)
+        info.update({"stride_index": rec.index, "late": rec.index > self._obs_record.index + 1, "timeout": False})
         self._obs_record = rec
         if v.done:
             self._ready = False
-            info["is_success"] = bool(v.success)    # SB3's key at an episode's end, as the env sets it
         return self._obs(rec), float(terms.total), v.terminated, v.truncated, info
 
 
