@@ -171,18 +171,26 @@ def build_specs(args, nodes: list[str], policy: "str | None", link: str) -> tupl
     return consumers, sources
 
 
-def _wait_in_graph(monitor, stack, names: list[str], timeout: float) -> None:
+def _wait_until(ready, stack, timeout: float, failure, poll_s: float = 0.05) -> None:
+    """Poll `ready()` until it is true; a node that died meanwhile is _NodeDied, the deadline a
+    StackFailed with the text `failure()` (called then, so that it can say what is still missing)."""
     end = time.monotonic() + timeout
-    while time.monotonic() < end:
+    while not ready():
         dead = stack.poll()
         if dead:
             raise _NodeDied(*dead[0])
+        if time.monotonic() > end:
+            raise StackFailed(failure())
+        time.sleep(poll_s)
+
+
+def _wait_in_graph(monitor, stack, names: list[str], timeout: float) -> None:
+    def missing():
         have = set(monitor.node_names())
-        if all(n in have for n in names):
-            return
-        time.sleep(0.1)
-    raise StackFailed(f"nodes {', '.join(n for n in names if n not in set(monitor.node_names()))} did not appear in the "
-                      f"ROS graph within {timeout:.0f} s; see their logs in {stack.log_dir}")
+        return [n for n in names if n not in have]
+    _wait_until(lambda: not missing(), stack, timeout, poll_s=0.1,
+                failure=lambda: f"nodes {', '.join(missing())} did not appear in the ROS graph within {timeout:.0f} s; "
+                                f"see their logs in {stack.log_dir}")
 
 
 class _NodeDied(Exception):
@@ -321,21 +329,11 @@ def run_stack(args, quiet: bool = False) -> StackResult:
         for spec in sources:
             stack.start(spec)
             if spec.name == "emulator":
-                end = time.monotonic() + 60
-                while not os.path.islink(link):
-                    if stack.poll():
-                        raise _NodeDied(*stack.poll()[0])
-                    if time.monotonic() > end:
-                        raise StackFailed(f"robot_emulator did not create {link} within 60 s; see {stack.log_dir}/emulator.log")
-                    time.sleep(0.05)
+                _wait_until(lambda: os.path.islink(link), stack, 60,
+                            lambda: f"robot_emulator did not create {link} within 60 s; see {stack.log_dir}/emulator.log")
             if spec.name == "sim" and gated:
-                end = time.monotonic() + 60
-                while not all(monitor.publishers_of(t) for t in (topics.CLOCK, topics.IMU, topics.ODOM_GROUND_TRUTH)):
-                    if stack.poll():
-                        raise _NodeDied(*stack.poll()[0])
-                    if time.monotonic() > end:
-                        raise StackFailed(f"sim_node's publishers did not appear within 60 s; see {stack.log_dir}/sim.log")
-                    time.sleep(0.05)
+                _wait_until(lambda: all(monitor.publishers_of(t) for t in (topics.CLOCK, topics.IMU, topics.ODOM_GROUND_TRUTH)),
+                            stack, 60, lambda: f"sim_node's publishers did not appear within 60 s; see {stack.log_dir}/sim.log")
                 time.sleep(1.0)              # discovery of the sim by the other processes
                 monitor.release_joint_states()
                 if recorder is not None:
