@@ -94,12 +94,7 @@ def butter2_ba(fc: float, fs: float):
 
 def butter2_ss(fc: float, fs: float):
     """The same filter as state space (A, B, C, D), controllable canonical form."""
-    wc = 2.0 * fs * math.tan(math.pi * fc / fs)
-    k = wc / (2.0 * fs)
-    q = math.sqrt(2.0)
-    a0 = 1 + q * k + k * k
-    b = np.array([k * k, 2 * k * k, k * k]) / a0
-    a = np.array([1.0, 2 * (k * k - 1) / a0, (1 - q * k + k * k) / a0])
+    b, a = butter2_ba(fc, fs)
     # controllable canonical form of H(z) = (b0 + b1 z^-1 + b2 z^-2) / (1 + a1 z^-1 + a2 z^-2)
     A = np.array([[-a[1], -a[2]], [1.0, 0.0]])
     B = np.array([[1.0], [0.0]])

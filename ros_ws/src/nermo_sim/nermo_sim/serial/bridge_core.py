@@ -144,7 +144,7 @@ class SensorClock:
 
 def imu_to_si(sample: P.ImuSample):
     """Raw counts -> (gyro rad/s, accel m/s^2, saturated) with the datasheet scales."""
-    return P.gyro_counts_to_rad_s(sample.gyro), P.accel_counts_to_mps2(sample.accel), bool(sample.flags & 0x3F)
+    return P.gyro_counts_to_rad_s(sample.gyro), P.accel_counts_to_mps2(sample.accel), bool(sample.flags & (P.FLAG_GYRO_SAT | P.FLAG_ACCEL_SAT))
 
 
 def imu_covariances():
