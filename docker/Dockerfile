@@ -13,15 +13,18 @@ RUN apt-get update && apt-get install -y --no-install-recommends \
     && rm -rf /var/lib/apt/lists/*
 
 WORKDIR /opt/nermo
-# The apt packages the package.xml files name (rosdep; -r: a key rosdep cannot resolve is
-# reported, not fatal), and the CPU build of torch (PyPI's default torch is a multi-GB CUDA
-# build): both before the sources, so that editing code does not download them again.
-COPY ros_ws/src /tmp/nermo_src
+# The CPU build of torch (PyPI's default torch is a multi-GB CUDA build) and the apt packages the
+# package.xml files name (rosdep; -r: a key rosdep cannot resolve is reported, not fatal), both
+# before the sources, so that editing code does not download them again.
+RUN python3 -m venv --system-site-packages .venv \
+    && .venv/bin/pip install --no-cache-dir torch==2.13.0 --index-url https://download.pytorch.org/whl/cpu
+COPY ros_ws/src/nermo_msgs/package.xml /tmp/nermo_src/nermo_msgs/package.xml
+COPY ros_ws/src/nermo_sim/package.xml /tmp/nermo_src/nermo_sim/package.xml
+COPY ros_ws/src/nermo_perception/package.xml /tmp/nermo_src/nermo_perception/package.xml
+COPY ros_ws/src/nermo_policy/package.xml /tmp/nermo_src/nermo_policy/package.xml
 RUN apt-get update && rosdep update --rosdistro jazzy \
     && rosdep install --from-paths /tmp/nermo_src --ignore-src -y -r \
     && rm -rf /var/lib/apt/lists/* /tmp/nermo_src
-RUN python3 -m venv --system-site-packages .venv \
-    && .venv/bin/pip install --no-cache-dir torch==2.13.0 --index-url https://download.pytorch.org/whl/cpu
 # The project's own set-up, which sees /opt/ros/jazzy and uses it instead of the PyPI wheels.
 COPY . /opt/nermo
 RUN make setup

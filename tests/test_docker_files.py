@@ -32,3 +32,15 @@ def test_build_context_leaves_out_host_builds():
     ignored = {line.strip() for line in (ROOT / ".dockerignore").read_text().splitlines()
                if line.strip() and not line.startswith("#")}
     assert {".venv", "ros_ws/build", "ros_ws/install", "runs"} <= ignored
+
+
+def test_rosdep_reads_every_package_xml_before_the_sources_are_copied():
+    """The image's rosdep step sees each package's package.xml (one COPY per package), and comes
+    before `COPY . /opt/nermo`, so a code edit does not re-run apt and the torch download."""
+    text = (ROOT / "docker" / "Dockerfile").read_text()
+    packages = sorted(p.parent.name for p in (ROOT / "ros_ws" / "src").glob("*/package.xml"))
+    assert packages
+    for name in packages:
+        assert f"COPY ros_ws/src/{name}/package.xml /tmp/nermo_src/{name}/package.xml" in text, name
+    assert text.index("rosdep install --from-paths /tmp/nermo_src") < text.index(f"COPY . {IMAGE_ROOT.rstrip('/')}")
+    assert text.index("torch==") < text.index(f"COPY . {IMAGE_ROOT.rstrip('/')}")

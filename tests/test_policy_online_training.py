@@ -191,6 +191,7 @@ def test_missing_features_truncate_then_raise_a_clear_error():
     stack.answer = False
     _, r, term, trunc, info = env.step(np.zeros(12))
     assert trunc and not term and info["timeout"] and r == 0.0 and env.counts["timeouts"] == 1
+    assert info["is_success"] is False and info["terrain"] == "flat"      # SB3's success_rate sees the episode end
     stack.answer = True
     env.reset()
     assert not env.step(np.zeros(12))[4]["timeout"]      # an answered stride: the count starts again

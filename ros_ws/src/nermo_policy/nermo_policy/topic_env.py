@@ -315,7 +315,8 @@ class TopicEnv(gym.Env):
                                     "is the stack (sim_node, perception_node, decoder_node) running?")
             return self._obs(self._obs_record), 0.0, False, True, {
                 "timeout": True, "strides": self._strides, "success": False, "fell": False, "off_line": False,
-                "progress": float("nan"), "episode_time": float("nan")}
+                "progress": float("nan"), "episode_time": float("nan"), "terrain": str(self.terrain.spec),
+                "is_success": False}          # an episode ended without features counts as no success
         self._consecutive_timeouts = 0
         p0, p1, max_roll = win
         start, end = self._state(p0), self._state(p1)

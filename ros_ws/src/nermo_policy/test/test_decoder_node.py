@@ -211,7 +211,11 @@ def test_on_sim_time_one_command_per_10_ms_of_clock_and_the_timeout_in_strides(r
             ex.spin_once(timeout_sec=0.01)
             assert time.monotonic() < end, "no discovery"
         publish_clock()
-        for _ in range(20):                                 # the node takes the first clock value
+        end = time.monotonic() + 5.0
+        while not servo:                                    # the node takes the first clock value and ticks
+            ex.spin_once(timeout_sec=0.01)
+            assert time.monotonic() < end, "no command for the first clock value"
+        for _ in range(5):
             ex.spin_once(timeout_sec=0.01)
         servo.clear()
         step(50)                                            # 0.5 s of sim time, standing
