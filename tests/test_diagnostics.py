@@ -1,5 +1,7 @@
 """Every node of the stack publishes diagnostic_msgs/DiagnosticArray on /diagnostics: start the
-four nodes (`./nermo up`), wait until the clock runs, listen 3 s, expect a status of each node."""
+four nodes (`./nermo up`), wait until the clock runs, then expect a status of each node (they
+publish at 1 Hz of sim time: listened for until all four are heard, at most 15 s of wall time, so
+a machine that runs the sim below real time does not fail the test)."""
 import subprocess
 import time
 from pathlib import Path
@@ -35,14 +37,14 @@ def test_every_node_publishes_diagnostics(ros_context, tmp_path):
         assert odom, "the stack never started its clock"
         seen.clear()
         t0 = time.monotonic()
-        while time.monotonic() - t0 < 3.0:
+        while time.monotonic() - t0 < 15.0 and not all(s in seen for s in EXPECTED.values()):
             ex.spin_once(timeout_sec=0.05)
     finally:
         up.send_signal(2)                                # Ctrl-C: the launcher stops every node cleanly
         out = up.communicate(timeout=60)[0]
         ex.shutdown(timeout_sec=1.0)
     missing = {n: s for n, s in EXPECTED.items() if s not in seen}
-    assert not missing, f"no /diagnostics status from {sorted(missing)} in 3 s; heard {sorted(seen)}\n{out}"
+    assert not missing, f"no /diagnostics status from {sorted(missing)} in 15 s; heard {sorted(seen)}\n{out}"
     # interrupted: 130; 0 if the episode ended by itself first (slow DDS discovery on a loaded
     # machine can delay our first /odom); a node failure would be 1
     assert up.returncode in (0, 130), out
