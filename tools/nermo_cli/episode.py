@@ -21,7 +21,8 @@ import numpy as np
 
 
 from nermo_policy.decoder import CONTROL_DT
-from nermo_policy.protocol import boundary_state, judge_stride, rpy_of, stride_signals  # noqa: F401 (rpy_of re-exported)
+from nermo_sim.kinematics import rpy_of
+from nermo_policy.protocol import boundary_state, judge_stride, stride_signals
 
 
 @dataclass

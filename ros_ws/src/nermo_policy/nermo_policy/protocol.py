@@ -25,7 +25,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from nermo_perception import STATE_SIZE
-from nermo_sim.kinematics import rpy_of  # noqa: F401  (re-exported: the topic env and the episode monitor)
 from nermo_policy.decoder import ACTION_SIZE
 from nermo_policy.reward import RewardTask, StrideSignals
 

@@ -46,9 +46,10 @@ from dataclasses import dataclass
 import gymnasium as gym
 import numpy as np
 
+from nermo_sim.kinematics import rpy_of
 from nermo_policy.decoder import ACTION_SIZE, CONTROL_DT, STAND, ActionBounds
 from nermo_policy.protocol import (FEATURE_SIZE, OBS_SIZE, boundary_state, features_usable, judge_stride,  # noqa: F401
-                                   observation, policy_action, rpy_of, stride_info, stride_signals)
+                                   observation, policy_action, stride_info, stride_signals)
 from nermo_policy.reward import RewardTask
 
 STAMP_TOLERANCE = 0.006          # [s] odometry sample "at" a boundary: within this of its stamp (100 Hz)
@@ -91,6 +92,7 @@ class TopicEnv(gym.Env):
         super().__init__()
         from nermo_sim.terrain import Terrain
         self.terrain = Terrain(terrain)                      # TerrainSpecError on a bad spec
+        self._terrain_label = str(self.terrain.spec)         # for info (the sim's terrain does not change)
         self.task = RewardTask.resolve(task, self.terrain.name)
         self.max_strides = int(max_strides) if max_strides is not None else self.task.max_strides
         if self.max_strides < 1:
@@ -315,7 +317,7 @@ class TopicEnv(gym.Env):
                                     "is the stack (sim_node, perception_node, decoder_node) running?")
             return self._obs(self._obs_record), 0.0, False, True, {
                 "timeout": True, "strides": self._strides, "success": False, "fell": False, "off_line": False,
-                "progress": float("nan"), "episode_time": float("nan"), "terrain": str(self.terrain.spec),
+                "progress": float("nan"), "episode_time": float("nan"), "terrain": self._terrain_label,
                 "is_success": False}          # an episode ended without features counts as no success
         self._consecutive_timeouts = 0
         p0, p1, max_roll = win
@@ -331,7 +333,7 @@ class TopicEnv(gym.Env):
             self.counts["invalid_features"] += 1
         self._return += terms.total
         info = stride_info(terms, v, signals, progress=progress, lateral=lateral, position=end["position"],
-                           terrain=str(self.terrain.spec), strides=self._strides, sim_time=rec.stamp,
+                           terrain=self._terrain_label, strides=self._strides, sim_time=rec.stamp,
                            episode_time=rec.stamp - self._walk_start_time, features_valid=rec.valid,
                            features_reason=rec.reason, episode_return=self._return,
                            nonfinite_actions=self._nonfinite_actions)

@@ -10,7 +10,8 @@ import numpy as np
 
 from nermo_sim.terrain import Terrain as SimTerrain
 
-from nermo_policy.protocol import (FEATURE_SIZE, boundary_state, features_usable, judge_stride, observation, rpy_of,
+from nermo_sim.kinematics import rpy_of
+from nermo_policy.protocol import (FEATURE_SIZE, boundary_state, features_usable, judge_stride, observation,
                                    stride_signals)
 from nermo_policy.reward import RewardTask, StrideSignals
 
