@@ -4,7 +4,6 @@ Both are started with `./nermo run nermo_sim ...`, exactly as a user would; this
 subscribes to the bridge's topics and publishes servo commands.
 """
 import json
-import math
 import os
 import signal
 import subprocess
@@ -58,9 +57,9 @@ class Procs:
 
 
 def read_log(path):
-    lines = [json.loads(l) for l in Path(path).read_text().splitlines() if l.strip()]
-    return ([l for l in lines if l["t"] == "imu"], [l for l in lines if l["t"] == "cmd"],
-            next(l for l in lines if l["t"] == "stats"))
+    records = [json.loads(line) for line in Path(path).read_text().splitlines() if line.strip()]
+    return ([r for r in records if r["t"] == "imu"], [r for r in records if r["t"] == "cmd"],
+            next(r for r in records if r["t"] == "stats"))
 
 
 class Probe:
@@ -131,7 +130,8 @@ def test_imu_and_commands_through_the_bridge(procs, ros_context, tmp_path):
     procs.bridge()
     probe = Probe(ros_context)
     try:
-        assert probe.spin(40, lambda: len(probe.imu) >= 50), "no IMU through the bridge: " + (tmp_path / "bridge.out").read_text()
+        assert probe.spin(40, lambda: len(probe.imu) >= 50), \
+            "no IMU through the bridge: " + (tmp_path / "bridge.out").read_text()
         n0, t0 = len(probe.imu), time.monotonic()
         probe.spin(3.0)
         arrival_rate = (len(probe.imu) - n0) / (time.monotonic() - t0)
@@ -140,7 +140,8 @@ def test_imu_and_commands_through_the_bridge(procs, ros_context, tmp_path):
         for k in range(75):                                   # 1.5 s of commands at 50 Hz
             probe.command(pose)
             probe.spin(0.02)
-        probe.command({"head_yaw": 0.3, "no_such_joint": 0.1, "tail_yaw": float("nan")})
+        probe.command({"head_yaw": 0.3, "no_such_joint": 0.1})      # rejected whole, as sim_node does
+        probe.command({"head_yaw": 0.3, "tail_yaw": float("nan")})
         probe.command({"head_yaw": 5.0})                       # beyond the limit: clamped to 0.8
         probe.spin(0.3)
         probe.command(pose)
@@ -188,8 +189,9 @@ def test_imu_and_commands_through_the_bridge(procs, ros_context, tmp_path):
     last = probe.joints[-1]
     assert last.name[head] == "head_yaw" and abs(last.position[head] - 0.3) < 0.05
 
-    _, _, vals = probe.diag("serial_bridge: link")
+    level, message, vals = probe.diag("serial_bridge: link")
     assert int(vals["commands_rejected_unknown_name"]) == 1 and int(vals["commands_rejected_not_finite"]) == 1
+    assert level == 1 and "2 servo commands rejected" in message, (level, message)     # WARN, as sim_node
     assert int(vals["commands_clamped"]) == 1
     assert int(vals["rx_bad_crc"]) == 0 and int(vals["rx_garbage_bytes"]) == 0
 
@@ -304,7 +306,8 @@ def test_lockstep_robot_waits_for_a_named_late_listener(procs, ros_context, tmp_
         ex.spin_once(timeout_sec=0.05)
     probe = Probe(ros_context)
     try:
-        assert probe.spin(40, lambda: len(probe.imu) >= 20), "no IMU through the bridge: " + (tmp_path / "bridge.out").read_text()
+        assert probe.spin(40, lambda: len(probe.imu) >= 20), \
+            "no IMU through the bridge: " + (tmp_path / "bridge.out").read_text()
         procs.stop(emu)
     finally:
         probe.close()

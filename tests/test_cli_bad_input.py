@@ -231,12 +231,18 @@ def test_video_writes_the_episode_eval_scores(capsys, tmp_path):
 
 def test_a_terrain_family_without_its_task_file_is_one_line(capsys, no_work, monkeypatch, tmp_path):
     """A new family in TERRAINS before its config/tasks/<family>.yaml exists (docs/extending.md):
-    eval, video and up say which file is missing instead of a traceback from inside the env."""
+    eval, video and up say which file is missing and what a family needs, instead of a traceback
+    from inside the env; train the same for its config/ppo/<family>.yaml."""
     from nermo_policy import reward
     from nermo_sim import terrain
-    monkeypatch.setitem(terrain.TERRAINS, "bumps", {})
-    monkeypatch.setitem(reward.TASK_FOR_TERRAIN, "bumps", "bumps")
-    for argv in (["eval", "--policy", "open-loop", "--terrain", "bumps"],
-                 ["video", "--policy", "open-loop", "--terrain", "bumps", "--out", "{tmp}/b.gif"],
-                 ["up", "--terrain", "bumps", "--policy", "open-loop"]):
-        one_error_line(capsys, argv, "--terrain bumps: cannot read task file", tmp_path)
+    family = "not_a_family_yet"          # a name no real family will take
+    monkeypatch.setitem(terrain.TERRAINS, family, {})
+    monkeypatch.setitem(reward.TASK_FOR_TERRAIN, family, family)
+    for argv in (["eval", "--policy", "open-loop", "--terrain", family],
+                 ["video", "--policy", "open-loop", "--terrain", family, "--out", "{tmp}/b.gif"],
+                 ["up", "--terrain", family, "--policy", "open-loop"]):
+        one_error_line(capsys, argv, f"--terrain {family}: no task file ", tmp_path)
+        one_error_line(capsys, argv, f"tasks/{family}.yaml: a terrain family needs its config/tasks/<family>.yaml "
+                                     "and config/ppo/<family>.yaml (docs/extending.md)", tmp_path)
+    one_error_line(capsys, ["train", "--terrain", family, "--steps", "512", "--out", "{tmp}/run"],
+                   f"ppo/{family}.yaml: a terrain family needs its config/ppo/<family>.yaml", tmp_path)

@@ -78,6 +78,13 @@ def test_is_shutdown_tells_stops_from_failures(ros_context):
     assert is_shutdown(ExternalShutdownException(), ros_context)
     assert not is_shutdown(ValueError("bad"), ros_context)
     assert not is_shutdown(RCLError("rcl failed"), ros_context)       # the context is fine: a real error
+    assert not is_shutdown(RuntimeError("Unable to convert call argument '0' to Python object"), ros_context)
+    context = rclpy.context.Context()
+    rclpy.init(context=context)
+    rclpy.shutdown(context=context)
+    # what take_message raised once in the serial bridge when the context went down under it
+    assert is_shutdown(RuntimeError("Unable to convert call argument '0' to Python object"), context)
+    assert not is_shutdown(ValueError("bad"), context)
 
 
 def test_rcl_error_of_a_dead_context_is_a_shutdown():

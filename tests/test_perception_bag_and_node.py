@@ -2,7 +2,6 @@
 verb on a synthetic rosbag2 bag read back with our registered nermo_msgs types."""
 import math
 import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -13,7 +12,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_bag_round_trip_and_figures(tmp_path):
-    from nermo_perception import bagio, stride_features
+    from nermo_perception import bagio
     from nermo_perception.synthetic import gait_imu
     bag = bagio.write_synthetic_bag(tmp_path / "syn", 8.0)
     assert bagio.topics_in(bag) == {"/imu/data_raw": "sensor_msgs/msg/Imu", "/gait/stride": "nermo_msgs/msg/StrideEvent"}
@@ -71,13 +70,15 @@ def test_perception_node_process_over_dds(ros_context):
         t, g, a = gait_imu(3.0, seed=4, t0=10.0)
         for i in range(t.size):
             m = Imu()
-            m.header.stamp.sec = int(math.floor(t[i])); m.header.stamp.nanosec = int(round((t[i] % 1) * 1e9))
+            m.header.stamp.sec = int(math.floor(t[i]))
+            m.header.stamp.nanosec = int(round((t[i] % 1) * 1e9))
             m.angular_velocity.x, m.angular_velocity.y, m.angular_velocity.z = (float(v) for v in g[i])
             m.linear_acceleration.x, m.linear_acceleration.y, m.linear_acceleration.z = (float(v) for v in a[i])
             imu_pub.publish(m)
             if i in (80, 160, 240):
                 ev = StrideEvent()
-                ev.header.stamp.sec = int(math.floor(t[i])); ev.header.stamp.nanosec = int(round((t[i] % 1) * 1e9))
+                ev.header.stamp.sec = int(math.floor(t[i]))
+                ev.header.stamp.nanosec = int(round((t[i] % 1) * 1e9))
                 ev.stride_index = i // 80
                 ev.previous_start = float(t[i - 80])
                 stride_pub.publish(ev)

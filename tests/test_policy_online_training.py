@@ -251,7 +251,8 @@ def test_policy_node_trains_online_against_sim_node(ros_context, tmp_path):
         if clock["last"] is not None and t < clock["last"] - 1e-6:
             clock["jumps"] += 1
         clock["last"] = t
-    node.create_subscription(Clock, nermo_topics.CLOCK, on_clock, QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE))
+    node.create_subscription(Clock, nermo_topics.CLOCK, on_clock,
+                             QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE))
     node.create_subscription(JointState, nermo_topics.JOINT_STATES, lambda m: None, 10)   # sim waits for it
     ex = SingleThreadedExecutor(context=ros_context)
     ex.add_node(node)
@@ -270,9 +271,9 @@ def test_policy_node_trains_online_against_sim_node(ros_context, tmp_path):
             if {"perception_node", "decoder_node", "policy_node"} <= set(node.get_node_names()):
                 break
         assert not stack.poll(), stack.describe_death(*stack.poll()[0])
-        stack.start(NodeSpec("sim", "nermo_sim", "sim_node", {"terrain": "flat", "seed": 0, "real_time_factor": 1.0,
-                                                             "wait_for_subscribers": True, "wait_for_nodes":
-                                                             ["perception_node", "decoder_node", "policy_node"]}))
+        stack.start(NodeSpec("sim", "nermo_sim", "sim_node", {
+            "terrain": "flat", "seed": 0, "real_time_factor": 1.0, "wait_for_subscribers": True,
+            "wait_for_nodes": ["perception_node", "decoder_node", "policy_node"]}))
         end = t_start + 85
         while time.monotonic() < end and policy.proc.poll() is None:
             ex.spin_once(timeout_sec=0.1)

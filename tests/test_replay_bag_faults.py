@@ -10,10 +10,14 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 
 
+CHUNK = 1 << 20       # rosbags writes its mcap in chunks of 1 MiB (the last one at close)
+
+
 @pytest.fixture(scope="module")
 def recorded_bag(tmp_path_factory):
+    """20 s of sim_node's topics: ~3.5 MB, so some cuts fall between complete chunks."""
     d = tmp_path_factory.mktemp("bag")
-    r = subprocess.run([str(ROOT / "nermo"), "up", "--nodes", "sim", "--terrain", "flat", "--duration", "3",
+    r = subprocess.run([str(ROOT / "nermo"), "up", "--nodes", "sim", "--terrain", "flat", "--duration", "20",
                         "--real-time-factor", "0", "--record", str(d / "run"), "--log-dir", str(d / "logs")],
                        capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stdout + r.stderr
@@ -31,25 +35,52 @@ def test_truncated_mcap_reports_and_reads_the_complete_part(recorded_bag, tmp_pa
     n_full = _count(full)
     assert n_full > 300
     data = (recorded_bag / "run.mcap").read_bytes()
-    previous = -1
+    assert len(data) > 3 * CHUNK
+    previous, partial = 0, []
     for frac in (0.2, 0.5, 0.8, 0.97):
         cut = tmp_path / f"cut{int(frac * 100)}"
         shutil.copytree(recorded_bag, cut)
         (cut / "run.mcap").write_bytes(data[:int(len(data) * frac)])
+        if len(data) * frac < CHUNK:          # not one complete chunk: nothing readable, one clear error
+            with pytest.raises(BagError, match="nothing readable"):
+                BagReader(cut)
+            continue
         bag = BagReader(cut)
         n = _count(bag)
         assert bag.mode == "stream"
         assert any("truncated" in p for p in bag.problems), bag.problems
-        assert 0 <= n <= n_full and n >= previous and (frac > 0.9 or n < n_full), (frac, n, n_full)
+        assert previous < n <= n_full and (frac > 0.9 or n < n_full), (frac, n, n_full)
+        partial += [frac] if n < n_full else []
         previous = n
-    assert previous > 0.5 * n_full            # 97 % of the file: most messages survive
-    # a file cut inside its magic/header: nothing readable, still a clear message and no exception
-    tiny = tmp_path / "tiny.mcap"
-    tiny.write_bytes(data[:5])
-    bag = BagReader(tiny)
-    assert _count(bag) == 0 and bag.problems
+    assert {0.5, 0.8} <= set(partial)         # the complete chunks before a cut are read back
+    assert previous > 0.8 * n_full            # 97 % of the file: most messages survive
+    # a file cut inside its magic/header, an empty one (a recorder killed before its first chunk)
+    for name, content in (("tiny.mcap", data[:5]), ("empty.mcap", b"")):
+        (tmp_path / name).write_bytes(content)
+        with pytest.raises(BagError, match="nothing readable"):
+            BagReader(tmp_path / name)
     with pytest.raises(BagError, match="no such file"):
         BagReader(tmp_path / "absent")
+
+
+def test_a_bag_without_its_metadata_is_read_whole_and_says_what_is_missing(recorded_bag, tmp_path):
+    from nermo_cli.bag_replay import BagReader
+    n_full = _count(BagReader(recorded_bag))
+    d = tmp_path / "nometa"
+    shutil.copytree(recorded_bag, d)
+    (d / "metadata.yaml").unlink()
+    bag = BagReader(d)
+    assert bag.mode == "stream" and _count(bag) == n_full
+    assert any("metadata.yaml is missing" in p for p in bag.problems), bag.problems
+
+
+def test_replay_cli_on_a_bag_with_nothing_readable_exits_2(tmp_path):
+    d = tmp_path / "killed"          # what a SIGKILLed recording of under 1 MiB leaves
+    d.mkdir()
+    (d / "killed.mcap").write_bytes(b"")
+    r = subprocess.run([str(ROOT / "nermo"), "replay", str(d)], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and "nothing readable" in r.stderr, r.stdout + r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1, r.stderr
 
 
 def test_replay_cli_on_a_truncated_bag_replays_the_rest_and_exits_3(recorded_bag, tmp_path):
@@ -168,3 +199,48 @@ def test_replay_bad_numbers_are_one_line_errors(tmp_path, args, text):
     bag = _sparse_bag(tmp_path / "sparse")
     r = subprocess.run([str(ROOT / "nermo"), "replay", str(bag), *args], capture_output=True, text=True, timeout=60)
     assert r.returncode == 2 and text in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
+
+
+def test_replay_topics_with_clock_plays_their_timeline_and_delivers_every_message(tmp_path, ros_context):
+    """--topics with --clock: /clock ticks at the chosen topics' messages only, from the first of
+    them (the bag's earlier messages of other topics are not waited through), and a reliable
+    subscriber gets every message, the last one included (the replay waits for its acks)."""
+    import threading
+
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from rosbags.rosbag2 import Writer
+    from rosbags.typesys import Stores, get_typestore
+    from rosgraph_msgs.msg import Clock
+    from std_msgs.msg import String
+    store = get_typestore(Stores.ROS2_JAZZY)
+    S = store.types["std_msgs/msg/String"]
+    d = tmp_path / "two"
+    n_late, t_late = 300, 5_000_000_000                   # /late from 5 s of bag time on
+    with Writer(d, version=9) as w:
+        early = w.add_connection("/replay_early", "std_msgs/msg/String", typestore=store)
+        late = w.add_connection("/replay_late", "std_msgs/msg/String", typestore=store)
+        for i in range(50):
+            w.write(early, i * 100_000_000, store.serialize_cdr(S(data=f"e{i}"), "std_msgs/msg/String"))
+        for i in range(n_late):
+            w.write(late, t_late + i * 1_000_000, store.serialize_cdr(S(data=f"l{i}"), "std_msgs/msg/String"))
+    node = Node("replay_listener", context=ros_context)
+    qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+    got, clocks = [], []
+    node.create_subscription(String, "/replay_late", lambda m: got.append(m.data), qos)
+    node.create_subscription(Clock, "/clock", lambda m: clocks.append(m.clock.sec * 10**9 + m.clock.nanosec), qos)
+    ex = SingleThreadedExecutor(context=ros_context)
+    ex.add_node(node)
+    spinning = threading.Thread(target=ex.spin, daemon=True)
+    spinning.start()
+    try:
+        r = subprocess.run([str(ROOT / "nermo"), "replay", str(d), "--topics", "/replay_late", "--clock",
+                            "--rate", "1", "--wait", "20"], capture_output=True, text=True, timeout=60)
+        assert r.returncode == 0, r.stdout + r.stderr
+        assert f"{n_late} messages replayed" in r.stdout, r.stdout
+    finally:
+        ex.shutdown(timeout_sec=2.0)
+        node.destroy_node()
+    assert got == [f"l{i}" for i in range(n_late)]                        # all, in order, the last too
+    assert len(clocks) == n_late and clocks[0] == t_late and clocks[-1] == t_late + (n_late - 1) * 1_000_000

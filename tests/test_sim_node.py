@@ -1,6 +1,5 @@
 """sim_node in its own process over DDS: IMU rate against sim time, REP 145 fields,
 command rejection/clamping counters, the reset service, and `./nermo up --record`."""
-import math
 import subprocess
 import time
 from pathlib import Path
@@ -81,6 +80,7 @@ def test_imu_arrives_at_100_hz_of_sim_time_and_commands_are_policed(ros_context)
                 if seen.get("clamped") == "1" and seen.get("rejected_unknown_name") == "1":
                     break
         # the diagnostics can report the clamp before the servo has moved the knee there: wait for it
+
         def knee_now():
             return js[-1].position[list(js[-1].name).index("lf_knee")] if js else float("nan")
         end = time.monotonic() + 5
@@ -126,7 +126,8 @@ def test_up_records_every_topic_to_an_mcap_bag(tmp_path):
     for t in ("/clock", "/imu/data_raw", "/joint_states", "/odom/ground_truth", "/diagnostics"):
         assert t in topics
     assert topics["/imu/data_raw"] == 200 and imu_t[0] == pytest.approx(0.01) and imu_t[-1] == pytest.approx(2.0)
-    r = subprocess.run([str(ROOT / "nermo"), "up", "--nodes", "sim,teleport", "--duration", "1"], capture_output=True, text=True)
+    r = subprocess.run([str(ROOT / "nermo"), "up", "--nodes", "sim,teleport", "--duration", "1"],
+                       capture_output=True, text=True)
     assert r.returncode == 2 and "unknown --nodes entry 'teleport'; choose from sim, perception, policy, decoder" in r.stderr
 
 

@@ -113,7 +113,8 @@ def test_the_episode_end_waits_for_the_last_strides_features():
     t0 = time.monotonic()
     assert await_last_features(monitor, judge, timeout=5.0)          # it comes: no waiting to the limit
     assert time.monotonic() - t0 < 2.0
-    assert await_last_features(None, judge) and await_last_features(monitor, SimpleNamespace(outcome=SimpleNamespace(records=[])))
+    assert await_last_features(None, judge)
+    assert await_last_features(monitor, SimpleNamespace(outcome=SimpleNamespace(records=[])))
 
 
 def _log_holders(log_dir: Path) -> set[int]:
@@ -124,13 +125,16 @@ def _log_holders(log_dir: Path) -> set[int]:
 
 
 @pytest.mark.system
-@pytest.mark.parametrize("sig, nodes", [(signal.SIGTERM, "sim,perception"), (signal.SIGHUP, "sim")])
-def test_sigterm_and_sighup_stop_every_node(tmp_path, sig, nodes):
+@pytest.mark.parametrize("sig, nodes, started_ignoring_sigint", [
+    (signal.SIGTERM, "sim,perception", False), (signal.SIGHUP, "sim", False),
+    (signal.SIGINT, "sim", True)])          # how a shell starts a script's background job (`... &`)
+def test_sigterm_and_sighup_stop_every_node(tmp_path, sig, nodes, started_ignoring_sigint):
     # the nodes run in sessions of their own: a launcher killed by the default SIGTERM action
-    # left every one of them running
+    # left every one of them running; one started with SIGINT ignored did not stop on `kill -INT`
     logs = tmp_path / "logs"
+    ignore = (lambda: signal.signal(signal.SIGINT, signal.SIG_IGN)) if started_ignoring_sigint else None
     p = subprocess.Popen([str(ROOT / "nermo"), "up", "--nodes", nodes, "--duration", "1000", "--log-dir", str(logs)],
-                         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+                         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, preexec_fn=ignore)
     pids = set()
     try:
         end = time.monotonic() + 150
@@ -193,7 +197,13 @@ def test_duration_is_honoured_without_the_decoder_through_the_bridge(tmp_path):
                        capture_output=True, text=True, timeout=180)
     assert r.returncode == 0, r.stdout + r.stderr
     import json
-    assert json.loads(summary.read_text())["stopped_by"] == "duration"
+
+    def no_nan(name):
+        raise AssertionError(f"{name} in the summary: not JSON")
+    d = json.loads(summary.read_text(), parse_constant=no_nan)          # strict: NaN was written once
+    assert d["stopped_by"] == "duration" and d["policy"] == "none"      # nothing commanded the robot
+    assert d["timing"]["decoder_tick_ratio"] is None                     # no decoder: nothing measured
+    assert "timing       none measured" in r.stdout, r.stdout
 
 
 def test_a_start_up_failure_is_reported_with_exit_code_1_not_2(tmp_path, monkeypatch, capsys):

@@ -38,7 +38,7 @@ meta:
   command: ./nermo train --terrain ramp:slope_deg=10 --steps 150000 --seed 0 --envs
     2 --out runs/ramp_10deg --no-progress
   created: '2026-12-14T20:14:41+00:00'
-  reproduce: ./nermo train --config runs/ramp_10deg/config.yaml --out NEW_DIR
+  reproduce: ./nermo train --config policies/ramp10/config.yaml --out NEW_DIR
   versions:
     stable_baselines3: 2.9.2
     torch: 2.13.0+cpu

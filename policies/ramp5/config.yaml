@@ -39,7 +39,7 @@ meta:
   command: ./nermo train --terrain ramp:slope_deg=5 --steps 100000 --seed 0 --envs
     2 --out runs/ramp_5deg --no-progress
   created: '2026-12-14T21:49:13+00:00'
-  reproduce: ./nermo train --config runs/ramp_5deg/config.yaml --out NEW_DIR
+  reproduce: ./nermo train --config policies/ramp5/config.yaml --out NEW_DIR
   versions:
     stable_baselines3: 2.9.2
     torch: 2.13.0+cpu

@@ -96,7 +96,7 @@ meta:
     50 --envs 2 --init-from policies/spiral15 --config runs/spiral15_long_episodes_lr5e-5.yaml
     --out runs/spiral15_long_episodes_lr5e-5 --no-progress
   created: '2026-12-18T01:12:45+00:00'
-  reproduce: ./nermo train --config runs/spiral15_long_episodes_lr5e-5/config.yaml
+  reproduce: ./nermo train --config policies/spiral15/config.yaml
     --out NEW_DIR
   versions:
     stable_baselines3: 2.9.2

@@ -73,7 +73,7 @@ meta:
     --envs 2 --init-from policies/stairs10 --config runs/ft_lr1e-4_fwd6.yaml --out
     runs/stairs10_ft_fwd6 --no-progress
   created: '2026-12-15T07:53:54+00:00'
-  reproduce: ./nermo train --config runs/stairs10_ft_fwd6/config.yaml --out NEW_DIR
+  reproduce: ./nermo train --config policies/stairs10/config.yaml --out NEW_DIR
   versions:
     stable_baselines3: 2.9.2
     torch: 2.13.0+cpu

@@ -89,7 +89,7 @@ meta:
     --seed 45 --steps 100000 --init-from policies/stairs15 --out runs/stairs15_surge
     --no-progress
   created: '2026-12-17T16:13:10+00:00'
-  reproduce: ./nermo train --config runs/stairs15_surge/config.yaml --out NEW_DIR
+  reproduce: ./nermo train --config policies/stairs15/config.yaml --out NEW_DIR
   versions:
     stable_baselines3: 2.9.2
     torch: 2.13.0+cpu

@@ -38,7 +38,7 @@ meta:
   command: ./nermo train --terrain stairs:step_height=0.005 --steps 100000 --seed
     0 --envs 2 --out runs/stairs_5mm --no-progress
   created: '2026-12-14T20:14:51+00:00'
-  reproduce: ./nermo train --config runs/stairs_5mm/config.yaml --out NEW_DIR
+  reproduce: ./nermo train --config policies/stairs5/config.yaml --out NEW_DIR
   versions:
     stable_baselines3: 2.9.2
     torch: 2.13.0+cpu

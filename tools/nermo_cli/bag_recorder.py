@@ -84,7 +84,8 @@ DRAIN_IDLE_ROUNDS = 3           # ... done once this many spin_once rounds of 10
 class BagRecorder:
     """Record all topics (or the listed ones) into a rosbag2 mcap bag."""
 
-    def __init__(self, path: "str | Path", topics: "list[str] | None" = None, exclude: "tuple[str, ...]" = ("/rosout", "/parameter_events"),
+    def __init__(self, path: "str | Path", topics: "list[str] | None" = None,
+                 exclude: "tuple[str, ...]" = ("/rosout", "/parameter_events"),
                  discovery_period: float = 0.05, storage: str = "mcap", defer: "tuple[str, ...]" = ()):
         from rosbags.rosbag2 import StoragePlugin, Writer
         if storage not in STORAGES:
@@ -164,9 +165,6 @@ class BagRecorder:
         """Subscribe to the deferred topics too (at the next discovery tick)."""
         self.deferred = set()
 
-    def subscribed_topics(self) -> list[str]:
-        return sorted(self._subs) if self.node else []
-
     def stop(self) -> dict[str, int]:
         if self.node is not None:
             self._stop.set()
@@ -179,7 +177,8 @@ class BagRecorder:
     # ---------------------------------------------------------------- internals
     def _discover(self) -> None:
         for topic, types in self.node.get_topic_names_and_types():
-            if topic in self._subs or topic in self.exclude or topic in self.deferred or (self.topics is not None and topic not in self.topics):
+            if (topic in self._subs or topic in self.exclude or topic in self.deferred
+                    or (self.topics is not None and topic not in self.topics)):
                 continue
             # QoS is fixed at subscription: with only subscribers in the graph yet, the publisher's
             # (e.g. best effort) is unknown, so wait for one (re-checked at every poll)
@@ -217,7 +216,8 @@ class BagRecorder:
         with self._lock:
             if not self._open or (self._cut_ns is not None and received > self._cut_ns):
                 return
-            self.writer.write(self._conns[topic], time.time_ns(), data)
+            # the receive time, as rosbag2 stamps (a message drained after a stop is not stamped late)
+            self.writer.write(self._conns[topic], received or time.time_ns(), data)
             self.counts[topic] += 1
 
 

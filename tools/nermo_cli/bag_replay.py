@@ -13,8 +13,9 @@ whose message type is not installed is skipped (named in `problems`); the others
 
 republishes the raw CDR bytes unchanged (bit-identical messages) with the recorded
 spacing of the bag timestamps divided by `rate` (rate 0: as fast as possible), and with
-`clock=True` publishes /clock from the bag timestamps at every message (and stops
-republishing a recorded /clock topic, which would contradict it). No CLI code in here.
+`clock=True` publishes /clock from the bag timestamps at every message of the replayed
+timeline (the whole bag; with `topics`, only those topics' messages) and stops republishing
+a recorded /clock topic, which would contradict it. No CLI code in here.
 """
 from __future__ import annotations
 
@@ -78,8 +79,9 @@ class BagReader:
                 if not files:
                     raise BagError(f"bag {p}: cannot open it ({type(exc).__name__}: {exc}) and it holds no .mcap file "
                                    "to read record by record") from None
-                self.problems.append(f"bag {p}: not readable as a whole ({type(exc).__name__}: {exc}); "
-                                     "reading its mcap file record by record")
+                why = ("its metadata.yaml is missing" if not (p / "metadata.yaml").exists()
+                       else f"{type(exc).__name__}: {exc}")
+                self.problems.append(f"bag {p}: not readable as a whole ({why}); reading its mcap file record by record")
                 self.mode = "stream"
                 self._files = files
         else:
@@ -89,6 +91,9 @@ class BagReader:
             self._files = [p]
         if self.mode == "stream":
             self._scan_stream()
+            if not self.topics:         # e.g. a recording killed before its first chunk was written
+                raise BagError(f"bag {p}: nothing readable in it, not one complete channel or message record "
+                               f"({'; '.join(self.problems)})")
 
     # -- record-by-record mcap ----------------------------------------------------
     def _stream(self, f):
@@ -189,13 +194,21 @@ class Replayer:
                 continue
             self.publishers[topic] = self.node.create_publisher(cls, topic, qos)
         self.clock_pub = self.node.create_publisher(Clock, nermo_topics.CLOCK, qos) if clock else None
+        # the messages played, in bag time: with --clock and no topic list the whole bag (every
+        # message ticks /clock), else the replayed topics alone (then the replay starts at the
+        # first of them, not at the bag's start; `--topics /clock --clock` ticks at /clock's)
+        self.timeline = None if clock and want is None else set(self.publishers) | (
+            {nermo_topics.CLOCK} if clock and nermo_topics.CLOCK in want else set())
         self._Clock = Clock
         self.counts: dict[str, int] = {t: 0 for t in self.publishers}
 
     def without_subscribers(self, topics: "list[str] | None" = None) -> list[str]:
-        """The listed replayed topics (default: all) that have no subscriber now."""
-        return [t for t in (topics or self.publishers) if t in self.publishers
-                and self.publishers[t].get_subscription_count() == 0]
+        """The listed replayed topics (default: all, and /clock when it is driven) that have no
+        subscriber now."""
+        pubs = dict(self.publishers)
+        if self.clock_pub is not None:
+            pubs[self.clock_pub.topic_name] = self.clock_pub
+        return [t for t in (topics or pubs) if t in pubs and pubs[t].get_subscription_count() == 0]
 
     def wait_for_subscribers(self, timeout: float, topics: "list[str] | None" = None, stop=None) -> bool:
         """Wait until each listed replayed topic (default: all) has a subscriber (or `stop` is set)."""
@@ -211,11 +224,9 @@ class Replayer:
         from builtin_interfaces.msg import Time
         stop = stop or threading.Event()
         wall0 = bag0 = None
-        for m in self.bag.messages(set(self.publishers) if not self.clock else None):
+        for m in self.bag.messages(self.timeline):
             if stop.is_set():
                 break
-            if m.topic not in self.publishers and not self.clock:
-                continue
             if wall0 is None:
                 wall0, bag0 = time.monotonic(), m.timestamp
             if self.rate > 0:
@@ -224,12 +235,19 @@ class Replayer:
                     break
             if self.clock_pub is not None:
                 self.clock_pub.publish(self._Clock(clock=Time(sec=m.timestamp // 1_000_000_000,
-                                                             nanosec=m.timestamp % 1_000_000_000)))
+                                                              nanosec=m.timestamp % 1_000_000_000)))
             pub = self.publishers.get(m.topic)
             if pub is not None:
                 pub.publish(m.data)          # the recorded bytes, unchanged
                 self.counts[m.topic] += 1
         return dict(self.counts)
 
-    def close(self) -> None:
+    def close(self, wait_acked_s: float = 0.0) -> None:
+        """wait_acked_s > 0: first wait (up to that long) until the reliable subscribers have
+        acknowledged every message; destroying the writers at once can lose the last ones."""
+        if wait_acked_s > 0:
+            from rclpy.duration import Duration
+            end = time.monotonic() + wait_acked_s
+            for pub in [*self.publishers.values(), *([self.clock_pub] if self.clock_pub else [])]:
+                pub.wait_for_all_acked(Duration(nanoseconds=max(0, int((end - time.monotonic()) * 1e9))))
         self.node.destroy_node()

@@ -62,7 +62,7 @@ class Outcome:
 
     def as_dict(self) -> dict:
         d = {k: getattr(self, k) for k in ("terrain", "strides", "progress", "lateral", "success", "fell", "off_line",
-                                          "reason", "sim_time")}
+                                           "reason", "sim_time")}
         return d
 
 
@@ -238,9 +238,6 @@ class EpisodeMonitor:
     def publishers_of(self, topic: str) -> list[str]:
         return sorted(i.node_name for i in self.node.get_publishers_info_by_topic(topic))
 
-    def subscribers_of(self, topic: str) -> list[str]:
-        return sorted(i.node_name for i in self.node.get_subscriptions_info_by_topic(topic))
-
     def node_names(self) -> list[str]:
         return sorted(self.node.get_node_names())
 
@@ -251,10 +248,11 @@ class EpisodeMonitor:
 
 
 def timing_check(strides, features, command_ticks: set, odom_lost: int = 0) -> dict:
-    """Is the stack keeping up? Decoder ticks seen per 10 ms of sim time between the first and
-    the last stride boundary, stride periods against the planned ones, perception samples
+    """Is the stack keeping up? Servo commands seen per 10 ms of sim time between the first and
+    the last stride boundary (below 1 when the decoder caught up ticks of a bursty clock, which
+    send only the latest targets), stride periods against the planned ones, perception samples
     per window against period x 100 Hz, and odom samples the monitor itself missed (if it
-    missed any, the tick ratio undercounts too)."""
+    missed any, the command ratio undercounts too)."""
     out = {"decoder_tick_ratio": float("nan"), "monitor_lost_odom": int(odom_lost)}
     if len(strides) > 1:
         k0, k1 = round(strides[0][1] / CONTROL_DT), round(strides[-1][1] / CONTROL_DT)

@@ -122,9 +122,6 @@ class Launcher:
         """Nodes that have exited (while not being stopped)."""
         return [(r, r.proc.returncode) for r in self.running if r.proc.poll() is not None]
 
-    def alive(self) -> list[str]:
-        return [r.spec.name for r in self.running if r.proc.poll() is None]
-
     def _signal(self, r: Running, sig) -> None:
         try:
             os.killpg(r.proc.pid, sig)

@@ -18,6 +18,7 @@
   <!-- pip only: rosbags (bag I/O for ./nermo figures), see requirements/python.txt -->
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-flake8</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -28,6 +28,7 @@
        torch (CPU), rosbags (episode_video's bags), mujoco (also through nermo_sim) -->
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-flake8</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -21,7 +21,8 @@ setup(
     zip_safe=False,
     maintainer='NeRmo stack developers',
     maintainer_email='dev@nermo-stack.org',
-    description='Foot-polar action decoder (gait clock + leg IK), Gymnasium environment, multifunctional reward, PPO training/evaluation and the policy node.',
+    description='Foot-polar action decoder (gait clock + leg IK), Gymnasium environment, multifunctional reward, '
+                'PPO training/evaluation and the policy node.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

@@ -26,6 +26,7 @@
        unpinned MuJoCo into the system Python. -->
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-flake8</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -16,7 +16,8 @@ setup(
     zip_safe=False,
     maintainer='NeRmo stack developers',
     maintainer_email='dev@nermo-stack.org',
-    description='MuJoCo digital twin of the NeRmo rat robot: robot model, terrains, GY-521 IMU noise model, the sim node and the serial bridge to the real robot.',
+    description='MuJoCo digital twin of the NeRmo rat robot: robot model, terrains, GY-521 IMU noise model, '
+                'the sim node and the serial bridge to the real robot.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

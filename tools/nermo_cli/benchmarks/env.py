@@ -3,8 +3,8 @@ and its ratio to a bare Python loop of mujoco.mj_step doing the same physics: ev
 env walked is replayed from its recorded MuJoCo state with the same controls, tick by tick, and
 the replay is checked to end in the same state bit for bit. (The env steps a stride's physics
 in one mujoco.rollout call, Simulation.step_block, so it can come close to that loop or beat it;
-a second table times it against the same env stepping tick by tick.) Each stride is replayed right after the env walked it, so both
-timings see the same machine (this VM's speed moves by 2x within an hour; the ratio does not);
+a second table times it against the same env stepping tick by tick.) Each stride is replayed right after
+the env walked it, so both timings see the same machine (this VM's speed moves by 2x within an hour; the ratio does not);
 the env's resets are timed but not replayed, so the ratio is conservative. Also splits one
 stride's cost into physics+IMU (Simulation.step, and Simulation.step_block as the env steps it),
 decoder ticks and perception.

@@ -108,7 +108,8 @@ def _driver(ctx, node_factory=None, seconds=DRIVER_SECONDS, spin_node=None):
             ex.spin_once(timeout_sec=max(0.0, start + i / RATE - time.perf_counter()))
         if i % period_n == 0:
             ev = StrideEvent()
-            ev.header.stamp.sec = int(math.floor(t[i])); ev.header.stamp.nanosec = int(round((t[i] % 1) * 1e9))
+            ev.header.stamp.sec = int(math.floor(t[i]))
+            ev.header.stamp.nanosec = int(round((t[i] % 1) * 1e9))
             ev.stride_index = stride
             ev.previous_start = float(t[i - period_n]) if stride else 0.0
             ev.period = 1.0 / STRIDE_HZ
@@ -117,7 +118,8 @@ def _driver(ctx, node_factory=None, seconds=DRIVER_SECONDS, spin_node=None):
             stride_pub.publish(ev)
             stride += 1
         m = Imu()
-        m.header.stamp.sec = int(math.floor(t[i])); m.header.stamp.nanosec = int(round((t[i] % 1) * 1e9))
+        m.header.stamp.sec = int(math.floor(t[i]))
+        m.header.stamp.nanosec = int(round((t[i] % 1) * 1e9))
         m.header.frame_id = nermo_topics.IMU_FRAME
         m.angular_velocity.x, m.angular_velocity.y, m.angular_velocity.z = (float(v) for v in g[i])
         m.linear_acceleration.x, m.linear_acceleration.y, m.linear_acceleration.z = (float(v) for v in a[i])
@@ -171,7 +173,8 @@ def run(quick: bool = False) -> int:
     print(f"  scipy.optimize.curve_fit, 4 fits:  {r['us_fit']:9.1f} us/stride  "
           f"({r['fit_failures']}/{r['fit_tries']} fits did not converge)")
     print(f"  ratio curve_fit / ours:            {r['ratio']:9.1f} x")
-    print(f"  median (rms residual curve_fit - rms residual ours): {r['rms_gain_fit_minus_ours']:+.4f} (channel units; < 0: curve_fit fits tighter)")
+    print(f"  median (rms residual curve_fit - rms residual ours): {r['rms_gain_fit_minus_ours']:+.4f}"
+          " (channel units; < 0: curve_fit fits tighter)")
     seconds = 5.0 if quick else DRIVER_SECONDS
     lat, diag = bench_node_processes(seconds)
     print("perception_node latency, stride boundary -> EnvFeatures (two processes over DDS):")

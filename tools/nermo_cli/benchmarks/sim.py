@@ -91,7 +91,8 @@ def bench_node(rtf: float, sim_seconds: float) -> dict:
     node = rclpy.create_node("sim_bench", context=ctx)
     arrivals = []
     node.create_subscription(Imu, nermo_topics.IMU,
-                             lambda msg: arrivals.append((time.monotonic(), msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)),
+                             lambda msg: arrivals.append((time.monotonic(),
+                                                          msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)),
                              QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
     ex = SingleThreadedExecutor(context=ctx)
     ex.add_node(node)
@@ -130,8 +131,10 @@ def run(quick: bool = False) -> int:
     for terrain in (["flat"] if quick else ["flat", "stairs:step_height=0.015", "spiral"]):
         r = bench_core(terrain, control_steps=1000 if quick else 3000, repeats=3 if quick else 5)
         for mode, v in r.items():
-            print(f"  {terrain:26s} {mode:9s} Simulation {v['sim_steps_per_s']:8.0f} steps/s   bare {v['bare_steps_per_s']:8.0f} steps/s"
-                  f"   ratio {v['ratio']:.3f} (target >= 0.8)   overhead {v['overhead_us_per_control_step']:.1f} us/control step"
+            print(f"  {terrain:26s} {mode:9s} Simulation {v['sim_steps_per_s']:8.0f} steps/s"
+                  f"   bare {v['bare_steps_per_s']:8.0f} steps/s"
+                  f"   ratio {v['ratio']:.3f} (target >= 0.8)"
+                  f"   overhead {v['overhead_us_per_control_step']:.1f} us/control step"
                   f"   [CPU time: ratio {v['cpu_ratio']:.3f}, overhead {v['cpu_overhead_us_per_control_step']:.1f} us]")
     print("== sim: sim_node over DDS (arrival of /imu/data_raw in another process) ==")
     for rtf, secs in ((1.0, 5.0 if quick else 10.0), (0.0, 10.0 if quick else 30.0)):
@@ -140,7 +143,8 @@ def run(quick: bool = False) -> int:
             print(f"  real_time_factor {rtf:g}: only {v['messages']} messages arrived")
             continue
         line = (f"  real_time_factor {rtf:g}: achieved {v['achieved_rtf']:.3f}   {v['messages']}/{v['expected']} IMU messages"
-                f"   period mean {v['period_mean_ms']:.3f} ms std {v['period_std_ms']:.3f} ms p99 {v['period_p99_ms']:.3f} ms max {v['period_max_ms']:.2f} ms")
+                f"   period mean {v['period_mean_ms']:.3f} ms std {v['period_std_ms']:.3f} ms"
+                f" p99 {v['period_p99_ms']:.3f} ms max {v['period_max_ms']:.2f} ms")
         if "jitter_rms_ms" in v:
             line += f"   jitter rms {v['jitter_rms_ms']:.3f} ms"
         print(line)

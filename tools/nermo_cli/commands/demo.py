@@ -110,7 +110,8 @@ def plot(result, terrain: str, path: Path) -> None:
     o = result.outcome
     if o is not None:
         fig.suptitle(f"{terrain}: {o.strides} strides, {o.progress:.2f} m, "
-                     f"{'success' if o.success else 'no success'} ({o.reason}), {o.sim_time:.1f} s; policy {Path(result.policy).name}")
+                     f"{'success' if o.success else 'no success'} ({o.reason}), {o.sim_time:.1f} s;"
+                     f" policy {Path(result.policy).name}")
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)

@@ -52,8 +52,9 @@ def run(args: argparse.Namespace) -> int:
     print(f"wrote {out} ({out.stat().st_size / 1024:.0f} KiB); max action difference to the SB3 policy "
           f"on 64 random observations: {err:.2e}")
     if again is not None:
-        if again.params.keys() != state.params.keys() or not all(np.array_equal(again.params[k], v)
-                                                                   for k, v in state.params.items()):
+        same = again.params.keys() == state.params.keys() and all(
+            np.array_equal(again.params[k], v) for k, v in state.params.items())
+        if not same:
             raise CliError(f"{written}: reads back differently from what was written")
         print(f"wrote {written} ({written.stat().st_size / 1024:.0f} KiB): {len(state.params)} network arrays "
               f"(actor, critic, log std), observation statistics over {state.obs_count:.0f} samples")

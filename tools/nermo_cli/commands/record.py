@@ -20,7 +20,8 @@ HELP = "record topics into a rosbag2 bag (mcap by default, sqlite3 on request), 
 
 def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("bag", help="bag directory to create (BAG, BAG.mcap or BAG.db3 name the same directory BAG)")
-    p.add_argument("--topics", nargs="+", metavar="TOPIC", help="record only these topics (default: all but /rosout, /parameter_events)")
+    p.add_argument("--topics", nargs="+", metavar="TOPIC",
+                   help="record only these topics (default: all but /rosout, /parameter_events)")
     p.add_argument("--storage", choices=("mcap", "sqlite3"), default="mcap")
     p.add_argument("--duration", type=float, default=0.0, help="stop after this many wall-clock seconds (0: on Ctrl-C)")
 

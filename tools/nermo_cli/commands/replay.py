@@ -1,10 +1,11 @@
 """`nermo replay BAG [--rate X] [--topics T ...] [--clock]`: the `ros2 bag play` stand-in.
 
 Republishes the recorded messages byte for byte with the recorded spacing (÷ --rate;
---rate 0: as fast as possible). --clock publishes /clock from the bag timestamps (and
-does not republish a recorded /clock). A truncated bag or a topic of a message type that is
-not installed is reported in one line each, and everything readable is replayed; the
-exit code is then 3 (2 for a bag that cannot be read at all). --wait S that ends without a
+--rate 0: as fast as possible), and waits (at most 2 s) until reliable subscribers have
+acknowledged the last ones. --clock publishes /clock from the bag timestamps of the replayed
+messages (and does not republish a recorded /clock). A truncated bag or a topic of a message
+type that is not installed is reported in one line each, and everything readable is replayed;
+the exit code is then 3 (2 for a bag with nothing readable in it). --wait S that ends without a
 subscriber on some topic says which, and replays anyway. Ctrl-C (or SIGTERM) stops at once:
 exit 130.
 """
@@ -24,7 +25,7 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("bag", help="bag directory (or a bare .mcap file)")
     p.add_argument("--rate", type=float, default=1.0, help="speed factor (default 1; 0 = as fast as possible)")
     p.add_argument("--topics", nargs="+", metavar="TOPIC", help="replay only these topics")
-    p.add_argument("--clock", action="store_true", help="publish /clock from the bag timestamps")
+    p.add_argument("--clock", action="store_true", help="publish /clock from the bag timestamps of the replayed messages")
     p.add_argument("--wait", type=float, default=0.0, metavar="S",
                    help="wait up to S seconds for a subscriber on every replayed topic before starting")
 
@@ -60,7 +61,7 @@ def run(args: argparse.Namespace) -> int:
         counts = rep.play(stop)
         for line in bag.problems[n_before:]:
             print(f"nermo replay: warning: {line}", file=sys.stderr, flush=True)
-        rep.close()
+        rep.close(wait_acked_s=0.0 if stop.is_set() else 2.0)     # Ctrl-C stops at once
     finally:
         bag.close()
         context.try_shutdown()

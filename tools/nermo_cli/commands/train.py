@@ -1,4 +1,5 @@
-"""`nermo train --terrain SPEC [--steps N] [--seed S] [--envs K] [--out DIR] [--config YAML]`: SB3 PPO on
+"""`nermo train --terrain SPEC [--steps N] [--seed S] [--envs K] [--out DIR] [--config YAML] [--init-from DIR]
+[--gait NAME]`: SB3 PPO on
 NermoTerrain-v0 (nermo_policy.train); writes a run directory (docs/training.md)."""
 from __future__ import annotations
 
@@ -24,7 +25,8 @@ def register(p: argparse.ArgumentParser) -> None:
                    help="start from another run's weights and observation statistics (curriculum): a run "
                         "directory, or a shipped policies/<name> directory (its train_state.npz)")
     p.add_argument("--gait", default=None, help="footfall pattern, a name of decoder.GAITS (default: the task file's)")
-    p.add_argument("--checkpoint-every", type=int, default=None, help="[timesteps] checkpoint period")
+    p.add_argument("--checkpoint-every", type=int, default=None,
+                   help="[timesteps] checkpoint period (default from the config: 25000)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -42,14 +44,15 @@ def run(args: argparse.Namespace) -> int:
                       checkpoint_every=args.checkpoint_every, init_from=args.init_from, gait=args.gait)
     except (ConfigError, TerrainSpecError) as exc:
         raise CliError(str(exc)) from None
-    out = Path(args.out) if args.out else Path("runs") / f"{_slug(cfg['terrain'])}_s{cfg['seed']}_{time.strftime('%Y%m%d-%H%M%S')}"
+    out = (Path(args.out) if args.out
+           else Path("runs") / f"{_slug(cfg['terrain'])}_s{cfg['seed']}_{time.strftime('%Y%m%d-%H%M%S')}")
     try:            # before any work: nothing is written to a place that cannot take it
         check_out(out)
     except ConfigError as exc:
         raise CliError(str(exc)) from None
     check_output("--out", out, directory=True)
     try:            # the parent, its state and its config.yaml, before any directory
-        start = init_state(cfg["init_from"]) if cfg["init_from"] else None
+        start = init_state(cfg["init_from"], cfg) if cfg["init_from"] else None
     except ConfigError as exc:
         raise CliError(str(exc)) from None
     command = "./nermo " + shlex.join(sys.argv[1:])
@@ -67,5 +70,7 @@ def run(args: argparse.Namespace) -> int:
     checkpoints = ", checkpoints/" if any((out / "checkpoints").glob("*.zip")) else ""
     print(f"done in {dt:.0f} s ({steps / dt:.0f} timesteps/s); wrote {out}/model.zip, "
           f"vecnormalize.pkl, policy.npz, train_state.npz, config.yaml, monitor/, logs/{checkpoints}")
-    print(f"evaluate: ./nermo eval --policy {out} --terrain {cfg['terrain']} --episodes 100 --json {out}/eval.json")
+    print(f"evaluate: ./nermo eval --policy {out}/policy.npz --terrain {cfg['terrain']} --episodes 100 "
+          f"--json {out}/eval.json   (policy.npz, as the shipped policies and the results; the run directory "
+          "itself is evaluated through model.zip, docs/training.md)")
     return 0

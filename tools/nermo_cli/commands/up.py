@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import signal
 import time
@@ -41,7 +42,8 @@ STARTUP_TIMEOUT_S = 90.0        # for the consumers to appear in the graph (impo
 
 
 def register(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--terrain", default="flat", help="terrain spec, e.g. flat, ramp:slope_deg=10, stairs:step_height=0.01, spiral")
+    p.add_argument("--terrain", default="flat",
+                   help="terrain spec, e.g. flat, ramp:slope_deg=10, stairs:step_height=0.01, spiral")
     p.add_argument("--policy", metavar="PATH",
                    help="trained policy (run dir, .zip or .npz) for policy_node; without it (or 'open-loop') "
                         "policy_node sends the open-loop trot (the baseline). Only the path named is loaded: SB3 .zip "
@@ -58,7 +60,8 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--record", metavar="BAG", help="record every topic to this rosbag2 mcap bag (BAG or BAG.mcap)")
     p.add_argument("--via-bridge", action="store_true",
                    help="replace sim_node by robot_emulator + serial_bridge (the real robot's path through a pty)")
-    p.add_argument("--corrupt-rate", type=float, default=0.0, help="with --via-bridge: fraction of robot frames with a bad CRC")
+    p.add_argument("--corrupt-rate", type=float, default=0.0,
+                   help="with --via-bridge: fraction of robot frames with a bad CRC")
     p.add_argument("--max-strides", type=int, default=0, help="end the episode after this many strides (0: the task file's)")
     p.add_argument("--log-dir", default=str(ROOT / "out" / "logs"), help="per-node logs (default out/logs)")
     p.add_argument("--summary-json", metavar="FILE", help="also write the summary as JSON")
@@ -158,8 +161,8 @@ def build_specs(args, nodes: list[str], policy: "str | None", link: str) -> tupl
             if args.corrupt_rate:
                 emu += ["--corrupt-rate", args.corrupt_rate, "--fault-seed", args.seed]
             sources.append(NodeSpec("emulator", "nermo_sim", "robot_emulator", args=emu, ros=False))
-            sources.append(NodeSpec("bridge", "nermo_sim", "serial_bridge", {"port": link, "publish_clock": True,
-                                                                            "wait_for_nodes": listeners}))
+            sources.append(NodeSpec("bridge", "nermo_sim", "serial_bridge",
+                                    {"port": link, "publish_clock": True, "wait_for_nodes": listeners}))
         else:
             only_sim = nodes == ["sim"]
             sources.append(NodeSpec("sim", "nermo_sim", "sim_node", {
@@ -266,6 +269,100 @@ def check_args(args) -> tuple[list[str], "str | None"]:
     return nodes, policy
 
 
+def _announce(say, args, nodes, specs, policy, recorder) -> None:
+    say(f"nermo up: {', '.join(s.name for s in specs)} on {args.terrain}, seed {args.seed}, "
+        f"real_time_factor {args.real_time_factor:g}"
+        + (" (lockstep)" if args.via_bridge and args.real_time_factor == 0 else "")
+        + f"; policy: {policy or describe_baseline(nodes)}"
+        + (f"; recording to {recorder.dir}" if recorder else ""))
+    if ("decoder" in nodes and "sim" in nodes and not args.via_bridge
+            and (args.real_time_factor == 0 or args.real_time_factor > 1.5)):
+        say(f"nermo up: warning: at real_time_factor {args.real_time_factor:g} the policy's actions can arrive late "
+            "in sim time (measured: at 0 the robot fell at stride 3; the decoder keeps the strides' length up to 3); "
+            "1 is what the demo runs, and --via-bridge --real-time-factor 0 (lockstep) is exact (docs/stack.md)")
+
+
+def _start_nodes(stack, consumers, sources, monitor, recorder, link: str, gated: bool) -> None:
+    """Consumers first (each seen in the graph), then the sources; with the start-up gate, the
+    held /joint_states subscriptions are released once the sim's publishers are visible."""
+    import nermo_topics as topics
+    for spec in consumers:
+        stack.start(spec)
+    if consumers:
+        _wait_in_graph(monitor, stack, [GRAPH_NAMES[s.name] for s in consumers], timeout=STARTUP_TIMEOUT_S)
+    for spec in sources:
+        stack.start(spec)
+        if spec.name == "emulator":
+            _wait_until(lambda: os.path.islink(link), stack, 60,
+                        lambda: f"robot_emulator did not create {link} within 60 s; see {stack.log_dir}/emulator.log")
+        if spec.name == "sim" and gated:
+            sim_topics = (topics.CLOCK, topics.IMU, topics.ODOM_GROUND_TRUTH)
+            _wait_until(lambda: all(monitor.publishers_of(t) for t in sim_topics), stack, 60,
+                        lambda: f"sim_node's publishers did not appear within 60 s; see {stack.log_dir}/sim.log")
+            time.sleep(1.0)              # discovery of the sim by the other processes
+            monitor.release_joint_states()
+            if recorder is not None:
+                recorder.release()
+
+
+def _watch(args, nodes, stack, monitor, judge, result: StackResult, walls: dict) -> None:
+    """Until the episode, the duration or the wall-clock limit ends the run (result.stopped_by),
+    a node dies (_NodeDied) or the stack stops moving (StackFailed). walls["walk"] is set when
+    the clock starts to run: set-up is over."""
+    watching = judge is not None
+    last_progress = (time.monotonic(), 0)
+    while True:
+        dead = stack.poll()
+        if dead:
+            r, rc = dead[0]
+            if r.spec.name == "sim" and rc == 0 and args.duration:
+                result.stopped_by = "duration"
+                return
+            raise _NodeDied(r, rc)
+        if judge is not None and judge.done:
+            result.stopped_by = "episode"
+            if "perception" in nodes:
+                await_last_features(monitor, judge)
+            return
+        # the stack's clock, whatever the clock source (sim_node also stops itself there)
+        if args.duration and monitor is not None and monitor.last_time >= args.duration - 1e-9:
+            result.stopped_by = "duration"
+            return
+        if monitor is not None:
+            n = monitor.odom_count + len(monitor.strides)
+            if n != last_progress[1]:
+                last_progress = (time.monotonic(), n)
+                if walls["walk"] is None and monitor.odom_count:
+                    walls["walk"] = time.monotonic()
+            elif watching and time.monotonic() - last_progress[0] > 60:
+                raise StackFailed(f"no /odom/ground_truth or /gait/stride message for 60 s; is the stack stuck? "
+                                  f"logs in {stack.log_dir}")
+        if time.monotonic() - walls["start"] > args.timeout:
+            result.stopped_by = "timeout"
+            result.rc = 1
+            result.error = f"wall-clock limit of {args.timeout:g} s reached"
+            return
+        time.sleep(0.05)
+
+
+def _collect(result: StackResult, monitor, judge, walls: dict, died: str) -> None:
+    """What the monitor and the judge saw, into the result (after the nodes have stopped)."""
+    from nermo_cli.episode import timing_check
+    result.warnings = exit_code_warnings(result.exit_codes, died)
+    walk0 = walls["walk"] or walls["start"]
+    result.wall_s = walls["end"] - walk0
+    result.setup_s = walk0 - walls["start"]
+    if monitor is not None:
+        result.features = list(monitor.features)
+        result.trajectory = list(monitor.trajectory)
+        result.strides = list(monitor.strides)
+        result.timing = timing_check(monitor.strides, monitor.features, monitor.command_ticks, monitor.odom_lost)
+    if judge is not None:
+        if not judge.done:
+            judge.outcome.reason = result.stopped_by or "stopped"
+        result.outcome = judge.outcome
+
+
 def run_stack(args, quiet: bool = False) -> StackResult:
     """Everything `up` does, returning the result instead of printing only (used by `demo`)."""
     from nermo_cli.launcher import STOP_SIGNALS, Launcher, trap_signals
@@ -273,12 +370,12 @@ def run_stack(args, quiet: bool = False) -> StackResult:
     nodes, policy = check_args(args)
     watching = "decoder" in nodes
 
-    result = StackResult(rc=0, policy=policy or "open-loop")
+    result = StackResult(rc=0, policy=policy or ("open-loop" if {"policy", "decoder"} & set(nodes) else "none"))
     link = f"/tmp/nermo_robot_{os.getpid()}"
     consumers, sources = build_specs(args, nodes, policy, link)
 
     import rclpy
-    from nermo_cli.episode import EpisodeJudge, EpisodeMonitor, timing_check
+    from nermo_cli.episode import EpisodeJudge, EpisodeMonitor
     context = rclpy.Context()
     rclpy.init(context=context)
     import nermo_topics as topics
@@ -302,17 +399,8 @@ def run_stack(args, quiet: bool = False) -> StackResult:
     monitor = EpisodeMonitor(judge, context=context, hold_joint_states=gated) if (watching or nodes != ["sim"]) else None
 
     stack = Launcher(args.log_dir)
-    what = ", ".join(s.name for s in consumers + sources)
-    say(f"nermo up: {what} on {args.terrain}, seed {args.seed}, real_time_factor {args.real_time_factor:g}"
-        + (" (lockstep)" if args.via_bridge and args.real_time_factor == 0 else "")
-        + f"; policy: {policy or describe_baseline(nodes)}"
-        + (f"; recording to {recorder.dir}" if recorder else ""))
-    if "decoder" in nodes and "sim" in nodes and not args.via_bridge and (args.real_time_factor == 0 or args.real_time_factor > 1.5):
-        say(f"nermo up: warning: at real_time_factor {args.real_time_factor:g} sim_node outruns the decoder's 100 Hz ticks "
-            "(measured: 0 keeps ~20 %, 2 ~95-98 %); 1 is exact within ~0.5 %, and --via-bridge --real-time-factor 0 "
-            "(lockstep) keeps every tick (docs/stack.md)")
-    wall0 = time.monotonic()
-    walk_wall0 = None
+    _announce(say, args, nodes, consumers + sources, policy, recorder)
+    walls = {"start": time.monotonic(), "walk": None, "end": None}
     died = ""
 
     def on_signal(signum, _frame):
@@ -320,57 +408,13 @@ def run_stack(args, quiet: bool = False) -> StackResult:
     # nodes run in sessions of their own: a SIGTERM/SIGHUP that killed only the launcher would end
     # them only through their PR_SET_PDEATHSIG, with no orderly stop, bag or summary, so both take
     # the same way out as Ctrl-C
-    previous = trap_signals((signal.SIGTERM, signal.SIGHUP), on_signal)
+    # SIGINT explicitly too: a shell starts a background job (`./nermo up ... &` in a script) with
+    # SIGINT ignored, and Python then raises no KeyboardInterrupt for it (nor would the nodes stop)
+    previous = trap_signals({signal.SIGTERM: on_signal, signal.SIGHUP: on_signal,
+                             signal.SIGINT: signal.default_int_handler})
     try:
-        for spec in consumers:
-            stack.start(spec)
-        if consumers:
-            _wait_in_graph(monitor, stack, [GRAPH_NAMES[s.name] for s in consumers], timeout=STARTUP_TIMEOUT_S)
-        for spec in sources:
-            stack.start(spec)
-            if spec.name == "emulator":
-                _wait_until(lambda: os.path.islink(link), stack, 60,
-                            lambda: f"robot_emulator did not create {link} within 60 s; see {stack.log_dir}/emulator.log")
-            if spec.name == "sim" and gated:
-                _wait_until(lambda: all(monitor.publishers_of(t) for t in (topics.CLOCK, topics.IMU, topics.ODOM_GROUND_TRUTH)),
-                            stack, 60, lambda: f"sim_node's publishers did not appear within 60 s; see {stack.log_dir}/sim.log")
-                time.sleep(1.0)              # discovery of the sim by the other processes
-                monitor.release_joint_states()
-                if recorder is not None:
-                    recorder.release()
-        last_progress = (time.monotonic(), 0)
-        while True:
-            dead = stack.poll()
-            if dead:
-                r, rc = dead[0]
-                if r.spec.name == "sim" and rc == 0 and args.duration:
-                    result.stopped_by = "duration"
-                    break
-                raise _NodeDied(r, rc)
-            if judge is not None and judge.done:
-                result.stopped_by = "episode"
-                if "perception" in nodes:
-                    await_last_features(monitor, judge)
-                break
-            # the stack's clock, whatever the clock source (sim_node also stops itself there)
-            if args.duration and monitor is not None and monitor.last_time >= args.duration - 1e-9:
-                result.stopped_by = "duration"
-                break
-            if monitor is not None:
-                n = monitor.odom_count + len(monitor.strides)
-                if n != last_progress[1]:
-                    last_progress = (time.monotonic(), n)
-                    if walk_wall0 is None and monitor.odom_count:
-                        walk_wall0 = time.monotonic()      # the clock runs: set-up is over
-                elif watching and time.monotonic() - last_progress[0] > 60:
-                    raise StackFailed(f"no /odom/ground_truth or /gait/stride message for 60 s; is the stack stuck? "
-                                      f"logs in {stack.log_dir}")
-            if time.monotonic() - wall0 > args.timeout:
-                result.stopped_by = "timeout"
-                result.rc = 1
-                result.error = f"wall-clock limit of {args.timeout:g} s reached"
-                break
-            time.sleep(0.05)
+        _start_nodes(stack, consumers, sources, monitor, recorder, link, gated)
+        _watch(args, nodes, stack, monitor, judge, result, walls)
     except KeyboardInterrupt:
         result.stopped_by = "ctrl-c"
         result.rc = 130
@@ -388,7 +432,7 @@ def run_stack(args, quiet: bool = False) -> StackResult:
         result.stopped_by = f"{r.spec.name} died"
         died = r.spec.name
     finally:
-        end_wall = time.monotonic()         # the episode's end: stopping the nodes is not its time
+        walls["end"] = time.monotonic()     # the episode's end: stopping the nodes is not its time
         # the clean-up is bounded (stop() escalates to SIGKILL, the recorder drains with a
         # deadline): a further signal must not cut it short and leave nodes or a half-written bag
         during = trap_signals(STOP_SIGNALS, lambda *_: None)
@@ -404,18 +448,7 @@ def run_stack(args, quiet: bool = False) -> StackResult:
                 os.unlink(link)
         finally:
             trap_signals({**during, **previous})
-    result.warnings = exit_code_warnings(result.exit_codes, died)
-    result.wall_s = end_wall - (walk_wall0 or wall0)
-    result.setup_s = (walk_wall0 or wall0) - wall0
-    if monitor is not None:
-        result.features = list(monitor.features)
-        result.trajectory = list(monitor.trajectory)
-        result.strides = list(monitor.strides)
-        result.timing = timing_check(monitor.strides, monitor.features, monitor.command_ticks, monitor.odom_lost)
-    if judge is not None:
-        if not judge.done:
-            judge.outcome.reason = result.stopped_by or "stopped"
-        result.outcome = judge.outcome
+    _collect(result, monitor, judge, walls, died)
     return result
 
 
@@ -431,13 +464,15 @@ def summary_lines(result: StackResult, terrain: str) -> list[str]:
         lines.append(f"time cost    {o.sim_time:.2f} s simulated, {result.wall_s:.1f} s wall from the first sim step "
                      f"({result.setup_s:.1f} s set-up before it)")
     t = result.timing
-    if t:
-        lines.append(f"timing       decoder ticks per 10 ms of sim time {t['decoder_tick_ratio']:.3f}; stride period error "
+    if t and not t.get("windows") and not math.isfinite(t.get("decoder_tick_ratio", math.nan)):
+        lines.append("timing       none measured (no decoder ticks or stride windows were seen)")
+    elif t:
+        lines.append(f"timing       servo commands per 10 ms of sim time {t['decoder_tick_ratio']:.3f}; stride period error "
                      f"max {t['stride_period_error_max_s'] * 1e3:.1f} ms; IMU samples per window off by at most "
                      f"{t['window_sample_error_max']}; invalid windows {t['invalid_windows']}/{t['windows']}")
         if t.get("monitor_lost_odom"):
             lines.append(f"warning      the episode monitor missed {t['monitor_lost_odom']} /odom/ground_truth samples "
-                         "(this process fell behind: machine overloaded?); the judge and the tick ratio saw less")
+                         "(this process fell behind: machine overloaded?); the judge and the command ratio saw less")
     if result.bag is not None:
         total = sum(result.bag_counts.values())
         lines.append(f"bag          {result.bag} ({total} messages on {len(result.bag_counts)} topics)")
@@ -467,4 +502,17 @@ def write_summary_json(path, result: StackResult, terrain: str) -> None:
          "bag": str(result.bag) if result.bag else None, "bag_counts": result.bag_counts,
          "outcome": result.outcome.as_dict() if result.outcome is not None else None}
     Path(path).parent.mkdir(parents=True, exist_ok=True)
-    Path(path).write_text(json.dumps(d, indent=2, default=float))
+    Path(path).write_text(json.dumps(_json_safe(d), indent=2, allow_nan=False))
+
+
+def _json_safe(value):
+    """NaN/inf (a figure nothing measured, e.g. the decoder's tick ratio without a decoder) as
+    null, numpy numbers as Python ones: strict JSON parsers reject NaN."""
+    if isinstance(value, dict):
+        return {k: _json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_json_safe(v) for v in value]
+    if isinstance(value, (bool, int, str)) or value is None:
+        return value
+    f = float(value)
+    return f if math.isfinite(f) else None

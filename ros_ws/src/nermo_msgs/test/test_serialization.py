@@ -8,6 +8,7 @@ from rclpy.serialization import deserialize_message, serialize_message
 import nermo_msgs.msg as msgs
 import nermo_msgs.srv as srvs
 
+
 def message_to_ordereddict(msg):
     """Nested dict of a message's fields (rosidl_runtime_py is not on PyPI)."""
     out = {}

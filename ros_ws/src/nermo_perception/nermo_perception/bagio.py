@@ -78,7 +78,8 @@ def read_imu(path, topic: str | None = None, store=None):
     with Reader(path) as reader:
         conns = [c for c in reader.connections if c.topic == topic]
         if not conns:
-            raise ValueError(f"bag {path} has no topic {topic}; it has: {', '.join(sorted(c.topic for c in reader.connections))}")
+            raise ValueError(f"bag {path} has no topic {topic}; "
+                             f"it has: {', '.join(sorted(c.topic for c in reader.connections))}")
         for conn, _, raw in reader.messages(connections=conns):
             m = store.deserialize_cdr(raw, conn.msgtype)
             t.append(_sec(m.header.stamp))
@@ -114,7 +115,8 @@ def write_imu_bag(path, stamps, gyro, accel, *, strides=None, store=None, frame_
     cov = np.zeros(9)
     with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
         ci = writer.add_connection(imu_topic, "sensor_msgs/msg/Imu", typestore=store)
-        cs = writer.add_connection(stride_topic, "nermo_msgs/msg/StrideEvent", typestore=store) if strides is not None else None
+        cs = (writer.add_connection(stride_topic, "nermo_msgs/msg/StrideEvent", typestore=store)
+              if strides is not None else None)
         events = sorted((float(r[1]), r) for r in strides) if strides is not None else []
 
         def write_event(r):

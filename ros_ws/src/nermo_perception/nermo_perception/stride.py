@@ -320,10 +320,3 @@ class StrideWindower:
         t, g, a, s = self.arrays()
         return stride_features(t, g, a, t_start, t_end, self.config.rate_hz, saturated=s,
                                config=self.config, sorted_stamps=True)
-
-    def discard_before(self, stamp: float) -> None:
-        """Forget samples older than stamp (keeps one before it for interpolation)."""
-        seg = self._t[self._lo:self._hi]
-        k = int(np.searchsorted(seg, stamp, side="left")) - 1
-        if k > 0:
-            self._lo += k

@@ -95,20 +95,26 @@ def test_invalid_windows_are_flagged_never_raised():
     cases["no_samples"] = stride_features(t, g, a, 500.0, 501.0)
     keep = (t < 102.3) | (t > 102.34)                       # 4 consecutive samples missing
     cases["gap"] = stride_features(t[keep], g[keep], a[keep], 102.0, 103.0)
-    g2 = g.copy(); g2[250, 1] = np.nan
+    g2 = g.copy()
+    g2[250, 1] = np.nan
     cases["non_finite"] = stride_features(t, g2, a, 102.0, 103.0)
-    a2 = a.copy(); a2[260, 0] = np.inf
+    a2 = a.copy()
+    a2[260, 0] = np.inf
     cases["non_finite_inf"] = stride_features(t, g, a2, 102.0, 103.0)
-    g3 = g.copy(); g3[270, 2] = -GYRO_FULL_SCALE
+    g3 = g.copy()
+    g3[270, 2] = -GYRO_FULL_SCALE
     cases["saturated"] = stride_features(t, g3, a, 102.0, 103.0)
-    a3 = a.copy(); a3[270, 0] = ACCEL_FULL_SCALE * 0.999
+    a3 = a.copy()
+    a3[270, 0] = ACCEL_FULL_SCALE * 0.999
     cases["saturated_accel"] = stride_features(t, g, a3, 102.0, 103.0)
     for name, f in cases.items():
         assert not f.valid, name
-        assert f.reason == name.replace("_inf", "").replace("_accel", "").replace("_nan", "").replace("_overflow", ""), (name, f.reason)
+        assert f.reason == name.replace("_inf", "").replace("_accel", "").replace("_nan", "").replace("_overflow", ""), (
+            name, f.reason)
         assert not f.vector.any() and f.vector.shape == (28,)
     # a clipped vertical accelerometer (not in the state) does not invalidate it
-    a4 = a.copy(); a4[270, 2] = ACCEL_FULL_SCALE
+    a4 = a.copy()
+    a4[270, 2] = ACCEL_FULL_SCALE
     assert stride_features(t, g, a4, 102.0, 103.0).valid
     # the gap limit and the thresholds are parameters
     assert stride_features(t[keep], g[keep], a[keep], 102.0, 103.0, config=FeatureConfig(max_gap_s=0.06)).valid

@@ -1,4 +1,5 @@
-"""Foot-polar action decoder (gait clock + leg IK), Gymnasium environment, multifunctional reward, PPO training/evaluation and the policy node.
+"""Foot-polar action decoder (gait clock + leg IK), Gymnasium environment, multifunctional reward,
+PPO training/evaluation and the policy node.
 
 Importing the package registers the Gymnasium env `NermoTerrain-v0`
 (kwargs: terrain=SPEC, seed, task=None, max_strides=None -> the task's 60). The env module

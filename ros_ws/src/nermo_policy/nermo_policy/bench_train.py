@@ -35,7 +35,6 @@ class DummyNermo(gym.Env):
 
 def main(argv=None) -> int:
     import torch
-    from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
     from nermo_policy import train as T
     from nermo_policy.decoder import OPEN_LOOP_TROT, ActionBounds

@@ -122,7 +122,8 @@ def report(cc: ClimbContacts) -> str:
         rows.append(f"| {leg} | {sum(st)}: {' / '.join(map(str, st))} | {sum(sw)}: {' / '.join(map(str, sw))} |")
     top = sorted(cc.parts.items(), key=lambda kv: -kv[1])[:8]
     rows.append("robot parts on a riser or wall (ticks): " + ", ".join(f"{k} {v}" for k, v in top))
-    rows.append("what they touched (ticks): " + ", ".join(f"{k} {v}" for k, v in sorted(cc.touched.items(), key=lambda kv: -kv[1])))
+    rows.append("what they touched (ticks): " + ", ".join(
+        f"{k} {v}" for k, v in sorted(cc.touched.items(), key=lambda kv: -kv[1])))
     return "\n".join(rows)
 
 

@@ -18,6 +18,7 @@ import yaml
 
 from nermo_sim.kinematics import LegKinematics, standing_pose
 from nermo_sim.robot import LEG_ORDER, RobotDescription, load_description
+from nermo_sim.serial.protocol import HOST_TIMEOUT_S
 
 from nermo_policy.paths import config_dir
 
@@ -39,7 +40,8 @@ class Gait:
     spine_sway: float = 0.0     # [rad] lateral spine flexion spine_flex = A sin(clock phase + spine_phase)
     spine_phase: float = 0.0    # [rad]
     lift_profile: tuple | None = None   # (rise, fall) fractions of the swing; None = half sine (foot_polar)
-    surge: float = 0.0          # [rad] fore-aft body surge: every foot's sweep centre psi0 - A sin(2 clock phase + surge_phase)
+    # [rad] fore-aft body surge: every foot's sweep centre psi0 - A sin(2 clock phase + surge_phase)
+    surge: float = 0.0
     surge_phase: float = 0.0    # [rad]
     rho_limit: float | None = None     # [m] a lower lift limit than the table's in this gait (None: the table's)
     theta_limit: float | None = None   # [rad] a lower sweep limit than the table's less the surge (None: that)
@@ -357,6 +359,34 @@ def limits_in_gait(bounds: ActionBounds, gait: Gait) -> ActionBounds:
     return dataclasses.replace(bounds, limit_high=high)
 
 
+# a clock that advanced by up to this many ticks at once is caught up tick by tick: up to the robot's
+# own host timeout (after it the firmware has stood the robot up anyway, and a longer gap is an outage)
+MAX_CATCH_UP_TICKS = round(HOST_TIMEOUT_S / CONTROL_DT)     # 50
+
+
+def ticks_due(grid_ns: int | None, now_ns: int, dt: float = CONTROL_DT,
+              most: int = MAX_CATCH_UP_TICKS) -> tuple[int, int, str]:
+    """How many control ticks a timer callback at clock time `now_ns` stands for: (ticks, the
+    tick grid's new time, what happened: "", "burst", "gap" or "back").
+
+    A ROS timer on /clock runs its callback once however far the clock moved since: /clock that
+    comes in bursts (a serial link's reads, a USB adapter's latency timer) skipped ticks and
+    stretched the strides. So the ticks are counted on a grid of `dt` that follows the clock:
+    every grid point passed is a tick (a late callback is followed by one with 0 due, so a
+    jittery wall clock still gives one tick per `dt`). One tick, and the grid restarts at `now_ns`,
+    for the first callback, a clock that went back (the decoder restarts the stride) and a jump
+    of more than `most` ticks (a paused clock or a link outage is not replayed as strides)."""
+    dt_ns = dt * 1e9
+    if grid_ns is None:
+        return 1, now_ns, ""
+    n = math.floor((now_ns - grid_ns) / dt_ns + 0.5)
+    if n < 0:
+        return 1, now_ns, "back"
+    if n > most:
+        return 1, now_ns, "gap"
+    return n, grid_ns + round(n * dt_ns), "burst" if n > 1 else ""
+
+
 class GaitClock:
     """The one clock of the gait: owns the stride boundaries.
 
@@ -478,14 +508,15 @@ class Decoder:
                                     f"in it; the action range asks for {self.bounds.high[4]:g}")
         if np.any(self.bounds.high[0:4] > self.limits.limit_high[0:4] + 1e-12):
             raise ActionBoundsError(f"gait {self.gait.name!r} limits the lift (Gait.rho_limit), so rho may "
-                                    f"reach {self.limits.limit_high[0]:g} m in it; the action range asks for {self.bounds.high[0]:g}")
+                                    f"reach {self.limits.limit_high[0]:g} m in it; the action range asks for "
+                                    f"{self.bounds.high[0]:g}")
         self.phase_offsets = self.gait.phase_offsets
         self.description = description or load_description()
         self.kin = LegKinematics(self.description)
         self.r0 = float(self.description.leg.neutral_radius)
         self.joint_names = self.description.joint_names
-        self.hip_idx = np.array([self.joint_names.index(self.description.leg_joints(l)[0]) for l in LEG_ORDER])
-        self.knee_idx = np.array([self.joint_names.index(self.description.leg_joints(l)[1]) for l in LEG_ORDER])
+        self.hip_idx = np.array([self.joint_names.index(self.description.leg_joints(leg)[0]) for leg in LEG_ORDER])
+        self.knee_idx = np.array([self.joint_names.index(self.description.leg_joints(leg)[1]) for leg in LEG_ORDER])
         self.spine_idx = self.joint_names.index("spine_flex")
         self.lower = np.array([j.lower for j in self.description.joints])
         self.upper = np.array([j.upper for j in self.description.joints])

@@ -26,6 +26,7 @@ import rclpy
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from nermo_msgs.msg import FootPolarAction, StrideEvent
+from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
@@ -36,7 +37,7 @@ from nermo_topics.params import param
 from nermo_topics.shutdown import spin_then_close
 from nermo_topics.stamps import to_msg_parts
 from nermo_topics.startup import init_rclpy
-from nermo_policy.decoder import CONTROL_DT, Decoder, PolarAction, StrideInfo
+from nermo_policy.decoder import CONTROL_DT, MAX_CATCH_UP_TICKS, Decoder, PolarAction, StrideInfo, ticks_due
 
 
 def _stamp(t: float) -> Time:
@@ -95,14 +96,19 @@ class DecoderNode(Node):
         self.gait, self.trained_gait = gait, trained
         if trained is not None and gait != trained:
             self.get_logger().warning(f"gait {gait} differs from the gait {trained} policy {policy} was trained with "
-                                      "(its config.yaml): the policy runs a gait it never learned; leave gait '' to use its own")
+                                      "(its config.yaml): the policy runs a gait it never learned; "
+                                      "leave gait '' to use its own")
         self.joint_names = list(self.decoder.joint_names)
         self.pub_servo = self.create_publisher(JointState, nermo_topics.SERVO_COMMANDS, 10)
         self.pub_stride = self.create_publisher(StrideEvent, nermo_topics.STRIDE, 10)
         self.pub_diag = self.create_publisher(DiagnosticArray, nermo_topics.DIAGNOSTICS, 10)
         self.create_subscription(FootPolarAction, nermo_topics.ACTION, self._on_action, 10)
         self.timer = self.create_timer(CONTROL_DT, self._tick)
-        self.diag_timer = self.create_timer(1.0, self._diagnostics)
+        self._grid_ns = None           # the tick grid (decoder.ticks_due)
+        self.ticks_caught_up = 0        # ticks run in a later callback: the clock came in a burst
+        self.clock_gaps = 0             # the clock moved on by more than MAX_CATCH_UP_TICKS at once
+        # on the steady clock, as perception's: a node whose /clock never starts still says so
+        self.diag_timer = self.create_timer(1.0, self._diagnostics, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self._once = LogOnce(self.get_logger())
         why = "given" if given else ("the policy's training gait" if trained else f"the {terrain} task's")
         self.get_logger().info(f"decoder_node: start_mode={mode}, gait={gait} ({why}), {1 / CONTROL_DT:.0f} Hz, "
@@ -115,30 +121,51 @@ class DecoderNode(Node):
             vec = np.full(3, np.nan)
         clipped_before = self.decoder.counters.action_values_clipped
         if not self.decoder.submit(vec):
-            self._once("rejected", f"rejected an action with non-finite values (counted; further ones silently): {vec.tolist()}")
+            self._once("rejected",
+                       f"rejected an action with non-finite values (counted; further ones silently): {vec.tolist()}")
         elif self.decoder.counters.action_values_clipped > clipped_before:
-            self._once("clipped", "clipped an out-of-bounds action into config/action_bounds.yaml (counted; further ones silently)")
+            self._once("clipped",
+                       "clipped an out-of-bounds action into config/action_bounds.yaml (counted; further ones silently)")
 
     def _tick(self) -> None:
-        now = self.get_clock().now().nanoseconds * 1e-9
+        now_ns = self.get_clock().now().nanoseconds
+        n, self._grid_ns, what = ticks_due(self._grid_ns, now_ns)
+        if what == "burst":
+            self.ticks_caught_up += n - 1
+            self._once("burst", f"the clock moved {n} ticks at once: the ticks in between are run now, the "
+                                "strides keep their length (counted as ticks_caught_up; further ones silently)",
+                       level="info")
+        elif what == "gap":
+            self.clock_gaps += 1
+            self._once("gap", f"the clock moved more than {MAX_CATCH_UP_TICKS} ticks at once (paused? a link "
+                              "outage?): one tick is run (counted as clock_gaps; further ones silently)")
+        if n == 0:                  # a late callback before ran this one's tick already
+            return
+        clipped = 0
+        for k in range(n - 1, -1, -1):          # the ticks in between first, each at its own time
+            r = self._one_tick((now_ns - round(k * CONTROL_DT * 1e9)) * 1e-9)
+            clipped += r.clipped_joints
+        js = JointState()                       # only the latest targets: the others are past
+        js.header.stamp = _stamp(now_ns * 1e-9)
+        js.name = self.joint_names
+        js.position = r.targets.tolist()
+        self.pub_servo.publish(js)
+        if clipped:
+            self._once("joints", "joint targets clipped to the servo limits (counted; further ones silently)")
+
+    def _one_tick(self, now: float):
         was_standing = self.decoder.standing
         jumps = self.decoder.counters.clock_jumps_back
         r = self.decoder.tick(now)
         if self.decoder.counters.clock_jumps_back > jumps:
             self._once("clock_back", "the clock jumped back in time (a simulation reset?): a new stride starts "
                                      "(counted as clock_jumps_back; further ones silently)", level="info")
-        js = JointState()
-        js.header.stamp = _stamp(now)
-        js.name = self.joint_names
-        js.position = r.targets.tolist()
-        self.pub_servo.publish(js)
         if r.stride is not None:
             self.pub_stride.publish(self._stride_msg(r.stride))
         if self.decoder.timed_out and not was_standing:
             self.get_logger().warning(f"no action for {self.decoder.stand_after_strides} strides: standing "
                                       f"(timeout #{self.decoder.counters.timeouts}); walking resumes with the next action")
-        if r.clipped_joints:
-            self._once("joints", "joint targets clipped to the servo limits (counted; further ones silently)")
+        return r
 
     def _stride_msg(self, s: StrideInfo) -> StrideEvent:
         msg = StrideEvent()
@@ -155,7 +182,11 @@ class DecoderNode(Node):
         st = DiagnosticStatus()
         st.name = "nermo_policy: decoder_node"
         st.hardware_id = "nermo"
-        if self.decoder.standing and self.decoder.have_action:
+        if self._grid_ns is None:
+            st.level, st.message = DiagnosticStatus.WARN, ("waiting for the clock: no tick yet"
+                                                           + (" (use_sim_time: is /clock published?)"
+                                                              if self.get_parameter("use_sim_time").value else ""))
+        elif self.decoder.standing and self.decoder.have_action:
             st.level, st.message = DiagnosticStatus.WARN, "standing: action timeout"
         elif self.decoder.stale:
             st.level, st.message = DiagnosticStatus.WARN, "no new action: walking on the last one"
@@ -167,7 +198,8 @@ class DecoderNode(Node):
                   "strides_without_action": self.decoder.strides_without_action,
                   "actions_received": c.actions_received, "actions_rejected": c.actions_rejected,
                   "action_values_clipped": c.action_values_clipped, "joint_targets_clipped": c.joint_targets_clipped,
-                  "timeouts": c.timeouts, "clock_jumps_back": c.clock_jumps_back}
+                  "timeouts": c.timeouts, "clock_jumps_back": c.clock_jumps_back,
+                  "ticks_caught_up": self.ticks_caught_up, "clock_gaps": self.clock_gaps}
         st.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
         arr = DiagnosticArray()
         arr.header.stamp = self.get_clock().now().to_msg()

@@ -58,7 +58,7 @@ class NermoTerrainEnv(gym.Env):
         if seed is not None and (isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0):
             raise ValueError(f"seed must be a whole number >= 0 or None, got {seed!r}")
         if not isinstance(terrain, (str, list, tuple)) or (not isinstance(terrain, str)
-                                                          and not all(isinstance(t, str) for t in terrain)):
+                                                           and not all(isinstance(t, str) for t in terrain)):
             raise ValueError(f"terrain must be a spec string (e.g. 'stairs:step_height=0.01') or a list of them, "
                              f"got {terrain!r}")
         specs = [terrain] if isinstance(terrain, str) else list(terrain)
@@ -242,7 +242,8 @@ class NermoTerrainEnv(gym.Env):
         self._walk_start_time = self.sim.time
         self._origin = self._start_state
         self._last_feats = feats
-        info = {"terrain": self._terrain_label, "start": tuple(float(v) for v in start), "progress": 0.0, "lateral_offset": float(self._origin["lateral"]),
+        info = {"terrain": self._terrain_label, "start": tuple(float(v) for v in start), "progress": 0.0,
+                "lateral_offset": float(self._origin["lateral"]),
                 "features_valid": bool(feats.valid), "features_reason": feats.reason, "sim_time": float(self.sim.time)}
         return self._obs(feats), info
 

@@ -304,7 +304,9 @@ def plot_fig8(results, out) -> Path:
         if pos:
             ax[1].boxplot([d for d in data if d], positions=pos, widths=width - 0.04, patch_artist=True,
                           boxprops=dict(facecolor=color, alpha=0.5), medianprops=dict(color="red", lw=2))
-    ax[0].set_ylabel("success rate [%]"); ax[0].set_ylim(0, 110); ax[0].legend(fontsize=8)
+    ax[0].set_ylabel("success rate [%]")
+    ax[0].set_ylim(0, 110)
+    ax[0].legend(fontsize=8)
     ax[0].set_title("(a) success rate (n = " + ", ".join(sorted({str(r['n']) for r in results})) + " episodes)")
     ax[1].set_ylabel("time cost of successes [s, simulated]")
     ax[1].set_title("(b) time cost (red line = median)")
@@ -332,7 +334,8 @@ def _cell(r):
 def _main_table(results) -> list[str]:
     """The results table's lines: one row per terrain, learned policy beside its baselines."""
     terrains, table = _by_terrain(results)
-    lines = ["| terrain | gait | policy | success rate | median time [s] | baseline success rate | baseline median time [s] | open-loop plain trot | failures (fell/deviated/timeout) |",
+    lines = ["| terrain | gait | policy | success rate | median time [s] | baseline success rate | baseline median time [s] "
+             "| open-loop plain trot | failures (fell/deviated/timeout) |",
              "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for t in terrains:
         L, B, T = table[t].get("learned"), table[t].get("baseline"), table[t].get("baseline_trot")
@@ -373,7 +376,8 @@ def markdown_table(results, command: str | None = None) -> str:
                   tables["results-cross-checks"]]
     lines += ["", "Baseline = the fixed action OPEN_LOOP_TROT every stride, decoded with the learned policy's footfall "
               "pattern (gait column; the task's where nothing was learned): the same decoder, no learning; where that "
-              "gait is not the trot, the plain trot of that action is shown too. Failures are those of the learned policy (of the baseline where there is none).",
+              "gait is not the trot, the plain trot of that action is shown too. Failures are those of the learned policy "
+              "(of the baseline where there is none).",
               "Files: " + ", ".join(f"`{r['_file']}`" for r in results if "_file" in r)]
     if command:
         lines += ["", f"Regenerate: `{command}`"]

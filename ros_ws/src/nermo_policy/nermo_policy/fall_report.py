@@ -147,7 +147,7 @@ def summary(events, episodes: int) -> str:
              f"by tilt {sum(not e.by_roll_rate for e in events)}",
              "feet on the ground at the peak: " + ", ".join(f"{k}: {n_feet[k]}" for k in range(5)),
              "the one foot, where it was one: " + (", ".join(f"{leg} {single[leg]}" for leg in LEGS if single[leg])
-                                                  or "-")]
+                                                   or "-")]
     return "\n".join(lines)
 
 

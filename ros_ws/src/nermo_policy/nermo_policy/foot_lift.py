@@ -82,12 +82,15 @@ def plot_swing(out, gaits=("walk", "walk_step"), rho: float = 0.025, theta: floa
         order = np.argsort(m["last_stride_clock"])
         c = m["last_stride_clearance_m"][order, lh]
         ax[1].plot(m["last_stride_clock"][order], 1000 * c, label=f"{gait} (max {1000 * c.max():.0f} mm)")
-    ax[0].set_xlabel("x forward of the hip [mm]"); ax[0].set_ylabel("z [mm]"); ax[0].set_aspect("equal")
+    ax[0].set_xlabel("x forward of the hip [mm]")
+    ax[0].set_ylabel("z [mm]")
+    ax[0].set_aspect("equal")
     ax[0].set_title(f"(a) commanded foot path, rho {rho * 1000:.0f} mm, theta {theta} rad")
     ax[1].axhline(15, color="0.5", ls="--", lw=1, label="15 mm riser")
     lift_off = GAITS[gaits[0]].swing_start[lh]
     ax[1].axvspan(lift_off, lift_off + 1.0 - GAITS[gaits[0]].duty_factor, color="0.9", label="commanded swing")
-    ax[1].set_xlabel("gait clock [fraction of the stride]"); ax[1].set_ylabel("left hind foot clearance [mm]")
+    ax[1].set_xlabel("gait clock [fraction of the stride]")
+    ax[1].set_ylabel("left hind foot clearance [mm]")
     ax[1].set_title(f"(b) measured on flat ground, {frequency} Hz")
     for a in ax:
         a.legend(fontsize=8)

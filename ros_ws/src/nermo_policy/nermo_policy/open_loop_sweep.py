@@ -192,7 +192,8 @@ def main(argv=None) -> int:
     p.add_argument("--lift-rise", type=float, nargs="+", default=None,
                    help="fractions of the swing to full lift (with --lift-fall; default: the gait's profile)")
     p.add_argument("--lift-fall", type=float, nargs="+", default=None, help="fractions of the swing to land in")
-    p.add_argument("--surge", type=float, nargs="+", default=None, help="[rad] fore-aft body surge amplitudes (default: the gait's)")
+    p.add_argument("--surge", type=float, nargs="+", default=None,
+                   help="[rad] fore-aft body surge amplitudes (default: the gait's)")
     p.add_argument("--surge-phase", type=float, nargs="+", default=None, help="[rad] body surge phases (default: the gait's)")
     p.add_argument("--rho", type=float, nargs="+", default=[0.015, 0.025], help="[m] lift (front, or all legs)")
     p.add_argument("--rho-hind", type=float, nargs="+", default=None, help="[m] hind lift (default: = --rho)")
@@ -207,7 +208,8 @@ def main(argv=None) -> int:
     if a.episodes < 1 or a.top < 1:
         p.error("--episodes and --top must be >= 1")
     bounds = ActionBounds.load()
-    for name, values, k in (("--rho", a.rho + (a.rho_hind or []), 0), ("--theta", a.theta, 4), ("--frequency", a.frequency, 8)):
+    for name, values, k in (("--rho", a.rho + (a.rho_hind or []), 0), ("--theta", a.theta, 4),
+                            ("--frequency", a.frequency, 8)):
         lo, hi = bounds.limit_low[k], bounds.limit_high[k]
         bad = [v for v in values if not lo <= v <= hi]
         if bad:
@@ -249,9 +251,11 @@ def main(argv=None) -> int:
     except TerrainSpecError as exc:
         p.error(str(exc))
     n = len(rows)
-    print(f"{a.terrain}: {n} fixed actions x {a.episodes} episodes (evaluation protocol); best {min(n, a.top)} by median progress")
+    print(f"{a.terrain}: {n} fixed actions x {a.episodes} episodes (evaluation protocol); "
+          f"best {min(n, a.top)} by median progress")
     for r in rows[:a.top]:
-        print(f"  {r.gait:9s} rho {r.rho_front * 1000:4.1f}/{r.rho_hind * 1000:4.1f} mm theta {r.theta:.2f} f' {r.frequency:.2f} Hz: "
+        print(f"  {r.gait:9s} rho {r.rho_front * 1000:4.1f}/{r.rho_hind * 1000:4.1f} mm "
+              f"theta {r.theta:.2f} f' {r.frequency:.2f} Hz: "
               f"progress median {r.median_progress:.2f} m, max {r.max_progress:.2f} m; "
               f"{r.successes}/{r.episodes} successes, {r.falls} falls")
     best = max(r.max_progress for r in rows)

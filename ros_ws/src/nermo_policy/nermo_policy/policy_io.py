@@ -311,7 +311,7 @@ def load_npz(path) -> NumpyMlpPolicy:
     try:
         with np.load(path, allow_pickle=False) as z:
             arrays = {k: z[k] for k in z.files}
-    except Exception as exc:
+    except Exception:
         raise PolicyFileError(f"{path}: numpy cannot read it as an .npz archive; a policy .npz is made by "
                               "./nermo export") from None
     fmt = str(arrays.get("format", ""))
@@ -423,7 +423,8 @@ def export_npz(policy: Sb3Policy, out) -> Path:
     layers = [m for m in pol.mlp_extractor.policy_net if isinstance(m, torch.nn.Linear)]
     acts = {type(m).__name__.lower() for m in pol.mlp_extractor.policy_net if not isinstance(m, torch.nn.Linear)}
     if len(acts) > 1 or (acts and next(iter(acts)) not in ACTIVATIONS):
-        raise PolicyFileError(f"{policy.source}: cannot export activation(s) {sorted(acts)}; supported: {', '.join(ACTIVATIONS)}")
+        raise PolicyFileError(f"{policy.source}: cannot export activation(s) {sorted(acts)}; "
+                              f"supported: {', '.join(ACTIVATIONS)}")
     if getattr(pol, "squash_output", False):
         raise PolicyFileError(f"{policy.source}: squashed (tanh) outputs are not supported by the export")
     layers.append(pol.action_net)
@@ -481,7 +482,7 @@ def load_train_state(path) -> TrainState:
     try:
         with np.load(path, allow_pickle=False) as z:
             arrays = {k: z[k] for k in z.files}
-    except Exception as exc:
+    except Exception:
         raise PolicyFileError(f"{path}: numpy cannot read it as an .npz archive; a train state is made by "
                               "./nermo export --train-state or ./nermo train") from None
     fmt = str(arrays.get("format", ""))

@@ -44,6 +44,7 @@ import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from nermo_msgs.msg import EnvFeatures, FootPolarAction
+from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 
@@ -176,7 +177,6 @@ class OnlineTrainer:
 
     def train(self) -> Path:
         import torch
-        from stable_baselines3 import PPO
         from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback
         from stable_baselines3.common.logger import configure
         from stable_baselines3.common.monitor import Monitor
@@ -253,7 +253,7 @@ class PolicyNode(Node):
         self._once = LogOnce(self.get_logger())
         if mode == "train":
             self._setup_training()
-            self.create_timer(1.0, self._diagnostics)
+            self.create_timer(1.0, self._diagnostics, clock=Clock(clock_type=ClockType.STEADY_TIME))   # also without /clock
             return
         if not deterministic:
             raise ValueError("deterministic:=false is not supported: loaded policies act with the Gaussian's mean")
@@ -262,7 +262,7 @@ class PolicyNode(Node):
                                trained_action_bounds(self.policy_path))
         self.pub = self.create_publisher(FootPolarAction, nermo_topics.ACTION, 10)
         self.create_subscription(EnvFeatures, nermo_topics.ENV_FEATURES, self._on_features, 10)
-        self.create_timer(1.0, self._diagnostics)
+        self.create_timer(1.0, self._diagnostics, clock=Clock(clock_type=ClockType.STEADY_TIME))   # also without /clock
         self._latency = []
         self._max_latency = 0.0
         # the decoder must walk the gait the policy learned in (decoder_node warns when given another)

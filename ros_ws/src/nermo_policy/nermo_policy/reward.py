@@ -28,7 +28,7 @@ import yaml
 
 from nermo_policy.decoder import GAITS
 from nermo_policy.paths import tasks_dir
-from nermo_sim.terrain import TERRAINS
+from nermo_sim.terrain import FAMILIES_WITH_PLATFORM, TERRAINS
 
 SIGNALS = ("forward_velocity", "upward_velocity", "yaw_rate")
 SUB_REWARD_KEYS = ("k", "alpha", "beta", "gamma")
@@ -186,7 +186,8 @@ def _section(path, raw, name):
         raise TaskFileError(f"{path}: section '{name}' must be a mapping with keys {', '.join(schema)}, got {sec!r}")
     unknown = set(sec) - set(schema)
     if unknown:
-        raise TaskFileError(f"{path}: unknown key '{name}.{sorted(unknown)[0]}'; allowed keys in '{name}': {', '.join(schema)}")
+        raise TaskFileError(f"{path}: unknown key '{name}.{sorted(unknown)[0]}'; "
+                            f"allowed keys in '{name}': {', '.join(schema)}")
     out = {}
     for key, (kind, required) in schema.items():
         if key not in sec:
@@ -223,6 +224,9 @@ class RewardTask:
     @staticmethod
     def load(path: str | Path) -> "RewardTask":
         p = Path(path)
+        if not p.is_file() and p.parent == tasks_dir():
+            raise TaskFileError(f"no task file {p}: a terrain family needs its config/tasks/<family>.yaml "
+                                "and config/ppo/<family>.yaml (docs/extending.md)")
         try:
             raw = yaml.safe_load(p.read_text())
         except (OSError, yaml.YAMLError) as exc:
@@ -253,12 +257,14 @@ class RewardTask:
         subs = {}
         for sig, consts in subs_raw.items():
             if sig not in SIGNALS:
-                raise TaskFileError(f"{p}: unknown key 'sub_rewards.{sig}'; allowed keys in 'sub_rewards': {', '.join(SIGNALS)}")
+                raise TaskFileError(f"{p}: unknown key 'sub_rewards.{sig}'; "
+                                    f"allowed keys in 'sub_rewards': {', '.join(SIGNALS)}")
             if not isinstance(consts, dict):
                 raise TaskFileError(f"{p}: key 'sub_rewards.{sig}' must be a mapping with keys {', '.join(SUB_REWARD_KEYS)}")
             bad = set(consts) - set(SUB_REWARD_KEYS)
             if bad:
-                raise TaskFileError(f"{p}: unknown key 'sub_rewards.{sig}.{sorted(bad)[0]}'; allowed keys: {', '.join(SUB_REWARD_KEYS)}")
+                raise TaskFileError(f"{p}: unknown key 'sub_rewards.{sig}.{sorted(bad)[0]}'; "
+                                    f"allowed keys: {', '.join(SUB_REWARD_KEYS)}")
             vals = {}
             for key in SUB_REWARD_KEYS:
                 if key not in consts:
@@ -281,7 +287,8 @@ class RewardTask:
         if episode["goal"] not in GOALS:
             raise TaskFileError(f"{p}: key 'episode.goal' must be one of {', '.join(GOALS)}, got {episode['goal']!r}")
         for where, v in (("fall.roll_rate", fall["roll_rate"]), ("fall.tilt", fall["tilt"]),
-                         ("heading.threshold", heading["threshold"]), ("episode.max_lateral_offset", episode["max_lateral_offset"]),
+                         ("heading.threshold", heading["threshold"]),
+                         ("episode.max_lateral_offset", episode["max_lateral_offset"]),
                          ("episode.max_strides", episode["max_strides"])):
             if not v > 0:
                 raise TaskFileError(f"{p}: key '{where}' must be > 0, got {v}")
@@ -313,14 +320,21 @@ class RewardTask:
 
     @staticmethod
     def resolve(task, terrain_name: str) -> "RewardTask":
-        """task: None (by terrain family), a RewardTask, a family's task name (TERRAINS) or a path."""
+        """task: None (by terrain family), a RewardTask, a family's task name (TERRAINS) or a path;
+        checked against the terrain: `goal: platform` needs a course that ends on one."""
         if task is None:
-            return RewardTask.for_terrain(terrain_name)
-        if isinstance(task, RewardTask):
-            return task
-        if str(task) in TASK_FOR_TERRAIN:
-            return RewardTask.for_terrain(str(task))
-        return RewardTask.load(task)
+            resolved = RewardTask.for_terrain(terrain_name)
+        elif isinstance(task, RewardTask):
+            resolved = task
+        elif str(task) in TASK_FOR_TERRAIN:
+            resolved = RewardTask.for_terrain(str(task))
+        else:
+            resolved = RewardTask.load(task)
+        if resolved.goal == "platform" and terrain_name not in FAMILIES_WITH_PLATFORM:
+            raise TaskFileError(f"task {resolved.name!r} has episode.goal 'platform', but terrain family "
+                                f"{terrain_name!r} has no top platform (only {', '.join(FAMILIES_WITH_PLATFORM)} "
+                                "does); use goal: progress (success at episode.success_progress)")
+        return resolved
 
     # -- the reward ----------------------------------------------------------------------
     def fell(self, s: StrideSignals) -> bool:

@@ -399,7 +399,8 @@ class RosTopicLink:
 
     def reset(self, start, seed: int) -> tuple[bool, str]:
         if not self.client.wait_for_service(timeout_sec=self.service_timeout):
-            raise TopicEnvError(f"no reset service {self.service_name} within {self.service_timeout:g} s: is sim_node running?")
+            raise TopicEnvError(f"no reset service {self.service_name} within {self.service_timeout:g} s: "
+                                "is sim_node running?")
         req = self._Req()
         req.terrain = ""                        # keep the sim's terrain (it must be the env's)
         req.set_start_pose = True

@@ -1,5 +1,5 @@
 """PPO training on NermoTerrain-v0 (SB3), in the CleanRL / RL Zoo spirit: one short function,
-hyper-parameters in YAML per terrain family (config/ppo/{flat,ramp,stairs,spiral}.yaml),
+hyper-parameters in YAML per terrain family (config/ppo/<family>.yaml),
 every run reproducible from the config.yaml it writes.
 
 Resolution order of a run's config: the terrain family's YAML < --config FILE < explicit
@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import copy
 import datetime as _dt
+import re
 import subprocess
 from pathlib import Path
 
@@ -43,7 +44,7 @@ SCHEMA = {
     "max_strides": (int, None),
     "gait": (str, None),       # footfall pattern (decoder.GAITS); null = the task file's, written resolved
     "action_bounds": (dict, None),  # the run's own action range {rho|theta|frequency: {low, high}} inside
-                               # config/action_bounds.yaml's limits; null = the table's range; written resolved
+                                    # config/action_bounds.yaml's limits; null = the table's range; written resolved
     "init_from": (str, None),  # a run dir: start from its weights and normalisation (curriculum), null = fresh
     "task": (dict, None),      # reward + episode constants (task-file format) merged over config/tasks/<family>.yaml,
                                # null = that file; written resolved (in full), so a run carries its reward
@@ -52,7 +53,8 @@ SCHEMA = {
             "gae_lambda": float, "clip_range": float, "ent_coef": float, "vf_coef": float,
             "max_grad_norm": float, "target_kl": (float, None)},
     "policy": {"net_arch": list, "activation": str, "log_std_init": float, "ortho_init": bool,
-               "reset_log_std": (float, None)},   # with init_from: the action noise's log std restarts here; null = the parent's
+               "reset_log_std": (float, None)},   # with init_from: the action noise's log std restarts here;
+                                                  # null = the parent's
     "meta": dict,            # written by train (git commit, command line, ...); ignored on input
 }
 POSITIVE = {"n_envs", "total_timesteps", "checkpoint_every", "ppo.n_steps", "ppo.batch_size", "ppo.n_epochs",
@@ -101,7 +103,10 @@ def validate(cfg: dict, source: str = "config", schema: dict = SCHEMA, prefix: s
             validate(value, source, kind, name + ".")
             continue
         if not _type_ok(value, kind):
-            raise ConfigError(f"{source}: '{name}' must be {_kind_name(kind)}, got {value!r}")
+            hint = ""
+            if isinstance(value, str) and re.fullmatch(r"[+-]?\d+(\.\d*)?[eE][+-]?\d+", value.strip()):
+                hint = f" (YAML reads {value} as text: write it with a point, e.g. {float(value):.1e})"
+            raise ConfigError(f"{source}: '{name}' must be {_kind_name(kind)}, got {value!r}{hint}")
         if isinstance(value, float) and not np.isfinite(value):     # NaN passes no comparison below
             raise ConfigError(f"{source}: '{name}' must be a finite number, got {value!r}")
         if name in POSITIVE and value is not None and not value > 0:
@@ -121,7 +126,7 @@ def validate(cfg: dict, source: str = "config", schema: dict = SCHEMA, prefix: s
         if name == "policy.activation" and value not in ACTIVATIONS:
             raise ConfigError(f"{source}: 'policy.activation' must be one of {', '.join(ACTIVATIONS)}, got {value!r}")
         if name == "policy.net_arch" and not (value and all(isinstance(v, int) and not isinstance(v, bool) and v > 0
-                                                           for v in value)):
+                                                            for v in value)):
             raise ConfigError(f"{source}: 'policy.net_arch' must be a non-empty list of positive ints "
                               f"(hidden layer sizes), got {value!r}")
 
@@ -131,7 +136,9 @@ def read_yaml(path) -> dict:
     if path.is_dir():
         raise ConfigError(f"config {path} is a directory; give its config.yaml (or another YAML file)")
     if not path.is_file():
-        raise ConfigError(f"no config file {path}")
+        hint = (": a terrain family needs its config/ppo/<family>.yaml and config/tasks/<family>.yaml "
+                "(docs/extending.md)") if path.parent == config_dir() / "ppo" else ""
+        raise ConfigError(f"no config file {path}{hint}")
     try:
         data = yaml.safe_load(path.read_text())
     except yaml.YAMLError as exc:
@@ -209,7 +216,14 @@ def resolve(terrain: str | None = None, config: str | None = None, **overrides) 
         base = RewardTask.for_terrain(family)
         # the task file, overridden key by key by the config's 'task' (a partial mapping is fine)
         where = f"{config}: section 'task'" if config else "config section 'task'"
-        cfg["task"] = RewardTask.from_mapping(_merge(base.as_dict(), cfg["task"] or {}), where).as_dict()
+        named = (cfg["task"] or {}).get("name")
+        if named is not None and named != family:
+            raise ConfigError(f"{where}: its task is family {named!r}, but the terrain {cfg['terrain']!r} is "
+                              f"{family!r}: a task is merged over config/tasks/{family}.yaml, and another "
+                              f"family's constants would train {family} with its reward; drop 'task' (or give "
+                              "only the keys to change) to use this family's task")
+        task = RewardTask.from_mapping(_merge(base.as_dict(), cfg["task"] or {}), where)
+        cfg["task"] = RewardTask.resolve(task, family).as_dict()       # checked against the terrain
     except TaskFileError as exc:
         raise ConfigError(str(exc)) from None
     if cfg["gait"] is None:          # record the gait actually used, so the run carries it
@@ -254,6 +268,7 @@ def make_env(terrain, seed: int, max_strides, monitor_file: str | None, gait: st
     terrain: a spec, or a list of specs (a terrain mix: the monitor then also records each
     episode's terrain). task: a RewardTask (None = the terrain family's task file)."""
     keys = EPISODE_KEYS if isinstance(terrain, str) else EPISODE_KEYS + ("terrain",)
+
     def thunk():
         import gymnasium as gym
         import torch
@@ -297,7 +312,8 @@ def build_vec_env(cfg: dict, out: Path | None, wrap=None):
     if mon is not None:
         mon.mkdir(parents=True, exist_ok=True)
     task = task_of(cfg)
-    fns = [make_env(cfg["terrain_mix"] or cfg["terrain"], cfg["seed"] + i, cfg["max_strides"], None if mon is None else str(mon / f"env{i}"),
+    fns = [make_env(cfg["terrain_mix"] or cfg["terrain"], cfg["seed"] + i, cfg["max_strides"],
+                    None if mon is None else str(mon / f"env{i}"),
                     cfg.get("gait"), task, cfg.get("action_bounds")) for i in range(n)]
     if wrap is not None:
         fns = [wrap(fn) for fn in fns]
@@ -318,19 +334,40 @@ def build_model(cfg: dict, venv, tensorboard: bool = True):
     return PPO("MlpPolicy", venv, seed=cfg["seed"], device="cpu", verbose=0, policy_kwargs=policy_kwargs, **cfg["ppo"])
 
 
-def init_state(source):
+def init_state(source, cfg: dict | None = None):
     """The TrainState a curriculum stage starts from: a run directory (model.zip +
     vecnormalize.pkl), a shipped policy directory or file (train_state.npz). ConfigError
-    (one line) if it, or the config.yaml beside it (its action range), cannot be read; called
-    before the new run's directory is made."""
+    (one line) if it, or the config.yaml beside it (its action range), cannot be read, or if
+    its network is not the one `cfg` (the new run's config) builds; called before the new
+    run's directory is made."""
     from nermo_policy import policy_io
     from nermo_policy.decoder import ActionBoundsError
     try:
         state = policy_io.train_state_from_run(source)
         policy_io.trained_action_bounds(state.source)
+        parent_cfg = policy_io.training_config(state.source) or {}
     except (policy_io.PolicyFileError, ActionBoundsError) as exc:
         raise ConfigError(f"init_from: {exc}") from None
+    if cfg is not None:
+        check_parent_network(state, parent_cfg, cfg)
     return state
+
+
+def check_parent_network(state, parent_cfg: dict, cfg: dict) -> None:
+    """ConfigError naming both sides unless the parent's weights fit the network `cfg` builds:
+    the same hidden layers (from the weights' shapes) and, where the parent's config.yaml says
+    it, the same activation (weights of a tanh network copied into a relu one run silently)."""
+    hidden, i = [], 0
+    while f"mlp_extractor.policy_net.{i}.weight" in state.params:
+        hidden.append(int(state.params[f"mlp_extractor.policy_net.{i}.weight"].shape[0]))
+        i += 2
+    want = list(cfg["policy"]["net_arch"])
+    theirs = (parent_cfg.get("policy") or {}).get("activation")
+    mine = cfg["policy"]["activation"]
+    if hidden != want or (theirs is not None and theirs != mine):
+        raise ConfigError(f"init_from {state.source}: the parent's hidden layers are {hidden} "
+                          f"{theirs or '(activation not recorded)'}, this config's {want} {mine}; "
+                          "a curriculum stage keeps its parent's network (policy.net_arch, policy.activation)")
 
 
 def remap_action_range(state, parent, child):
@@ -420,7 +457,10 @@ def write_config(cfg: dict, out: Path, command: str | None) -> Path:
                         "reproduce": f"./nermo train --config {out / 'config.yaml'} --out NEW_DIR"})
     import platform
 
-    import gymnasium, mujoco, stable_baselines3, torch
+    import gymnasium
+    import mujoco
+    import stable_baselines3
+    import torch
     cfg["meta"]["versions"] = {"stable_baselines3": stable_baselines3.__version__, "torch": str(torch.__version__),
                                "gymnasium": gymnasium.__version__, "numpy": np.__version__,
                                "mujoco": mujoco.__version__, "python": platform.python_version()}
@@ -460,11 +500,10 @@ def train(cfg: dict, out, *, command: str | None = None, progress_bar: bool = Tr
     import torch
     from stable_baselines3.common.callbacks import CheckpointCallback
     from stable_baselines3.common.logger import configure
-    from nermo_policy import policy_io
     torch.set_num_threads(1)
     out = check_out(out)
     if start is None and cfg.get("init_from"):
-        start = init_state(cfg["init_from"])        # a bad source costs no directory
+        start = init_state(cfg["init_from"], cfg)   # a bad source costs no directory
     out.mkdir(parents=True, exist_ok=True)
     write_config(cfg, out, command)
     venv = build_vec_env(cfg, out)

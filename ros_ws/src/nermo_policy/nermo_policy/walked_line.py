@@ -93,7 +93,8 @@ def report(line: WalkedLine, terrain, task) -> str:
     rows = [f"{line.seeds} episodes, {len(line.offsets)} stride boundaries on the climb; "
             f"{'goal: the top platform' if task.goal == 'platform' else f'goal: {task.success_progress:g} m'} "
             f"within {task.max_strides} strides",
-            "| quantile | lateral offset [m] (+ = left) | tread there [m] | path to the goal there [m] | speed it needs [mm/stride] |",
+            "| quantile | lateral offset [m] (+ = left) | tread there [m] | path to the goal there [m] "
+            "| speed it needs [mm/stride] |",
             "| --- | --- | --- | --- | --- |"]
     for q, lat in zip(QUANTILES, qs):
         d = line_demand(terrain, task, lat)

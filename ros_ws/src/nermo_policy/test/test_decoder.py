@@ -271,7 +271,7 @@ def test_action_takes_effect_one_tick_later_and_frequency_at_the_boundary():
     r = dec.tick(0.01)
     assert not r.standing and np.allclose(dec.action.theta, 0.4)
     assert dec.clock.period == pytest.approx(0.8)            # stride 0 keeps its 1.25 Hz period
-    t, k = 0.01, 1
+    k = 1
     while True:
         k += 1
         r = dec.tick(k * 0.01)
@@ -491,3 +491,26 @@ def test_ticks_ahead_refuses_a_boundary_or_a_pending_action():
     with pytest.raises(ValueError, match="before the next boundary"):
         d.ticks_ahead(d.ticks_to_boundary() + 1)
     assert d.ticks_ahead(0).shape == (0, 13)
+
+
+def test_ticks_due_follows_a_bursty_or_jittery_clock_on_its_grid():
+    from nermo_policy.decoder import MAX_CATCH_UP_TICKS, ticks_due
+    ms = 1_000_000
+    assert ticks_due(None, 5000 * ms) == (1, 5000 * ms, "")              # the first callback
+    assert ticks_due(5000 * ms, 5010 * ms) == (1, 5010 * ms, "")
+    assert ticks_due(5000 * ms, 5030 * ms) == (3, 5030 * ms, "burst")    # /clock came 3 ticks at once
+    # a wall clock's late callback (16 ms) runs 2 ticks, the next one (at 20.1 ms) none: 2 in 20 ms
+    n1, grid, _ = ticks_due(0, 16 * ms)
+    n2, grid, _ = ticks_due(grid, int(20.1 * ms))
+    n3, grid, _ = ticks_due(grid, int(30.2 * ms))
+    assert (n1, n2, n3) == (2, 0, 1) and grid == 30 * ms
+    # a clock slightly slower than 100 Hz: one tick per callback until the grid is half a tick behind
+    grid, total, now = 0, 0, 0
+    for _ in range(100):
+        now += int(10.2 * ms)
+        n, grid, _ = ticks_due(grid, now)
+        total += n
+    assert total == round(now / (10 * ms)) and abs(now - grid) <= 5 * ms
+    assert ticks_due(5000 * ms, 4000 * ms) == (1, 4000 * ms, "back")     # a reset: the decoder restarts
+    far = 5000 * ms + (MAX_CATCH_UP_TICKS + 1) * 10 * ms
+    assert ticks_due(5000 * ms, far) == (1, far, "gap")                   # an outage is not replayed

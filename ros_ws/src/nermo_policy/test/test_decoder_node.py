@@ -9,7 +9,7 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from nermo_msgs.msg import FootPolarAction, StrideEvent  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
-from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
 
 import nermo_topics  # noqa: E402
 from nermo_sim.kinematics import standing_pose  # noqa: E402
@@ -248,3 +248,83 @@ def test_on_sim_time_one_command_per_10_ms_of_clock_and_the_timeout_in_strides(r
         ex.shutdown()
         node.destroy_node()
         probe.destroy_node()
+
+
+def test_a_clock_that_comes_in_bursts_keeps_the_strides_their_length(ros_context):
+    """/clock moving 2 or 3 ticks at once (a serial bridge's reads): the ticks in between run in
+    the same callback, so the strides start exactly one period apart on the clock, as with a
+    clock that moves tick by tick (the timer ran once per message and strides grew ~40 %)."""
+    from rclpy.parameter import Parameter
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from rosgraph_msgs.msg import Clock
+    node = DecoderNode(context=ros_context, parameter_overrides=[Parameter("use_sim_time", value=True),
+                                                                 Parameter("start_mode", value="open_loop")])
+    probe = rclpy.create_node("probe_burst", context=ros_context)
+    servo, strides = [], []
+    probe.create_subscription(JointState, nermo_topics.SERVO_COMMANDS, servo.append, 500)
+    probe.create_subscription(StrideEvent, nermo_topics.STRIDE, strides.append, 50)
+    clock = probe.create_publisher(Clock, nermo_topics.CLOCK, QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
+    ex = SingleThreadedExecutor(context=ros_context)
+    ex.add_node(node)
+    ex.add_node(probe)
+
+    def publish_and_wait(t_ns):
+        m = Clock()
+        m.clock.sec, m.clock.nanosec = divmod(t_ns, 1_000_000_000)
+        before = len(servo)
+        clock.publish(m)
+        end = time.monotonic() + 2.0
+        while len(servo) == before and time.monotonic() < end:
+            ex.spin_once(timeout_sec=0.01)
+        assert len(servo) == before + 1, f"no command for the clock at {t_ns * 1e-9:.2f} s"
+    try:
+        end = time.monotonic() + 5.0
+        while clock.get_subscription_count() == 0:
+            ex.spin_once(timeout_sec=0.01)
+            assert time.monotonic() < end, "no discovery"
+        t_ns = 5_000_000_000
+        publish_and_wait(t_ns)                  # the first tick: stride 0 starts at 5.0 s
+        for i in range(160):                    # 4 s of clock in steps of 20 and 30 ms
+            t_ns += (20_000_000, 30_000_000)[i % 2]
+            publish_and_wait(t_ns)
+        starts = [s.header.stamp.sec * 1_000_000_000 + s.header.stamp.nanosec for s in strides]
+        period = round(strides[0].period * 1e9)
+        assert len(starts) >= 4 and period == 800_000_000, (starts, period)    # the open-loop trot, 1.25 Hz
+        assert starts == [5_000_000_000 + period * k for k in range(len(starts))], starts
+        assert node.ticks_caught_up == 80 * 1 + 80 * 2 and node.clock_gaps == 0
+        assert [s.stride_index for s in strides] == list(range(len(strides)))
+    finally:
+        ex.shutdown()
+        node.destroy_node()
+        probe.destroy_node()
+
+
+def test_without_a_clock_the_decoder_and_policy_node_still_report_and_say_why(ros_context):
+    """Under use_sim_time with nobody publishing /clock (serial_bridge without publish_clock)
+    both nodes were silent, /diagnostics included: their 1 Hz runs on the steady clock now, and
+    the decoder says it waits for the clock."""
+    from rclpy.parameter import Parameter
+
+    from nermo_policy.policy_node import PolicyNode
+    sim_time = Parameter("use_sim_time", value=True)
+    decoder = DecoderNode(context=ros_context, parameter_overrides=[sim_time])
+    policy = PolicyNode(context=ros_context, parameter_overrides=[sim_time, Parameter("policy", value="open-loop")])
+    probe = rclpy.create_node("probe_no_clock", context=ros_context)
+    seen = {}
+    probe.create_subscription(DiagnosticArray, nermo_topics.DIAGNOSTICS,
+                              lambda m: seen.update({s.name: s for s in m.status}), 10)
+    ex = SingleThreadedExecutor(context=ros_context)
+    for n in (decoder, policy, probe):
+        ex.add_node(n)
+    try:
+        end = time.monotonic() + 6.0
+        while len(seen) < 2 and time.monotonic() < end:
+            ex.spin_once(timeout_sec=0.05)
+        assert set(seen) == {"nermo_policy: decoder_node", "nermo_policy: policy_node"}, sorted(seen)
+        st = seen["nermo_policy: decoder_node"]
+        assert st.level == DiagnosticStatus.WARN and "waiting for the clock" in st.message, st.message
+        assert "/clock" in st.message, st.message
+    finally:
+        ex.shutdown()
+        for n in (decoder, policy, probe):
+            n.destroy_node()

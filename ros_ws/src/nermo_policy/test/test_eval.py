@@ -133,7 +133,8 @@ def test_cross_checks_get_their_own_table_not_the_terrains_row():
     row = next(line for line in main.splitlines() if line.startswith("| `stairs:step_height=0.015`"))
     assert row.split("|")[3].strip() == "-"
     # results from before 'trained_on' existed count as trained on the terrain they were run on
-    legacy = dict(own); del legacy["trained_on"]
+    legacy = dict(own)
+    del legacy["trained_on"]
     assert ev._kind(legacy) == "learned" and ev._kind(cross) == "cross" and ev._kind(base) == "open-loop"
 
 

@@ -25,7 +25,6 @@ def test_cli_prints_one_row_per_gait_and_frequency(capsys):
     assert [row.split()[0] for row in rows] == sorted(GAITS, key=list(GAITS).index)
 
 
-
 def test_sweep_keeps_only_settings_that_travel_far_enough_best_first(capsys):
     from nermo_policy.foot_lift import sweep
     rows = sweep(strides=2, min_travel=-1.0, frequencies=(1.0,), thetas=(0.5,), amplitudes=(0.3,), phases=2)

@@ -78,7 +78,7 @@ def test_the_step_over_swing_climbs_15_mm_steps_where_the_walk_stays_at_the_bott
     base gets onto the top tread (5 x 15 mm up: base z ~0.14 m against ~0.066 m on the floor)."""
     from nermo_policy.open_loop_sweep import trace_setting
     tops = {gait: max(r.position[2] for r in trace_setting("stairs:step_height=0.015", gait, 0.025, 0.025,
-                                                             0.6, 1.2, max_strides=34))
+                                                           0.6, 1.2, max_strides=34))
             for gait in ("walk", "walk_step")}
     assert tops["walk_step"] > 0.135 and tops["walk"] < 0.11, tops
 

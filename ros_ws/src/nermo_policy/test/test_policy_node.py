@@ -56,7 +56,8 @@ def test_core_builds_the_env_observation_and_keeps_previous_action():
     assert np.allclose(phys, bounds.to_physical(a1))
     core.step(_msg(v))
     assert np.allclose(rec.seen[1][28:], a1)           # the previous action rides along
-    bad = v.copy(); bad[3] = np.nan
+    bad = v.copy()
+    bad[3] = np.nan
     phys2, ok2 = core.step(_msg(bad))
     assert not ok2 and core.counts["features_invalid"] == 1
     assert np.array_equal(rec.seen[2][:28], np.zeros(28))         # observed as zeros, still answered
@@ -243,7 +244,8 @@ def test_online_training_refuses_to_continue_a_policy_in_another_range(ros_conte
     tiny = tmp_path / "tiny.yaml"
     tiny.write_text("ppo: {n_steps: 64, batch_size: 64, n_epochs: 1}\ncheckpoint_every: 128\n")
     r = subprocess.run([str(root / "nermo"), "train", "--terrain", "flat", "--steps", "128", "--seed", "1", "--envs", "1",
-                        "--out", str(run), "--config", str(tiny), "--no-progress"], capture_output=True, text=True, timeout=120)
+                        "--out", str(run), "--config", str(tiny), "--no-progress"],
+                       capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr[-1500:]
     cfg = tmp_path / "wide.yaml"
     cfg.write_text("action_bounds: {theta: {low: 0.0, high: 0.9}}\n")

@@ -86,6 +86,18 @@ def test_reward_orders_walking_standing_falling():
         assert walk > 0.3 and stand < 0 and fall <= -10 < stand - 5
 
 
+def test_a_platform_goal_is_only_taken_for_a_course_that_ends_on_a_platform(tmp_path):
+    # the straight families have no platform to be on: success there is success_progress
+    p = write_task(tmp_path, lambda r: r["episode"].update(goal="platform"))
+    with pytest.raises(TaskFileError, match=r"episode\.goal 'platform', but terrain family 'stairs' has no top "
+                                            r"platform \(only spiral does\); use goal: progress"):
+        RewardTask.resolve(p, "stairs")
+    with pytest.raises(TaskFileError, match=r"terrain family 'ramp' has no top platform"):
+        RewardTask.resolve(RewardTask.for_terrain("spiral"), "ramp")
+    assert RewardTask.resolve(p, "spiral").goal == "platform"
+    assert RewardTask.resolve(None, "spiral").goal == "platform"
+
+
 def test_task_file_errors_name_the_file_the_key_and_the_allowed_keys(tmp_path):
     p = write_task(tmp_path, lambda r: r["fall"].pop("roll_rate"))
     with pytest.raises(TaskFileError, match=r"task\.yaml: missing key 'fall\.roll_rate'.*roll_rate, tilt, penalty"):
@@ -97,10 +109,12 @@ def test_task_file_errors_name_the_file_the_key_and_the_allowed_keys(tmp_path):
     with pytest.raises(TaskFileError, match=r"unknown key 'bonus'; allowed keys: name, description, gait, sub_rewards"):
         RewardTask.load(p)
     p = write_task(tmp_path, lambda r: r.update(gait="gallop"))
-    with pytest.raises(TaskFileError, match=r"key 'gait' must be one of trot, walk, walk_sway, walk_step, walk_step_surge, walk_step_surge_early, got 'gallop'"):
+    with pytest.raises(TaskFileError, match=r"key 'gait' must be one of trot, walk, walk_sway, walk_step, "
+                                            r"walk_step_surge, walk_step_surge_early, got 'gallop'"):
         RewardTask.load(p)
     p = write_task(tmp_path, lambda r: r["sub_rewards"].update(sideways={"k": 1, "alpha": 1, "beta": 0, "gamma": 0}))
-    with pytest.raises(TaskFileError, match=r"unknown key 'sub_rewards\.sideways'.*forward_velocity, upward_velocity, yaw_rate"):
+    with pytest.raises(TaskFileError,
+                       match=r"unknown key 'sub_rewards\.sideways'.*forward_velocity, upward_velocity, yaw_rate"):
         RewardTask.load(p)
     p = write_task(tmp_path, lambda r: r["sub_rewards"]["forward_velocity"].pop("gamma"))
     with pytest.raises(TaskFileError, match=r"missing key 'sub_rewards\.forward_velocity\.gamma'"):
@@ -172,7 +186,7 @@ SIGN_ERRORS = [
 
 
 @pytest.mark.parametrize("mutate, match", SIGN_ERRORS, ids=["fall_pays", "fall_free", "heading_pays", "delta_negative",
-                                                             "drift_pays", "alpha_negative", "rocking_pays", "nan"])
+                                                            "drift_pays", "alpha_negative", "rocking_pays", "nan"])
 def test_constants_of_the_wrong_sign_are_refused(tmp_path, mutate, match):
     with pytest.raises(TaskFileError, match=match):
         RewardTask.load(write_task(tmp_path, mutate))

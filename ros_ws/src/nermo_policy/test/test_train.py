@@ -42,7 +42,7 @@ def test_tiny_run_writes_every_artefact(run_dir):
     assert "--steps 512" in cfg["meta"]["command"]
     commit = cfg["meta"]["git_commit"]          # this checkout's HEAD ("unknown" only without git, e.g. in the image)
     assert re.fullmatch(r"[0-9a-f]{40}(-dirty)?", commit) if (ROOT / ".git").exists() else commit == "unknown", commit
-    rows = list(csv.DictReader(l for l in open(run_dir / "monitor/env0.monitor.csv") if not l.startswith("#")))
+    rows = list(csv.DictReader(line for line in open(run_dir / "monitor/env0.monitor.csv") if not line.startswith("#")))
     assert rows and {"r", "l", "success", "progress"} <= set(rows[0])
     assert all(1 <= int(r["l"]) <= 60 for r in rows)
 
@@ -92,6 +92,20 @@ def test_config_errors_are_one_line(tmp_path):
         T.resolve(examples[fam])
 
 
+def test_the_variant_config_in_docs_extending_resolves_as_its_comments_say(tmp_path):
+    doc = (Path(__file__).resolve().parents[4] / "docs" / "extending.md").read_text()
+    text = re.search(r"```yaml\n# runs/stairs10_forward_k4.yaml\n(.*?)```", doc, re.S).group(1)
+    (tmp_path / "variant.yaml").write_text(text)
+    cfg = T.resolve(None, str(tmp_path / "variant.yaml"))
+    stairs = T.resolve("stairs:step_height=0.01")
+    assert cfg["terrain"] == "stairs:step_height=0.01" and cfg["gait"] == "walk_step" and cfg["n_envs"] == 8
+    assert cfg["terrain_mix"] == ["stairs:step_height=0.01", "stairs:step_height=0.0125"]
+    # key by key: k changed, the other constants the task file's
+    assert cfg["task"]["sub_rewards"]["forward_velocity"] == {**stairs["task"]["sub_rewards"]["forward_velocity"],
+                                                              "k": 4.0}
+    assert cfg["task"]["fall"]["penalty"] == -30.0 and cfg["task"]["fall"]["roll_rate"] == stairs["task"]["fall"]["roll_rate"]
+
+
 @pytest.mark.parametrize("text, match", [
     ("ppo: {clip_range: -0.2}\n", r"'ppo\.clip_range' must be > 0, got -0\.2"),
     ("ppo: {ent_coef: -1}\n", r"'ppo\.ent_coef' must be >= 0, got -1"),
@@ -99,11 +113,14 @@ def test_config_errors_are_one_line(tmp_path):
     ("ppo: {max_grad_norm: 0}\n", r"'ppo\.max_grad_norm' must be > 0, got 0"),
     ("ppo: {target_kl: -0.01}\n", r"'ppo\.target_kl' must be > 0, got -0\.01"),
     ("ppo: {learning_rate: .inf}\n", r"'ppo\.learning_rate' must be a finite number, got inf"),
+    ("ppo: {learning_rate: 1e-4}\n", r"must be float, got '1e-4' \(YAML reads 1e-4 as text: write it with a point"),
     ("policy: {log_std_init: .nan}\n", r"'policy\.log_std_init' must be a finite number, got nan"),
-    ("policy: {net_arch: []}\n", r"'policy\.net_arch' must be a non-empty list of positive ints \(hidden layer sizes\), got \[\]"),
+    ("policy: {net_arch: []}\n",
+     r"'policy\.net_arch' must be a non-empty list of positive ints \(hidden layer sizes\), got \[\]"),
     ("policy: {net_arch: [64, true]}\n", r"'policy\.net_arch' must be a non-empty list of positive ints"),
     ("normalize: {clip_obs: .nan}\n", r"'normalize\.clip_obs' must be a finite number, got nan"),
     ("task: {fall: {penalty: 10}}\n", r"section 'task': key 'fall\.penalty' must be < 0 \(a fall costs reward\), got 10"),
+    ("task: {episode: {goal: platform}}\n", r"episode\.goal 'platform', but terrain family 'flat' has no top platform"),
 ], ids=lambda v: v.split(":")[0] + "." + v.split("{")[1].split(":")[0] if "{" in v else None)
 def test_out_of_range_hyper_parameters_are_one_line_errors(tmp_path, text, match):
     bad = tmp_path / "bad.yaml"
@@ -301,10 +318,43 @@ def test_every_kept_config_resolves_and_its_kept_parent_exists():
     configs = sorted(ROOT.glob("policies/*/config.yaml")) + sorted(ROOT.glob("results/unshipped/*/config.yaml"))
     assert len(configs) >= 8
     for path in configs:
+        if path.parent.parent.name == "policies":           # its reproduce line names the file a clone has
+            reproduce = yaml.safe_load(path.read_text())["meta"]["reproduce"]
+            assert f"--config policies/{path.parent.name}/config.yaml " in reproduce, (path, reproduce)
         cfg = T.resolve(config=str(path))
         parent = cfg["init_from"]
         if parent and not parent.startswith("runs/"):          # runs/ is git-ignored: the machine that trained it
-            T.init_state(str(ROOT / parent))                      # ConfigError if it cannot be read
+            T.init_state(str(ROOT / parent), cfg)                 # ConfigError if unreadable or another network
+
+
+def test_a_config_of_another_family_is_refused_not_merged(tmp_path):
+    """A saved config carries its family's task in full: reused on another family's terrain it
+    trained that terrain with the first family's reward and gait, silently."""
+    with pytest.raises(T.ConfigError, match="its task is family 'stairs', but the terrain 'ramp:slope_deg=10' is 'ramp'"):
+        T.resolve("ramp:slope_deg=10", str(ROOT / "policies/stairs10/config.yaml"))
+    other = tmp_path / "other.yaml"
+    other.write_text("task: {name: spiral}\n")
+    with pytest.raises(T.ConfigError, match="'spiral', but the terrain 'flat'"):
+        T.resolve("flat", str(other))
+    same = tmp_path / "same.yaml"                       # naming its own family, or no name: fine
+    same.write_text("task: {name: stairs, fall: {penalty: -20.0}}\n")
+    assert T.resolve("stairs:step_height=0.01", str(same))["task"]["fall"]["penalty"] == -20.0
+
+
+@pytest.mark.parametrize("policy, says", [
+    ({"net_arch": [32, 32]}, r"the parent's hidden layers are \[64, 64\] tanh, this config's \[32, 32\] tanh"),
+    ({"activation": "relu"}, r"\[64, 64\] tanh, this config's \[64, 64\] relu"),
+])
+def test_cli_init_from_another_network_exits_2_before_the_run_directory(tmp_path, policy, says):
+    conf = tmp_path / "net.yaml"
+    conf.write_text(yaml.safe_dump({"policy": policy}))
+    out = tmp_path / "run"
+    r = subprocess.run([sys.executable, "-m", "nermo_cli", "train", "--terrain", "flat", "--init-from",
+                        str(ROOT / "policies/ramp5"), "--config", str(conf), "--out", str(out), "--no-progress"],
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and re.search(says, r.stderr), r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1 and "training PPO" not in r.stdout, r.stdout + r.stderr
+    assert not out.exists()
 
 
 def test_terrain_mix_is_validated_and_reaches_the_envs(tmp_path):
@@ -389,10 +439,14 @@ def test_init_from_another_action_range_starts_with_the_parents_physical_actions
             prev_physical = parent_b.to_physical(rng.uniform(-0.9, 0.9, 12))
             o_parent = np.concatenate([feats, parent_b.to_normalised(prev_physical)])
             o_child = np.concatenate([feats, child_b.to_normalised(prev_physical)])
-            norm = lambda o, rms: np.clip((o - rms.mean) / np.sqrt(rms.var + 1e-8), -10, 10)
+
+            def norm(o, rms):
+                return np.clip((o - rms.mean) / np.sqrt(rms.var + 1e-8), -10, 10)
             with torch.no_grad():
-                a_p = parent.policy.get_distribution(torch.as_tensor(norm(o_parent, stats.obs_rms)[None], dtype=torch.float32)).distribution.mean.numpy()[0]
-                a_c = model.policy.get_distribution(torch.as_tensor(norm(o_child, venv.obs_rms)[None], dtype=torch.float32)).distribution.mean.numpy()[0]
+                a_p = parent.policy.get_distribution(
+                    torch.as_tensor(norm(o_parent, stats.obs_rms)[None], dtype=torch.float32)).distribution.mean.numpy()[0]
+                a_c = model.policy.get_distribution(
+                    torch.as_tensor(norm(o_child, venv.obs_rms)[None], dtype=torch.float32)).distribution.mean.numpy()[0]
             inside = np.abs(a_p) < 0.999
             compared += int(inside.sum())
             assert np.allclose(parent_b.to_physical(a_p)[inside], child_b.to_physical(a_c)[inside], rtol=0, atol=1e-4)

@@ -9,7 +9,8 @@ from pathlib import Path
 
 import numpy as np
 
-TERRAINS = {"flat": "flat", "ramp": "ramp:slope_deg=10", "stairs": "stairs:step_height=0.015", "spiral": "spiral"}
+# the spec drawn for each family's image in docs/images (python -m nermo_sim.render docs/images)
+FIGURE_SPECS = {"flat": "flat", "ramp": "ramp:slope_deg=10", "stairs": "stairs:step_height=0.015", "spiral": "spiral"}
 
 
 def render(spec: str, width: int = 960, height: int = 540) -> np.ndarray:
@@ -43,7 +44,7 @@ def main(argv=None) -> int:
         p.error(f"{out} is a file; give a folder")
     out.mkdir(parents=True, exist_ok=True)
     import matplotlib.image
-    for name, spec in TERRAINS.items():
+    for name, spec in FIGURE_SPECS.items():
         path = out / f"terrain_{name}.png"
         matplotlib.image.imsave(path, render(spec))
         print(f"{spec:28s} -> {path}")

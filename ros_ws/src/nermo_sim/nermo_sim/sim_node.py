@@ -16,7 +16,6 @@ wait, then start anyway with a warning; default 30), imu_ideal (switch every GY-
 """
 from __future__ import annotations
 
-import math
 import signal
 import sys
 import threading
@@ -41,6 +40,7 @@ from nermo_topics.params import checked, checked_names, param
 from nermo_topics.stamps import to_msg_parts
 from nermo_topics.startup import init_rclpy
 from nermo_msgs.srv import ResetSimulation
+from nermo_sim.commands import command_problem
 from nermo_sim.imu import ImuConfig
 from nermo_sim.simulation import Simulation
 from nermo_sim.start_gate import StartGate, parse_node_names
@@ -63,7 +63,7 @@ class SimNode(Node):
         try:
             self._read_parameters()
         except ValueError as exc:       # a wrong type or value: one line, exit 2 (main)
-            raise SystemExit(f"sim_node: {exc}")
+            raise SystemExit(f"sim_node: error: {exc}")
         self.imu_config = ImuConfig.ideal() if self.imu_ideal else ImuConfig()
         self.lock = threading.Lock()
         seed = self.seed
@@ -71,7 +71,7 @@ class SimNode(Node):
         try:
             self._reset_episode(seed=seed)
         except ValueError as exc:       # a fixed start outside the terrain's floor
-            raise SystemExit(f"sim_node: parameters start_x, start_y: {exc}")
+            raise SystemExit(f"sim_node: error: parameters start_x, start_y: {exc}")
         self.names = list(self.sim.joint_names)
         self.index = {n: i for i, n in enumerate(self.names)}
 
@@ -167,26 +167,17 @@ class SimNode(Node):
         return m
 
     # ------------------------------------------------------------------ callbacks
+    REJECTED_COUNT = {"malformed": "rejected_malformed", "duplicate": "rejected_malformed",
+                      "unknown_name": "rejected_unknown_name", "not_finite": "rejected_nonfinite"}
+
     def on_command(self, msg: JointState) -> None:
         self.counts["commands"] += 1
         names, pos = list(msg.name), list(msg.position)
-        if len(names) != len(pos) or not names:
-            self.counts["rejected_malformed"] += 1
-            self._log_once("malformed", f"rejected /servo_commands with {len(names)} names and {len(pos)} positions")
-            return
-        if len(set(names)) != len(names):
-            self.counts["rejected_malformed"] += 1
-            twice = sorted({n for n in names if names.count(n) > 1})
-            self._log_once("duplicate", f"rejected /servo_commands naming a joint more than once: {twice}")
-            return
-        unknown = [n for n in names if n not in self.index]
-        if unknown:
-            self.counts["rejected_unknown_name"] += 1
-            self._log_once("unknown", f"rejected /servo_commands naming unknown joints {unknown}; joints are {', '.join(self.names)}")
-            return
-        if not all(math.isfinite(v) for v in pos):
-            self.counts["rejected_nonfinite"] += 1
-            self._log_once("nonfinite", "rejected /servo_commands with NaN or Inf positions")
+        problem = command_problem(names, pos, self.index)          # the rule serial_bridge applies too
+        if problem is not None:
+            kind, words = problem
+            self.counts[self.REJECTED_COUNT[kind]] += 1
+            self._log_once(kind, f"rejected {words}")
             return
         with self.lock:
             target = self._pending_targets if self._pending_targets is not None else self.sim.joint_targets()
@@ -225,7 +216,8 @@ class SimNode(Node):
             self._pending_targets = None
             self.counts["resets"] += 1
             res.success = True
-            res.message = f"reset on {self.sim.terrain.spec} at {tuple(round(float(v), 3) for v in self.sim.base_position()[:2])}"
+            res.message = (f"reset on {self.sim.terrain.spec} "
+                           f"at {tuple(round(float(v), 3) for v in self.sim.base_position()[:2])}")
         return res
 
     # ------------------------------------------------------------------ publishing

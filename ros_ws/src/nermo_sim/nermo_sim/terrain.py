@@ -63,10 +63,12 @@ def is_integer_key(family: str, key: str) -> bool:
     _, lo, hi, _ = TERRAINS[family][key]
     return isinstance(lo, int) and isinstance(hi, int)
 
+
 START_ZONE_SIZE = (0.5, 0.2)     # along x, across y [m] (Section V-C)
 WALL_THICKNESS = 0.01
 WALL_HEIGHT = 0.10               # above the highest point of the track [m]
 FLOOR_HALF_WIDTH = 10.0          # the floor plane reaches this far to either side of the track [m]
+FAMILIES_WITH_PLATFORM = ("spiral",)   # the courses that end on a top platform (Terrain.on_goal)
 PLATFORM_MARGIN = 0.1            # the spiral's top platform is this much wider than the stairs on each side [m]
 
 
@@ -170,7 +172,8 @@ def _check_spiral(p: dict) -> None:
                                f"turn through {math.degrees(helix + platform_turn):.0f} deg (steps "
                                f"{math.degrees(helix):.0f} deg, then the top platform) around the helix centre; with "
                                f"width={W:g} the limit is {math.degrees(limit):.0f} deg, where the spiral would come back "
-                               f"over its own approach ({f'at most {most} steps' if most >= 2 else 'not even 2 steps fit'} with "
+                               f"over its own approach "
+                               f"({f'at most {most} steps' if most >= 2 else 'not even 2 steps fit'} with "
                                "this tread and platform): fewer steps, a shorter tread or platform, or a larger radius")
     x0 = START_ZONE_SIZE[0] / 2 + p["approach"]     # the first riser; the helix centre is (x0, R)
     tx, ty = math.cos(helix), math.sin(helix)
@@ -443,13 +446,15 @@ class Terrain:
         return float(np.clip(s / R, 0.0, self._phi_end))
 
     def on_goal(self, position) -> bool:
-        """Spiral: on the top platform. Others: at least 3 m of progress."""
-        if self.name == "spiral":
-            x0, R, T, n, W, Lp, H = self._spiral
-            s, lat = self._spiral_path(float(position[0]), float(position[1]))
-            s0 = (x0 - self.start_x) + n * T
-            return s0 <= s <= s0 + Lp and abs(lat) <= W / 2 + PLATFORM_MARGIN
-        return self.progress(position) >= 3.0
+        """On the top platform (a task with `goal: platform`); the other families have none, and
+        their tasks count progress (`goal: progress`, `success_progress`)."""
+        if self.name not in FAMILIES_WITH_PLATFORM:
+            raise ValueError(f"terrain {self.spec!r} has no top platform; only {', '.join(FAMILIES_WITH_PLATFORM)} "
+                             "courses end on one")
+        x0, R, T, n, W, Lp, H = self._spiral
+        s, lat = self._spiral_path(float(position[0]), float(position[1]))
+        s0 = (x0 - self.start_x) + n * T
+        return s0 <= s <= s0 + Lp and abs(lat) <= W / 2 + PLATFORM_MARGIN
 
     def sample_start(self, rng: np.random.Generator) -> tuple[float, float, float]:
         """A start pose (x, y, yaw) drawn uniformly in the start zone, facing the track."""

@@ -88,10 +88,10 @@ def test_numbers_may_be_integers_and_bad_ones_are_one_line_errors(ros_context, r
                               ("baud", 9600.5, "baud must be a whole number > 0"),
                               ("reconnect_min_s", 5.0, r"reconnect_max_s \(2.0\) must be >= reconnect_min_s"),
                               ("wait_timeout", "abc", "parameter wait_timeout must be a finite number, got 'abc'")]:
-        with pytest.raises(SystemExit, match=says):
+        with pytest.raises(SystemExit, match="^serial_bridge: error: .*" + says):
             SerialBridge(context=ros_context, parameter_overrides=[Parameter("port", value=port),
                                                                    Parameter(name, value=value)])
     from nermo_sim.serial.bridge_node import main
     assert main(["serial_bridge", "--ros-args", "-p", f"port:={port}", "-p", "publish_clock:=3"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and err[0].startswith("serial_bridge:"), err
+    assert len(err) == 1 and err[0].startswith("serial_bridge: error: "), err

@@ -1,9 +1,7 @@
 """Bridge and emulator logic without ROS: command filtering, sensor-clock stamping,
 fault injection rates, lockstep determinism, and the emulator on a real pty."""
 import math
-import os
 import random
-import select
 import subprocess
 import sys
 import time
@@ -22,17 +20,35 @@ NAMES = load_description().joint_names
 def test_command_filter_rejects_and_clamps():
     f = CommandFilter()
     assert f.targets == [standing_pose()[n] for n in NAMES]
-    assert f.apply(["head_yaw", "bogus", "tail_yaw"], [0.2, 1.0, float("nan")])
-    assert f.targets[NAMES.index("head_yaw")] == 0.2
-    assert f.targets[NAMES.index("tail_yaw")] == 0.0               # NaN rejected, last target kept
-    assert f.counts["rejected_unknown_name"] == 1 and f.counts["rejected_not_finite"] == 1
-    f.apply(["bogus"], [0.0])
-    assert "bogus" in f.last_error and "lf_hip" in f.last_error   # names what is allowed
-    f.apply(["lf_knee"], [9.0])
+    assert f.apply(["head_yaw"], [0.2]) and f.targets[NAMES.index("head_yaw")] == 0.2
+    # a bad entry rejects the whole message (sim_node's rule): head_yaw keeps 0.2
+    assert not f.apply(["head_yaw", "bogus"], [0.5, 1.0])
+    assert f.last_kind == "unknown_name" and "bogus" in f.last_error and "lf_hip" in f.last_error  # names what is allowed
+    assert not f.apply(["head_yaw", "tail_yaw"], [0.5, float("nan")]) and f.last_kind == "not_finite"
+    assert not f.apply(["head_yaw", "head_yaw"], [0.5, 0.6]) and f.last_kind == "duplicate"
+    assert not f.apply([], []) and f.last_kind == "malformed"
+    assert not f.apply(["lf_knee", "rf_knee"], [0.1]) and f.last_kind == "malformed"
+    assert f.targets[NAMES.index("head_yaw")] == 0.2 and f.targets[NAMES.index("tail_yaw")] == 0.0
+    assert f.counts == {"messages": 6, "rejected_messages": 3, "rejected_unknown_name": 1,
+                        "rejected_not_finite": 1, "clamped": 0} and f.rejected == 5
+    assert f.apply(["lf_knee"], [9.0])
     assert f.targets[NAMES.index("lf_knee")] == 2.6 and f.counts["clamped"] == 1
-    assert not f.apply(["lf_knee", "rf_knee"], [0.1])
-    assert f.counts["rejected_messages"] == 1
     assert f.frame_payload().targets[NAMES.index("lf_knee")] == P.rad_to_centideg(2.6)
+
+
+def test_the_bridge_and_sim_node_judge_a_command_by_one_rule():
+    """The same verdicts, in the same order of checks, from the one function both nodes call."""
+    from nermo_sim.commands import KINDS, command_problem
+    cases = {(): "malformed", ("head_yaw",): None, ("head_yaw", "head_yaw"): "duplicate",
+             ("nope",): "unknown_name", ("nope", "nope"): "duplicate"}
+    for names, want in cases.items():
+        got = command_problem(names, [0.1] * len(names), NAMES)
+        assert (got and got[0]) == want, (names, got)
+    assert command_problem(["head_yaw"], [float("inf")], NAMES)[0] == "not_finite"
+    assert command_problem(["head_yaw"], [0.1, 0.2], NAMES)[0] == "malformed"
+    assert set(CommandFilter.REJECTED_COUNT) == set(KINDS)
+    from nermo_sim.sim_node import SimNode
+    assert set(SimNode.REJECTED_COUNT) == set(KINDS)
 
 
 def test_sensor_clock_removes_jitter_and_follows_drift():
@@ -165,7 +181,7 @@ def test_emulator_refuses_a_non_finite_start_in_one_line(capsys):
     from nermo_sim.serial.emulator import main
     assert main(["--start", "nan", "0", "0", "--duration", "1"]) == 2     # (without the check: runs 1 s, exits 0)
     err = capsys.readouterr().err.strip()
-    assert err.startswith("robot_emulator: start pose must be finite") and "nan" in err and "\n" not in err
+    assert err.startswith("robot_emulator: error: start pose must be finite") and "nan" in err and "\n" not in err
 
 
 def test_lockstep_emulation_is_deterministic():

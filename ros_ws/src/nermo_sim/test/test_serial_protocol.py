@@ -66,6 +66,39 @@ def test_byte_layout_matches_docs():
     assert struct.unpack_from("<H", data, len(data) - 2)[0] == P.crc16(data[2:-2])
 
 
+def test_the_docs_test_vectors_round_trip():
+    """docs/serial-protocol.md's test vectors decode to what their labels say and encode back to
+    the same bytes; the joint-order hash and the standing pose it states are the code's."""
+    import re
+    from pathlib import Path
+
+    from nermo_sim.kinematics import standing_pose
+    doc = (Path(__file__).resolve().parents[4] / "docs" / "serial-protocol.md").read_text()
+    block = doc.split("### Test vectors", 1)[1].split("```")[1]
+    lines = re.findall(r"^(.+?):\s+((?:[0-9A-F]{2} ?)+)$", block, re.M)
+    vectors = {label.strip(): bytes.fromhex(hexes) for label, hexes in lines}
+    assert len(vectors) == 4, vectors.keys()
+    frames = {}
+    for label, data in vectors.items():
+        dec = P.StreamDecoder()
+        got = dec.feed(data)
+        assert len(got) == 1 and dec.stats.dropped() == 0 and dec.stats.garbage_bytes == 0, label
+        f = got[0]
+        assert P.encode_frame(f.type, f.seq, f.payload, version=f.version) == data, label
+        frames[label.split(",")[0]] = f
+    assert frames["IMU"].payload == P.ImuSample(1000, (131, -131, 0), (0, 0, 16384), 0) and frames["IMU"].seq == 0x0102
+    robot, host = frames["robot HELLO"].payload, frames["host HELLO"].payload
+    assert (robot.role, robot.imu_rate_hz, robot.uptime_ms) == (P.ROLE_ROBOT, 100, 1000)
+    assert (host.role, host.imu_rate_hz, host.uptime_ms) == (P.ROLE_HOST, 0, 0)
+    assert robot.names_crc == host.names_crc == P.joint_names_crc(NAMES)
+    assert f"today `0x{P.joint_names_crc(NAMES):04X}`" in doc
+    pose = standing_pose()
+    want = tuple(P.rad_to_centideg(pose[n]) for n in NAMES)
+    assert frames["SERVO_COMMAND"].payload.targets == want
+    hip, knee = want[0], want[1]
+    assert f"today {hip}, {knee} for every leg's hip" in doc.replace("\u2212", "-")
+
+
 def test_arbitrary_chunking():
     rng = random.Random(1)
     frames = sample_frames(rng, 200)
@@ -190,6 +223,17 @@ def test_unknown_version_and_type_rejected_and_counted():
     got = dec.feed(data)
     assert [f.type for f in got] == [P.IMU, P.HELLO]
     assert dec.stats.unknown_version == 1 and dec.stats.unknown_type == 1 and dec.stats.bad_length == 1
+
+
+def test_a_robot_on_another_major_version_is_named_in_the_links_status():
+    from nermo_sim.serial.bridge_core import waiting_message
+    dec = P.StreamDecoder()
+    assert waiting_message(dec.stats) == "connected, waiting for the robot's hello"
+    hello = P.encode_payload(P.HELLO, P.Hello(P.ROLE_ROBOT, NJ, 0))
+    dec.feed(P.encode_frame(P.HELLO, 0, hello, version=(2 << 4) | 1) * 3)     # v2.1 firmware's HELLOs
+    assert dec.stats.frames == 0
+    assert waiting_message(dec.stats) == ("connected, waiting for the robot's hello; 3 frames of protocol v2.1 "
+                                          "dropped: this bridge speaks v1.x (docs/serial-protocol.md)")
 
 
 def test_minor_version_may_append_fields():

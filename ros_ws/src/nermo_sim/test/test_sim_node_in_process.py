@@ -19,20 +19,23 @@ def _node(ctx, **params):
 
 
 @pytest.mark.parametrize("params, words", [
-    ({"seed": -1}, "sim_node: parameter seed must be >= 0"),
-    ({"start_mode": "fixed", "start_x": float("nan")}, "sim_node: parameter start_x must be a finite number [m], got nan"),
-    ({"start_mode": "fixed", "start_yaw": float("inf")}, "sim_node: parameter start_yaw must be a finite number [rad], got inf"),
-    ({"terrain": 5}, "sim_node: parameter terrain must be a string, got 5"),
-    ({"terrain": "stair"}, "sim_node: parameter terrain: unknown terrain 'stair'"),
-    ({"seed": "abc"}, "sim_node: parameter seed must be a whole number, got 'abc'"),
-    ({"real_time_factor": "fast"}, "sim_node: parameter real_time_factor must be a finite number, got 'fast'"),
-    ({"real_time_factor": True}, "sim_node: parameter real_time_factor must be a finite number, got True"),
-    ({"duration": -5.0}, "sim_node: parameter duration must be >= 0 simulated seconds"),
-    ({"wait_timeout": "abc"}, "sim_node: parameter wait_timeout must be a finite number, got 'abc'"),
-    ({"wait_for_nodes": 5}, "sim_node: parameter wait_for_nodes must be a list of node names"),
-    ({"wait_for_subscribers": "maybe"}, "sim_node: parameter wait_for_subscribers must be true or false, got 'maybe'"),
-    ({"imu_ideal": 5}, "sim_node: parameter imu_ideal must be true or false, got 5"),
-    ({"start_mode": "fixed", "start_x": 1e300}, "sim_node: parameters start_x, start_y: start (1e+300, 0) lies outside"),
+    ({"seed": -1}, "sim_node: error: parameter seed must be >= 0"),
+    ({"start_mode": "fixed", "start_x": float("nan")},
+     "sim_node: error: parameter start_x must be a finite number [m], got nan"),
+    ({"start_mode": "fixed", "start_yaw": float("inf")},
+     "sim_node: error: parameter start_yaw must be a finite number [rad], got inf"),
+    ({"terrain": 5}, "sim_node: error: parameter terrain must be a string, got 5"),
+    ({"terrain": "stair"}, "sim_node: error: parameter terrain: unknown terrain 'stair'"),
+    ({"seed": "abc"}, "sim_node: error: parameter seed must be a whole number, got 'abc'"),
+    ({"real_time_factor": "fast"}, "sim_node: error: parameter real_time_factor must be a finite number, got 'fast'"),
+    ({"real_time_factor": True}, "sim_node: error: parameter real_time_factor must be a finite number, got True"),
+    ({"duration": -5.0}, "sim_node: error: parameter duration must be >= 0 simulated seconds"),
+    ({"wait_timeout": "abc"}, "sim_node: error: parameter wait_timeout must be a finite number, got 'abc'"),
+    ({"wait_for_nodes": 5}, "sim_node: error: parameter wait_for_nodes must be a list of node names"),
+    ({"wait_for_subscribers": "maybe"}, "sim_node: error: parameter wait_for_subscribers must be true or false, got 'maybe'"),
+    ({"imu_ideal": 5}, "sim_node: error: parameter imu_ideal must be true or false, got 5"),
+    ({"start_mode": "fixed", "start_x": 1e300},
+     "sim_node: error: parameters start_x, start_y: start (1e+300, 0) lies outside"),
 ])
 def test_bad_parameters_are_one_line_errors(ros_context, params, words):
     with pytest.raises(SystemExit) as e:

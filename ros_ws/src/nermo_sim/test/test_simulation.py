@@ -156,7 +156,8 @@ def test_a_non_finite_start_is_refused_and_changes_nothing(start):
     for _ in range(20):
         sim.step()
     t, pos, episode = sim.time, sim.base_position(), sim.episode
-    with pytest.raises(ValueError, match=r"start pose must be finite numbers \(x \[m\], y \[m\], yaw \[rad\]\), got .*(nan|inf)"):
+    with pytest.raises(ValueError,
+                       match=r"start pose must be finite numbers \(x \[m\], y \[m\], yaw \[rad\]\), got .*(nan|inf)"):
         sim.reset(start=start, seed=1)
     assert sim.time == t and np.array_equal(sim.base_position(), pos) and sim.episode == episode
 

@@ -108,6 +108,13 @@ def test_spiral_turns_and_climbs_to_a_platform():
     assert t.lateral_offset((x0 + (R - 0.05) * math.sin(phi), R - (R - 0.05) * math.cos(phi))) == pytest.approx(0.05)
 
 
+@pytest.mark.parametrize("spec", ["flat", "ramp:slope_deg=5", "stairs:step_height=0.01"])
+def test_only_the_spiral_has_a_platform_to_be_on(spec):
+    # a straight course's goal is progress (the task's success_progress), not a place
+    with pytest.raises(ValueError, match=r"has no top platform; only spiral courses end on one"):
+        Terrain(spec).on_goal((5.0, 0.0))
+
+
 @pytest.mark.parametrize("spec", ["stairs:step_height=0.015,tread=0.1", "spiral:step_height=0.015"])
 def test_the_flight_up_names_where_the_built_surface_rises(spec):
     t, m, d = _model(spec)

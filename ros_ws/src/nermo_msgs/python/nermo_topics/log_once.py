@@ -18,5 +18,15 @@ class LogOnce:
         if key in self._seen:
             return False
         self._seen.add(key)
-        getattr(self._logger, level)(text + self._suffix)
+        text += self._suffix
+        # one call site per level: rclpy refuses a second severity from the same source line
+        # ("Logger severity cannot be changed between calls"), which killed decoder_node once
+        if level == "info":
+            self._logger.info(text)
+        elif level == "warning":
+            self._logger.warning(text)
+        elif level == "error":
+            self._logger.error(text)
+        else:
+            raise ValueError(f"LogOnce level must be info, warning or error, got {level!r}")
         return True

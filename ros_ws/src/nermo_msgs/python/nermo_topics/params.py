@@ -1,6 +1,7 @@
 """Node parameter values checked against their default's type: the one rule of every node that
 declares its parameters with dynamic typing (so `-p rate_hz:=100` is taken for a float, and a
-wrong type is one line naming the parameter, not rclpy's traceback). `checked` is plain Python; `param` declares on a node (rcl_interfaces imported only then).
+wrong type is one line naming the parameter, not rclpy's traceback). `checked` is plain Python;
+`param` declares on a node (rcl_interfaces imported only then).
 """
 from __future__ import annotations
 

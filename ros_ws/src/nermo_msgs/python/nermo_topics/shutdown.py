@@ -6,7 +6,10 @@ ExternalShutdownException. But when the signal lands between the executor's `ok(
 the wait set it builds next, rcl refuses the dead context and rclpy raises a plain RCLError
 ("failed to initialize wait set: the given context is not valid"), and a node that caught only
 the first two ended with a traceback and exit code 1 after a clean stop. An RCLError while the
-context is no longer ok is that shutdown; with the context still ok it is a real error.
+context is no longer ok is that shutdown; with the context still ok it is a real error. The
+same holds for the plain RuntimeError a subscription's take_message raised once when the
+context went down under it ("Unable to convert call argument '0' to Python object": the
+serial bridge, 1 stop in 8 beside a busy reader thread).
 rclpy is imported lazily, so this module stays importable without it.
 """
 from __future__ import annotations
@@ -14,13 +17,13 @@ from __future__ import annotations
 
 def is_shutdown(exc: BaseException, context=None) -> bool:
     """True if `exc`, raised while spinning, means the node was asked to stop: Ctrl-C, rclpy's
-    external shutdown, or an RCLError raised because `context` (default: rclpy's) was shut down."""
+    external shutdown, or an RCLError (or other RuntimeError) raised because `context` (default:
+    rclpy's) was shut down."""
     import rclpy
     from rclpy.executors import ExternalShutdownException
     if isinstance(exc, (KeyboardInterrupt, ExternalShutdownException)):
         return True
-    from rclpy._rclpy_pybind11 import RCLError
-    return isinstance(exc, RCLError) and not rclpy.ok(context=context)
+    return isinstance(exc, RuntimeError) and not rclpy.ok(context=context)     # RCLError is one
 
 
 def spin_until_shutdown(node) -> None:

@@ -8,7 +8,7 @@ description: ascend and descend the ramps walking straight (paper Section V-A)
 gait: trot
 sub_rewards:                  # r(s) = k (sigmoid(alpha (s + beta)) - gamma)
   forward_velocity: {k: 2.0, alpha: 60.0, beta: -0.05, gamma: 0.5}   # s [m/stride]; 0 at 5 cm/stride (3 m in 60 strides), -0.9 standing, +0.9 at 10 cm
-  upward_velocity: {k: 1.0, alpha: 300.0, beta: 0.0, gamma: 0.5}    # s [m/stride] trunk rise; 0 on the level, +0.28 at 4 mm/stride (10 mm stairs)
+  upward_velocity: {k: 1.0, alpha: 300.0, beta: 0.0, gamma: 0.5}    # s [m/stride] trunk rise; 0 on the level, +0.27 at 4 mm/stride (10 mm stairs)
 fall:
   roll_rate: 6.0              # omega_f [rad/s]: |roll rate| above it = fall (P_f, episode ends)
   tilt: 1.0                   # [rad] |roll| or |pitch| above it = fall too (tipped over slowly)

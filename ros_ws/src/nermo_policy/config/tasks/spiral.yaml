@@ -9,7 +9,7 @@ description: climb the left-turning spiral stairs to the top platform (paper Sec
 gait: walk
 sub_rewards:                  # r(s) = k (sigmoid(alpha (s + beta)) - gamma)
   yaw_rate: {k: 2.0, alpha: 30.0, beta: -0.05, gamma: 0.5}           # s [rad/stride], + = left; the helix (R 0.6 m) at 5 cm/stride turns 0.083 rad -> +0.46
-  upward_velocity: {k: 1.0, alpha: 300.0, beta: 0.0, gamma: 0.5}    # s [m/stride] trunk rise; 0 on the level, +0.28 at 4 mm/stride (10 mm stairs)
+  upward_velocity: {k: 1.0, alpha: 300.0, beta: 0.0, gamma: 0.5}    # s [m/stride] trunk rise; 0 on the level, +0.27 at 4 mm/stride (10 mm stairs)
 fall:
   roll_rate: 6.0              # omega_f [rad/s]: |roll rate| above it = fall (P_f, episode ends)
   tilt: 1.0                   # [rad] |roll| or |pitch| above it = fall too (tipped over slowly)

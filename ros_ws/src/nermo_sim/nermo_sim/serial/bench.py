@@ -3,7 +3,8 @@
 Encodes and decodes a 100 Hz robot stream (IMU + joint positions + a 1 Hz hello per
 10 ms tick) and reports frames/s, against the baseline measured in the same process:
 a bare loop that only slices the same bytes into frames by their known lengths (no
-sync search, no CRC, no unpacking). The needed rate is 200 frames/s each way.
+sync search, no CRC, no unpacking). The host needs to decode ~201 frames/s (IMU and joint
+positions at 100 Hz, HELLO at 1 Hz) and encode ~105 (commands at 100 Hz, the 5 Hz heartbeat).
 """
 import time
 
@@ -55,7 +56,7 @@ def main() -> None:
     print(f"baseline slicing : {n / tb:12,.0f} frames/s")
     print(f"encode           : {n / te:12,.0f} frames/s  ({te / tb:.1f}x baseline time)")
     print(f"decode           : {n / td:12,.0f} frames/s  ({td / tb:.1f}x baseline time); "
-          f"{n / td / 300:,.0f}x the 300 frames/s of 100 Hz x 3 frame types")
+          f"{n / td / 201:,.0f}x the ~201 frames/s the host decodes")
 
 
 if __name__ == "__main__":

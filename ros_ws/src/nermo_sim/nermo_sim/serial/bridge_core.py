@@ -7,18 +7,20 @@ import math
 from collections import deque
 
 from nermo_sim.kinematics import standing_pose
+from nermo_sim.commands import command_problem
 from nermo_sim.robot import RobotDescription, load_description
 from nermo_sim.serial import protocol as P
 
 
 class CommandFilter:
-    """/servo_commands JointState -> 13 targets in joint order, validated.
-
-    Per entry: an unknown joint name or a non-finite position is rejected (counted, the
-    other entries of the message still apply); a position outside the joint's limits is
-    clamped (counted). Joints a message does not name keep their last target. A message
-    whose name and position arrays differ in length is rejected whole.
+    """/servo_commands JointState -> 13 targets in joint order, validated by sim_node's rule
+    (`nermo_sim.commands.command_problem`): a message with mismatched or empty arrays, a joint
+    named twice, an unknown name or a non-finite position is rejected whole (counted by kind);
+    a position outside the joint's limits is clamped (counted). Joints a message does not name
+    keep their last target.
     """
+    REJECTED_COUNT = {"malformed": "rejected_messages", "duplicate": "rejected_messages",
+                      "unknown_name": "rejected_unknown_name", "not_finite": "rejected_not_finite"}
 
     def __init__(self, description: RobotDescription | None = None):
         d = description or load_description()
@@ -31,38 +33,35 @@ class CommandFilter:
         self.counts = {"messages": 0, "rejected_messages": 0, "rejected_unknown_name": 0,
                        "rejected_not_finite": 0, "clamped": 0}
         self.last_error = ""
+        self.last_kind = ""
 
     def reset_to_standing(self) -> None:
         self.targets = list(self.standing)
 
+    @property
+    def rejected(self) -> int:
+        c = self.counts
+        return c["rejected_messages"] + c["rejected_unknown_name"] + c["rejected_not_finite"]
+
     def apply(self, names, positions) -> bool:
-        """Update the targets from one message; True if at least one entry was applied."""
+        """Update the targets from one message; False (and last_kind, last_error say why) if it
+        was rejected."""
         c = self.counts
         c["messages"] += 1
-        if len(names) != len(positions):
-            c["rejected_messages"] += 1
-            self.last_error = (f"servo command has {len(names)} names but {len(positions)} positions; "
-                               "position[i] is the target of name[i]")
+        problem = command_problem(names, positions, self.index)
+        if problem is not None:
+            self.last_kind, self.last_error = problem
+            c[self.REJECTED_COUNT[self.last_kind]] += 1
             return False
-        applied = False
         for name, q in zip(names, positions):
-            i = self.index.get(name)
-            if i is None:
-                c["rejected_unknown_name"] += 1
-                self.last_error = f"unknown joint {name!r} in servo command; joints are {', '.join(self.names)}"
-                continue
-            q = float(q)
-            if not math.isfinite(q):
-                c["rejected_not_finite"] += 1
-                self.last_error = f"servo command for {name} is {q}; targets must be finite [rad]"
-                continue
+            i = self.index[name]
             lo, hi = self.limits[i]
+            q = float(q)
             if q < lo or q > hi:
                 c["clamped"] += 1
                 q = min(max(q, lo), hi)
             self.targets[i] = q
-            applied = True
-        return applied
+        return True
 
     def frame_payload(self, targets=None) -> P.ServoCommand:
         return P.ServoCommand(tuple(P.rad_to_centideg(q) for q in (targets or self.targets)))
@@ -144,7 +143,20 @@ class SensorClock:
 
 def imu_to_si(sample: P.ImuSample):
     """Raw counts -> (gyro rad/s, accel m/s^2, saturated) with the datasheet scales."""
-    return P.gyro_counts_to_rad_s(sample.gyro), P.accel_counts_to_mps2(sample.accel), bool(sample.flags & (P.FLAG_GYRO_SAT | P.FLAG_ACCEL_SAT))
+    return P.gyro_counts_to_rad_s(sample.gyro), P.accel_counts_to_mps2(sample.accel), bool(
+        sample.flags & (P.FLAG_GYRO_SAT | P.FLAG_ACCEL_SAT))
+
+
+def waiting_message(stats: P.DecoderStats) -> str:
+    """The link's status before the robot's HELLO: if frames of another major version came, a
+    robot on other firmware is the likely cause, and the words say so (its frames are dropped
+    before their type is read, so its HELLO never arrives)."""
+    text = "connected, waiting for the robot's hello"
+    v = stats.last_unknown_version
+    if stats.unknown_version and v is not None:
+        text += (f"; {stats.unknown_version} frames of protocol v{v >> 4}.{v & 0xF} dropped: this bridge speaks "
+                 f"v{P.VERSION_MAJOR}.x (docs/serial-protocol.md)")
+    return text
 
 
 def imu_covariances():

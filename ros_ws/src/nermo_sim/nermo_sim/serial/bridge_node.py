@@ -35,7 +35,7 @@ from nermo_topics.shutdown import spin_then_close
 from nermo_topics.startup import init_rclpy
 from nermo_sim.robot import load_description
 from nermo_sim.serial import protocol as P
-from nermo_sim.serial.bridge_core import CommandFilter, SensorClock, imu_covariances, imu_to_si
+from nermo_sim.serial.bridge_core import CommandFilter, SensorClock, imu_covariances, imu_to_si, waiting_message
 from nermo_sim.start_gate import StartGate, parse_node_names
 
 
@@ -47,7 +47,7 @@ class SerialBridge(Node):
         self.backoff_min = self._positive("reconnect_min_s", 0.1)
         self.backoff_max = self._positive("reconnect_max_s", 2.0)
         if self.backoff_max < self.backoff_min:
-            raise SystemExit(f"serial_bridge: reconnect_max_s ({self.backoff_max}) must be >= reconnect_min_s "
+            raise SystemExit(f"serial_bridge: error: reconnect_max_s ({self.backoff_max}) must be >= reconnect_min_s "
                              f"({self.backoff_min})")
         self.stale_s = self._positive("imu_stale_s", 0.1)
         self.standing_hz = self._positive("standing_repeat_hz", 20.0)
@@ -62,9 +62,9 @@ class SerialBridge(Node):
         try:
             self.wait_timeout = param(self, "wait_timeout", 30.0)
         except ValueError as exc:
-            raise SystemExit(f"serial_bridge: {exc}")
+            raise SystemExit(f"serial_bridge: error: {exc}")
         if not self.wait_timeout >= 0:
-            raise SystemExit(f"serial_bridge: parameter wait_timeout must be >= 0 seconds, got {self.wait_timeout}")
+            raise SystemExit(f"serial_bridge: error: parameter wait_timeout must be >= 0 seconds, got {self.wait_timeout}")
 
         d = load_description()
         self.names = list(d.joint_names)
@@ -126,15 +126,15 @@ class SerialBridge(Node):
         self.get_logger().info(f"serial bridge on {self.port_name} at {self.baud} baud, protocol "
                                f"v{P.VERSION_MAJOR}.{P.VERSION_MINOR}, {len(self.names)} joints")
 
-
     def _positive(self, name, default, whole=False):
         """A number > 0 (an integer is taken where a float is declared: `-p imu_stale_s:=1`)."""
         value = self.declare_parameter(name, default, ParameterDescriptor(dynamic_typing=True)).value
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0 \
                 or (whole and value != int(value)):
-            raise SystemExit(f"serial_bridge: parameter {name} must be a {'whole ' if whole else ''}number > 0, "
+            raise SystemExit(f"serial_bridge: error: parameter {name} must be a {'whole ' if whole else ''}number > 0, "
                              f"got {value!r}")
         return float(value)
+
     # ---------------------------------------------------------------- port
     def _open(self) -> bool:
         try:
@@ -154,7 +154,8 @@ class SerialBridge(Node):
             if self.connects:
                 self.reconnects += 1
             self.connects += 1
-        self.get_logger().info(f"connected to {self.port_name}" + (f" (reconnect {self.reconnects})" if self.reconnects else ""))
+        self.get_logger().info(f"connected to {self.port_name}"
+                               + (f" (reconnect {self.reconnects})" if self.reconnects else ""))
         self._send_hello()
         return True
 
@@ -288,13 +289,9 @@ class SerialBridge(Node):
 
     # ---------------------------------------------------------------- host -> robot
     def _on_command(self, msg: JointState) -> None:
-        c = self.commands.counts
-        before = c["rejected_unknown_name"] + c["rejected_not_finite"]
-        if not self.commands.apply(list(msg.name), list(msg.position)):
-            self._log_once("cmd", f"rejected servo command: {self.commands.last_error}")
+        if not self.commands.apply(list(msg.name), list(msg.position)):      # sim_node's rule
+            self._log_once(f"cmd_{self.commands.last_kind}", f"rejected {self.commands.last_error}")
             return
-        if c["rejected_unknown_name"] + c["rejected_not_finite"] > before:
-            self._log_once("cmd", f"rejected part of a servo command: {self.commands.last_error}")
         if not (self.connected and self.handshake_ok):
             self.commands_not_sent += 1
             return
@@ -349,7 +346,10 @@ class SerialBridge(Node):
         elif self.handshake_error:
             link.level, link.message = DiagnosticStatus.ERROR, self.handshake_error
         elif not self.handshake_ok:
-            link.level, link.message = DiagnosticStatus.WARN, "connected, waiting for the robot's hello"
+            link.level, link.message = DiagnosticStatus.WARN, waiting_message(self.decoder.stats)
+        elif self.commands.rejected:           # as sim_node: WARN once a command was rejected
+            link.level, link.message = DiagnosticStatus.WARN, (f"connected; {self.commands.rejected} servo commands "
+                                                               "rejected (commands_rejected_*)")
         elif self.awaiting_fresh:
             link.level, link.message = DiagnosticStatus.OK, "connected; robot standing until servo commands arrive"
         else:
@@ -401,7 +401,7 @@ def main(argv=None) -> int:
     try:
         node = SerialBridge()
     except (SystemExit, ParameterException) as exc:     # a bad parameter: one line, exit code 2
-        print(exc if isinstance(exc, SystemExit) else f"serial_bridge: {exc}", file=sys.stderr)
+        print(exc if isinstance(exc, SystemExit) else f"serial_bridge: error: {exc}", file=sys.stderr)
         rclpy.try_shutdown()
         return 2
     return spin_then_close(node)

@@ -139,7 +139,7 @@ class StaticBackend:
 class RobotEmulator:
     """The controller board's logic, without I/O: bytes in -> state; tick() -> bytes out."""
 
-    def __init__(self, backend, faults: FaultInjector | None = None, log=None, host_timeout: float = 0.5):
+    def __init__(self, backend, faults: FaultInjector | None = None, log=None, host_timeout: float = P.HOST_TIMEOUT_S):
         d = load_description()
         self.names = d.joint_names
         self.limits = [(j.lower, j.upper) for j in d.joints]
@@ -260,7 +260,8 @@ class GroundTruthPublisher:
                       [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
         v = R.T @ sim.base_linear_velocity()
         o.twist.twist.linear.x, o.twist.twist.linear.y, o.twist.twist.linear.z = (float(c) for c in v)
-        o.twist.twist.angular.x, o.twist.twist.angular.y, o.twist.twist.angular.z = (float(c) for c in sim.base_angular_velocity())
+        o.twist.twist.angular.x, o.twist.twist.angular.y, o.twist.twist.angular.z = (
+            float(c) for c in sim.base_angular_velocity())
         self.pub.publish(o)
 
     def close(self) -> None:
@@ -298,7 +299,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--ground-truth", action="store_true",
                    help="also publish the simulation's ground truth on /odom/ground_truth (rclpy; stamps = sensor time), "
                         "the emulator's stand-in for a motion-capture system")
-    p.add_argument("--host-timeout", type=float, default=0.5,
+    p.add_argument("--host-timeout", type=float, default=P.HOST_TIMEOUT_S,
                    help="paced mode: fall back to the standing pose after this long without a host frame [s]")
     p.add_argument("--corrupt-rate", type=float, default=0.0, help="fraction of frames with a flipped CRC bit")
     p.add_argument("--garbage-rate", type=float, default=0.0, help="fraction of frames preceded by 1-16 garbage bytes")
@@ -309,32 +310,59 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def check_args(args) -> str | None:
+    """What is wrong with the command line, in words (None: nothing), found before the pty opens."""
+    if not args.lockstep and not (math.isfinite(args.real_time_factor) and args.real_time_factor > 0):
+        return (f"--real-time-factor must be a finite number > 0, got {args.real_time_factor} "
+                "(use --lockstep to step on commands)")
+    for option, value in (("--lockstep-timeout", args.lockstep_timeout), ("--host-timeout", args.host_timeout)):
+        if not (math.isfinite(value) and value > 0):
+            return f"{option} must be a finite number of seconds > 0, got {value}"
+    if not (math.isfinite(args.duration) and args.duration >= 0):
+        return f"--duration must be a finite number of seconds >= 0 (0: run until stopped), got {args.duration}"
+    for option, value in (("--seed", args.seed), ("--fault-seed", args.fault_seed)):
+        if value < 0:
+            return f"{option} must be >= 0, got {value}"
+    if args.ground_truth and args.backend != "simulation":
+        return "--ground-truth needs --backend simulation"
+    for option, path in (("--link", args.link), ("--log", args.log)):
+        if path is not None:
+            where = os.path.dirname(os.path.abspath(path))
+            if not path or os.path.isdir(path):
+                return f"{option} {path!r}: give a file name (the {'symlink' if option == '--link' else 'log'} to create)"
+            if not os.path.isdir(where):
+                return f"{option} {path}: no directory {where}"
+            if not os.access(where, os.W_OK | os.X_OK):
+                return f"{option} {path}: the directory {where} may not be written"
+    return None
+
+
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
-    if not args.lockstep and not args.real_time_factor > 0:
-        print("robot_emulator: --real-time-factor must be > 0 (use --lockstep to step on commands)", file=sys.stderr)
+    problem = check_args(args)
+    if problem:
+        print(f"robot_emulator: error: {problem}", file=sys.stderr)
         return 2
     try:
         faults = FaultInjector(args.corrupt_rate, args.garbage_rate, args.truncate_rate, args.fault_seed)
         backend = SimBackend(args.terrain, args.seed, args.start) if args.backend == "simulation" else StaticBackend()
-    except (ValueError, RuntimeError) as exc:
-        print(f"robot_emulator: {exc}", file=sys.stderr)
+        log = open(args.log, "w", buffering=1 << 16) if args.log else None
+    except (ValueError, RuntimeError, OSError) as exc:
+        print(f"robot_emulator: error: {exc}", file=sys.stderr)
         return 2
-    log = open(args.log, "w", buffering=1 << 16) if args.log else None
     emu = RobotEmulator(backend, faults, log, host_timeout=args.host_timeout)
-    truth = None
-    if args.ground_truth:
-        if args.backend != "simulation":
-            print("robot_emulator: --ground-truth needs --backend simulation", file=sys.stderr)
-            return 2
-        truth = GroundTruthPublisher()
+    truth = GroundTruthPublisher() if args.ground_truth else None
 
     master, slave = os.openpty()
     tty.setraw(slave)              # no echo, no line discipline: a serial line's behaviour
     os.set_blocking(master, False)
     path = os.ttyname(slave)       # the slave stays open so the master never sees EIO between bridges
     if args.link:
-        _make_link(args.link, path)
+        try:
+            _make_link(args.link, path)
+        except OSError as exc:            # e.g. the directory went away since check_args
+            print(f"robot_emulator: error: --link {args.link}: {exc.strerror or exc}", file=sys.stderr)
+            return 2
     print(f"robot_emulator: serial port {path}" + (f" (link {args.link})" if args.link else "")
           + f", backend {backend.name}, " + ("lockstep" if args.lockstep else f"real-time factor {args.real_time_factor}"),
           flush=True)

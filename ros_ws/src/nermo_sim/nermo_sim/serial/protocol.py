@@ -35,6 +35,7 @@ HEADER_SIZE = HEADER.size                # 7
 CRC_SIZE = 2
 OVERHEAD = HEADER_SIZE + CRC_SIZE        # 9
 MAX_PAYLOAD = 64                         # longer "len" values are a false sync
+HOST_TIMEOUT_S = 0.5                     # the robot stands after this long without a host frame (firmware rule)
 
 # Message types. 0x0_ link management, 0x1_ robot -> host data, 0x2_ host -> robot.
 HELLO = 0x01          # both ways: protocol version, role, joint count, joint-name hash
@@ -233,6 +234,7 @@ class DecoderStats:
     bad_length: int = 0          # CRC-valid frames whose payload length does not fit the type
     seq_gaps: int = 0            # frames missing according to the sender's sequence numbers
     by_type: dict = field(default_factory=dict)
+    last_unknown_version: int | None = None   # the version byte of the last such frame (for the words)
 
     def dropped(self) -> int:
         return self.bad_crc + self.truncated + self.unknown_version + self.unknown_type + self.bad_length
@@ -346,6 +348,7 @@ class StreamDecoder:
                 self._track_seq(seq)
                 if version >> 4 != self.accept_major:
                     st.unknown_version += 1
+                    st.last_unknown_version = version
                     continue
                 if ftype not in TYPE_NAMES:
                     st.unknown_type += 1
