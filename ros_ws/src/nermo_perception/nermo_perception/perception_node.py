@@ -35,7 +35,7 @@ from sensor_msgs.msg import Imu
 import nermo_topics
 from nermo_topics.log_once import LogOnce
 from nermo_topics.shutdown import spin_then_close
-from nermo_topics.params import checked
+from nermo_topics.params import checked, warn_unknown_parameters
 from nermo_topics.startup import init_rclpy
 from nermo_msgs.msg import EnvFeatures, StrideEvent
 from nermo_perception.messages import fill_env_features
@@ -88,6 +88,7 @@ class PerceptionNode(Node):
         for name, default in PARAMETERS.items():
             self.declare_parameter(name, default, None if isinstance(default, bool) else _NUM)
         p = _read_parameters(self)
+        self.unknown_parameters = warn_unknown_parameters(self)
         self.config = FeatureConfig(rate_hz=p["rate_hz"], band=(p["band_low_hz"], p["band_high_hz"]),
                                     min_samples=p["min_samples"], max_gap_s=p["max_gap_s"],
                                     gyro_full_scale=p["gyro_full_scale"], accel_full_scale=p["accel_full_scale"],

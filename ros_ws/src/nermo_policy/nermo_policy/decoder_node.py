@@ -33,7 +33,7 @@ from sensor_msgs.msg import JointState
 
 import nermo_topics
 from nermo_topics.log_once import LogOnce
-from nermo_topics.params import param
+from nermo_topics.params import param, warn_unknown_parameters
 from nermo_topics.shutdown import spin_then_close
 from nermo_topics.stamps import to_msg_parts
 from nermo_topics.startup import init_rclpy
@@ -91,6 +91,7 @@ class DecoderNode(Node):
         given = param(self, "gait", "")
         terrain = param(self, "terrain", "flat")
         policy = param(self, "policy", "")
+        self.unknown_parameters = warn_unknown_parameters(self)
         gait, trained = resolve_gait(given, terrain, policy)
         self.decoder = Decoder(start_mode=mode, gait=gait)      # ValueError naming the gaits for an unknown one
         self.gait, self.trained_gait = gait, trained

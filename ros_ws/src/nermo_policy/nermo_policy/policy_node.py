@@ -50,7 +50,7 @@ from rclpy.node import Node
 
 import nermo_topics
 from nermo_topics.log_once import LogOnce
-from nermo_topics.params import param
+from nermo_topics.params import param, warn_unknown_parameters
 from nermo_topics.shutdown import is_shutdown, spin_then_close
 from nermo_topics.startup import init_rclpy
 from nermo_perception import features_from_msg
@@ -245,6 +245,7 @@ class PolicyNode(Node):
         deterministic = param(self, "deterministic", True)
         mode = param(self, "mode", "run")
         self.train_parameters = {name: param(self, name, default) for name, default in TRAIN_PARAMETERS.items()}
+        self.unknown_parameters = warn_unknown_parameters(self)
         if mode not in MODES:
             raise ValueError(f"parameter mode must be one of {', '.join(MODES)}, got {mode!r}")
         self.mode = mode

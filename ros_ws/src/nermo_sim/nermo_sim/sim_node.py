@@ -36,7 +36,7 @@ from sensor_msgs.msg import Imu, JointState
 
 import nermo_topics as topics
 from nermo_topics.log_once import LogOnce
-from nermo_topics.params import checked, checked_names, param
+from nermo_topics.params import checked, checked_names, param, warn_unknown_parameters
 from nermo_topics.stamps import to_msg_parts
 from nermo_topics.startup import init_rclpy
 from nermo_msgs.srv import ResetSimulation
@@ -64,6 +64,7 @@ class SimNode(Node):
             self._read_parameters()
         except ValueError as exc:       # a wrong type or value: one line, exit 2 (main)
             raise SystemExit(f"sim_node: error: {exc}")
+        self.unknown_parameters = warn_unknown_parameters(self)
         self.imu_config = ImuConfig.ideal() if self.imu_ideal else ImuConfig()
         self.lock = threading.Lock()
         seed = self.seed

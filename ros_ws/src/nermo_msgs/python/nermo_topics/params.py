@@ -43,3 +43,28 @@ def checked_names(name: str, value) -> list:
     if isinstance(value, (list, tuple)) and all(isinstance(v, str) for v in value):
         return list(value)
     raise ValueError(f"parameter {name} must be a list of node names, e.g. [perception_node], got {value!r}")
+
+
+def unknown_parameters(node) -> list:
+    """The parameters given to `node` (`-p NAME:=VALUE`, a --params-file) that it never declared,
+    sorted: rclpy ignores them silently, so a misspelt `-p real_time_factr:=2` would run at the
+    default. Call after the node has declared all of its parameters."""
+    given = getattr(node, "_parameter_overrides", {})     # rclpy's parsed overrides for this node
+    return sorted(name for name in given if not node.has_parameter(name))
+
+
+def warn_unknown_parameters(node) -> list:
+    """Log one warning naming the unknown parameters (with the closest declared name where one is
+    close) and the node's parameters; return the unknown names. A warning, not an error: a params
+    file's `/**:` section may hold parameters meant for other nodes."""
+    import difflib
+    unknown = unknown_parameters(node)
+    if unknown:
+        declared = sorted(node.list_parameters([], 0).names)
+        hints = []
+        for name in unknown:
+            close = difflib.get_close_matches(name, declared, n=1)
+            hints.append(f"{name} (did you mean {close[0]}?)" if close else name)
+        node.get_logger().warning(f"unknown parameter{'s' if len(unknown) > 1 else ''} {', '.join(hints)} "
+                                  f"ignored; {node.get_name()}'s parameters are {', '.join(declared)}")
+    return unknown

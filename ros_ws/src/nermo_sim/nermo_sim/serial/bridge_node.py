@@ -30,7 +30,7 @@ from sensor_msgs.msg import Imu, JointState
 
 import nermo_topics
 from nermo_topics.log_once import LogOnce
-from nermo_topics.params import param
+from nermo_topics.params import param, warn_unknown_parameters
 from nermo_topics.shutdown import spin_then_close
 from nermo_topics.startup import init_rclpy
 from nermo_sim.robot import load_description
@@ -65,6 +65,7 @@ class SerialBridge(Node):
             raise SystemExit(f"serial_bridge: error: {exc}")
         if not self.wait_timeout >= 0:
             raise SystemExit(f"serial_bridge: error: parameter wait_timeout must be >= 0 seconds, got {self.wait_timeout}")
+        self.unknown_parameters = warn_unknown_parameters(self)
 
         d = load_description()
         self.names = list(d.joint_names)
