@@ -47,3 +47,15 @@ def test_a_misspelt_parameter_is_named_in_a_warning_not_silently_ignored(capfd, 
     assert len(warnings) == 1, warnings
     assert f"{typo} (did you mean {meant}?)" in warnings[0] and "zzz_not_a_parameter ignored" in warnings[0]
     assert f"{node}'s parameters are " in warnings[0] and meant in warnings[0].split("parameters are ")[1]
+
+
+@pytest.mark.parametrize("node", MAINS)
+@pytest.mark.parametrize("flag", ["--help", "-h"])
+def test_help_before_ros_args_prints_the_node_doc_and_starts_nothing(capfd, node, flag):
+    """rclpy ignores a `--help` before `--ros-args` and would start the node; it prints the node's
+    docstring (what it publishes, its parameters) and exits 0 instead."""
+    module = importlib.import_module(MAINS[node])
+    assert module.main([node, flag, "--ros-args", "-p", "seed:=1"]) == 0
+    out = capfd.readouterr().out
+    assert out.startswith(f"usage: {node} [--ros-args") and module.__doc__.strip().splitlines()[0] in out
+    assert "after --ros-args: -p NAME:=VALUE" in out and "parameter" in out.lower()

@@ -36,7 +36,7 @@ import nermo_topics
 from nermo_topics.log_once import LogOnce
 from nermo_topics.shutdown import spin_then_close
 from nermo_topics.params import checked, warn_unknown_parameters
-from nermo_topics.startup import init_rclpy
+from nermo_topics.startup import help_asked, init_rclpy
 from nermo_msgs.msg import EnvFeatures, StrideEvent
 from nermo_perception.messages import fill_env_features
 from nermo_perception.stride import DEFAULT_CONFIG, INVALID_REASONS, FeatureConfig, StrideWindower
@@ -246,6 +246,8 @@ class PerceptionNode(Node):
 
 
 def main(args=None) -> int:
+    if help_asked(args, "perception_node", __doc__, PARAMETERS):
+        return 0
     if not init_rclpy(args, "perception_node"):
         return 2
     try:

@@ -36,7 +36,7 @@ from nermo_topics.log_once import LogOnce
 from nermo_topics.params import param, warn_unknown_parameters
 from nermo_topics.shutdown import spin_then_close
 from nermo_topics.stamps import to_msg_parts
-from nermo_topics.startup import init_rclpy
+from nermo_topics.startup import help_asked, init_rclpy
 from nermo_policy.decoder import CONTROL_DT, MAX_CATCH_UP_TICKS, Decoder, PolarAction, StrideInfo, ticks_due
 
 
@@ -209,6 +209,8 @@ class DecoderNode(Node):
 
 
 def main(args=None) -> int:
+    if help_asked(args, "decoder_node", __doc__):
+        return 0
     if not init_rclpy(args, "decoder_node"):
         return 2
     try:

@@ -52,7 +52,7 @@ import nermo_topics
 from nermo_topics.log_once import LogOnce
 from nermo_topics.params import param, warn_unknown_parameters
 from nermo_topics.shutdown import is_shutdown, spin_then_close
-from nermo_topics.startup import init_rclpy
+from nermo_topics.startup import help_asked, init_rclpy
 from nermo_perception import features_from_msg
 from nermo_policy.decoder import ACTION_SIZE, STAND, ActionBounds, PolarAction
 from nermo_policy.decoder_node import fill_action
@@ -417,6 +417,8 @@ def _spin_training(node: PolicyNode) -> int:
 
 
 def main(args=None) -> int:
+    if help_asked(args, "policy_node", __doc__):
+        return 0
     if not init_rclpy(args, "policy_node"):
         return 2
     try:

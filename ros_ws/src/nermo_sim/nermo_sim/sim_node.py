@@ -38,7 +38,7 @@ import nermo_topics as topics
 from nermo_topics.log_once import LogOnce
 from nermo_topics.params import checked, checked_names, param, warn_unknown_parameters
 from nermo_topics.stamps import to_msg_parts
-from nermo_topics.startup import init_rclpy
+from nermo_topics.startup import help_asked, init_rclpy
 from nermo_msgs.srv import ResetSimulation
 from nermo_sim.commands import command_problem
 from nermo_sim.imu import ImuConfig
@@ -329,6 +329,8 @@ class SimNode(Node):
 
 
 def main(argv=None) -> int:
+    if help_asked(argv, "sim_node", __doc__):
+        return 0
     if not init_rclpy(argv if argv is not None else sys.argv, "sim_node"):
         return 2
     try:

@@ -19,3 +19,19 @@ def init_rclpy(args, node: str) -> bool:
         print(f"{node}: error: {text} ({ROS_ARGS_HELP})", file=sys.stderr)
         return False
     return True
+
+
+def help_asked(args, node: str, doc: str | None, parameters: dict | None = None) -> bool:
+    """True after printing the node's help on stdout if `-h`/`--help` comes before `--ros-args`
+    (rclpy would ignore it and start the node). The help is the node module's docstring, then
+    `parameters` (name: default) when the node keeps them in one table, then the ROS arguments."""
+    argv = list(sys.argv if args is None else args)
+    own = argv[1:argv.index("--ros-args")] if "--ros-args" in argv else argv[1:]
+    if not any(a in ("-h", "--help") for a in own):
+        return False
+    text = [f"usage: {node} [--ros-args -p NAME:=VALUE ...]", "", (doc or "").strip()]
+    if parameters:
+        text += ["", "parameters (default):"] + [f"  {k} ({v!r})" for k, v in parameters.items()]
+    text += ["", ROS_ARGS_HELP]
+    print("\n".join(text))
+    return True

@@ -7,6 +7,13 @@ the datasheet scales), nermo_topics.JOINT_STATES and nermo_topics.DIAGNOSTICS (1
 subscribes nermo_topics.SERVO_COMMANDS and sends servo command frames. Protocol:
 docs/serial-protocol.md.
 
+Parameters (a wrong type or value: one line, exit 2): port (default /tmp/nermo_robot, the
+robot_emulator's link), baud (460800), reconnect_min_s / reconnect_max_s (0.1 / 2.0, the
+back-off between tries to open the port), imu_stale_s (0.1: no IMU frame for this long is a
+WARN on /diagnostics), standing_repeat_hz (20: the standing pose's rate after a reconnect,
+until commands come), publish_clock (false; true: /clock from the robot's frame stamps),
+wait_for_nodes (send nothing until these nodes listen; default none), wait_timeout (30 s).
+
 Threads: a reader thread owns the port (open, read, decode, publish, reconnect with
 exponential back-off); the executor runs the command subscription, a 20 Hz link timer
 (handshake, standing pose after a reconnect, heartbeat, stale-IMU watchdog) and the
@@ -32,7 +39,7 @@ import nermo_topics
 from nermo_topics.log_once import LogOnce
 from nermo_topics.params import param, warn_unknown_parameters
 from nermo_topics.shutdown import spin_then_close
-from nermo_topics.startup import init_rclpy
+from nermo_topics.startup import help_asked, init_rclpy
 from nermo_sim.robot import load_description
 from nermo_sim.serial import protocol as P
 from nermo_sim.serial.bridge_core import CommandFilter, SensorClock, imu_covariances, imu_to_si, waiting_message
@@ -397,6 +404,8 @@ def _to_time(t: float):
 
 
 def main(argv=None) -> int:
+    if help_asked(argv, "serial_bridge", __doc__):
+        return 0
     if not init_rclpy(argv if argv is not None else sys.argv, "serial_bridge"):
         return 2
     try:
