@@ -1,6 +1,7 @@
 """Damaged bags: a real recorded mcap truncated at several offsets, a topic of a message type
 that is not installed, a missing bag. The reader must say what is wrong in one line and
-yield everything readable; `./nermo replay` must replay that and exit 3."""
+yield everything readable; `./nermo replay` must replay that and exit 3, and the other bag
+tools (video, figures; nermo_perception.bagio) read it as far as it goes."""
 import shutil
 import subprocess
 from pathlib import Path
@@ -61,6 +62,43 @@ def test_truncated_mcap_reports_and_reads_the_complete_part(recorded_bag, tmp_pa
             BagReader(tmp_path / name)
     with pytest.raises(BagError, match="no such file"):
         BagReader(tmp_path / "absent")
+
+
+def _killed_recording(recorded_bag, tmp_path, frac=0.6):
+    """What a SIGKILLed recorder leaves: the mcap cut mid-write and no metadata.yaml (written at close)."""
+    cut = tmp_path / "killed"
+    shutil.copytree(recorded_bag, cut)
+    data = (cut / "run.mcap").read_bytes()
+    (cut / "run.mcap").write_bytes(data[:int(len(data) * frac)])
+    (cut / "metadata.yaml").unlink()
+    return cut
+
+
+def test_every_bag_tool_reads_a_killed_recording_up_to_its_cut(recorded_bag, tmp_path):
+    import nermo_topics
+    from nermo_perception import bagio
+    from nermo_policy import episode_video
+    cut = _killed_recording(recorded_bag, tmp_path)
+    whole, part = episode_video.read_bag_motion(recorded_bag), episode_video.read_bag_motion(cut)
+    assert whole["problems"] == [] and any("truncated" in p for p in part["problems"]), part["problems"]
+    n = len(part["joint_t"])
+    assert 100 < n < len(whole["joint_t"]) and part["terrain"] == whole["terrain"] == "flat"
+    assert part["joint_t"].tolist() == whole["joint_t"][:n].tolist()            # what was read is what was recorded
+    problems = []
+    t_whole, _, _ = bagio.read_imu(recorded_bag)
+    t_part, g_part, _ = bagio.read_imu(cut, problems=problems)
+    assert 100 < len(t_part) < len(t_whole) and t_part.tolist() == t_whole[:len(t_part)].tolist()
+    assert g_part.shape == (len(t_part), 3) and any("metadata.yaml is missing" in p for p in problems), problems
+    assert set(bagio.topics_in(cut)) >= {nermo_topics.IMU, nermo_topics.JOINT_STATES}
+
+
+def test_video_cli_films_a_killed_recording_and_says_it_was_cut(recorded_bag, tmp_path):
+    cut = _killed_recording(recorded_bag, tmp_path)
+    gif = tmp_path / "cut.gif"
+    r = subprocess.run([str(ROOT / "nermo"), "video", "--bag", str(cut), "--out", str(gif), "--size", "64x48",
+                        "--fps", "2"], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "warning:" in r.stdout and "truncated" in r.stdout and gif.stat().st_size > 0, r.stdout
 
 
 def test_a_bag_without_its_metadata_is_read_whole_and_says_what_is_missing(recorded_bag, tmp_path):

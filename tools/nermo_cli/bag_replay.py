@@ -1,13 +1,11 @@
-"""Read rosbag2 bags (mcap or sqlite3) robustly and republish them: the `ros2 bag play` stand-in.
+"""Republish rosbag2 bags (mcap or sqlite3): the `ros2 bag play` stand-in. The bag is read by
+nermo_perception.bagio.BagReader, the one reader of every bag tool here (video, figures, replay):
 
     bag = BagReader("out/demo/episode")           # a bag directory, or a bare .mcap file
     for m in bag.messages(): ...                  # BagMessage(topic, msgtype, timestamp ns, raw CDR bytes)
     bag.problems                                  # one line per problem met (truncation, unknown type)
 
-A bag that rosbags cannot open as a whole (an mcap cut short mid-write has no footer and
-no summary; a missing metadata.yaml) is read record by record with the mcap stream reader
-up to the last complete record, and `problems` says where and why it stopped. A topic
-whose message type is not installed is skipped (named in `problems`); the others replay.
+A topic whose message type is not installed is skipped (named in `problems`); the others replay.
 
     Replayer(bag, context, rate=1.0, topics=None, clock=False).play()
 
@@ -21,8 +19,8 @@ from __future__ import annotations
 
 import threading
 import time
-from dataclasses import dataclass
-from pathlib import Path
+
+from nermo_perception.bagio import BagError, BagMessage, BagReader  # noqa: F401 (the bag tools' names)
 
 
 def sleep_unless(stop, seconds: float) -> bool:
@@ -33,125 +31,6 @@ def sleep_unless(stop, seconds: float) -> bool:
     while not stop.is_set() and (left := end - time.monotonic()) > 0:
         time.sleep(min(left, 0.05))
     return stop.is_set()
-
-
-class BagError(Exception):
-    """A bag that cannot be read at all (the message names the path and the reason)."""
-
-
-@dataclass
-class BagMessage:
-    topic: str
-    msgtype: str
-    timestamp: int          # [ns] the bag's log time
-    data: bytes             # serialized CDR
-
-
-def _mcap_files(d: Path) -> list[Path]:
-    return sorted(d.glob("*.mcap"))
-
-
-class BagReader:
-    def __init__(self, path: "str | Path"):
-        p = Path(path)
-        if p.suffix in (".mcap", ".db3") and not p.exists() and p.with_suffix("").is_dir():
-            p = p.with_suffix("")
-        if not p.exists():
-            raise BagError(f"bag {path}: no such file or directory")
-        self.path = p
-        self.problems: list[str] = []
-        self.mode = None
-        self.topics: dict[str, str] = {}          # topic -> type
-        self.counts: dict[str, int] = {}          # from metadata (may be absent)
-        self._reader = None
-        if p.is_dir():
-            try:
-                from rosbags.rosbag2 import Reader
-                r = Reader(p)
-                r.open()
-                self._reader = r
-                self.mode = "rosbags"
-                for c in r.connections:
-                    self.topics[c.topic] = c.msgtype
-                    self.counts[c.topic] = self.counts.get(c.topic, 0) + c.msgcount
-            except Exception as exc:  # noqa: BLE001 - fall back to the record-by-record reader
-                files = _mcap_files(p)
-                if not files:
-                    raise BagError(f"bag {p}: cannot open it ({type(exc).__name__}: {exc}) and it holds no .mcap file "
-                                   "to read record by record") from None
-                why = ("its metadata.yaml is missing" if not (p / "metadata.yaml").exists()
-                       else f"{type(exc).__name__}: {exc}")
-                self.problems.append(f"bag {p}: not readable as a whole ({why}); reading its mcap file record by record")
-                self.mode = "stream"
-                self._files = files
-        else:
-            if p.suffix != ".mcap":
-                raise BagError(f"bag {p}: not a bag directory or an .mcap file")
-            self.mode = "stream"
-            self._files = [p]
-        if self.mode == "stream":
-            self._scan_stream()
-            if not self.topics:         # e.g. a recording killed before its first chunk was written
-                raise BagError(f"bag {p}: nothing readable in it, not one complete channel or message record "
-                               f"({'; '.join(self.problems)})")
-
-    # -- record-by-record mcap ----------------------------------------------------
-    def _stream(self, f):
-        from mcap.exceptions import McapError
-        from mcap.records import Channel, Message, Schema
-        from mcap.stream_reader import StreamReader
-        schemas, channels = {}, {}
-        n = 0
-        try:
-            for rec in StreamReader(f, skip_magic=False).records:
-                if isinstance(rec, Schema):
-                    schemas[rec.id] = rec.name
-                elif isinstance(rec, Channel):
-                    channels[rec.id] = (rec.topic, schemas.get(rec.schema_id, ""))
-                    yield ("channel", channels[rec.id])
-                elif isinstance(rec, Message):
-                    topic, msgtype = channels.get(rec.channel_id, (None, None))
-                    if topic is None:
-                        continue
-                    n += 1
-                    yield ("message", BagMessage(topic, msgtype, rec.log_time, bytes(rec.data)))
-        except (McapError, EOFError, ValueError, OSError, Exception) as exc:  # noqa: BLE001
-            yield ("error", f"{type(exc).__name__}: {exc}".rstrip(": "), n)
-
-    def _scan_stream(self) -> None:
-        for path in self._files:
-            with open(path, "rb") as f:
-                for kind, *rest in self._stream(f):
-                    if kind == "channel":
-                        self.topics[rest[0][0]] = rest[0][1]
-                    elif kind == "message":
-                        m = rest[0]
-                        self.counts[m.topic] = self.counts.get(m.topic, 0) + 1
-                    else:
-                        err, n = rest
-                        self.problems.append(f"{path}: truncated or damaged after {n} complete messages "
-                                             f"({err}); the rest is unreadable")
-
-    # -- public --------------------------------------------------------------------
-    def messages(self, topics: "set[str] | None" = None):
-        if self.mode == "rosbags":
-            conns = [c for c in self._reader.connections if topics is None or c.topic in topics]
-            try:
-                for c, ts, raw in self._reader.messages(connections=conns):
-                    yield BagMessage(c.topic, c.msgtype, ts, bytes(raw))
-            except Exception as exc:  # noqa: BLE001 - e.g. a damaged sqlite file: stop, say so
-                self.problems.append(f"bag {self.path}: reading stopped: {type(exc).__name__}: {exc}")
-            return
-        for path in self._files:
-            with open(path, "rb") as f:
-                for kind, *rest in self._stream(f):
-                    if kind == "message" and (topics is None or rest[0].topic in topics):
-                        yield rest[0]
-
-    def close(self) -> None:
-        if self._reader is not None:
-            self._reader.close()
-            self._reader = None
 
 
 def message_class_or_none(type_name: str):

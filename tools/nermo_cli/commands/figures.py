@@ -8,6 +8,7 @@ found through their `init_from` in --search)."""
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 from nermo_cli import FIGURE_SUFFIXES, CliError, check_number, check_output
@@ -40,16 +41,20 @@ def register(p: argparse.ArgumentParser) -> None:
 
 def windows_of(bag, stride_period):
     """[(stride index, t_start, t_end)] from the bag's StrideEvents, else by a fixed period."""
-    from rosbags.rosbag2 import ReaderError
     from nermo_perception import bagio
     if stride_period is not None:
         check_number("--stride-period", stride_period, above=True, note=" s")
+    problems = []
     try:
-        stamps, gyro, accel = bagio.read_imu(bag)
+        stamps, gyro, accel = bagio.read_imu(bag, problems=problems)
         events = bagio.read_strides(bag) if stride_period is None else None
-    except (ReaderError, OSError) as exc:
+    except ValueError as exc:               # the bag lacks the IMU topic
+        raise CliError(str(exc)) from None
+    except (bagio.BagError, OSError) as exc:
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise CliError(f"cannot read bag {bag} ({first}); --bag takes a rosbag2 bag directory (mcap or sqlite3)") from None
+    for line in problems:                   # a bag cut short: drawn from what it holds
+        print(f"nermo figures: warning: {line}", file=sys.stderr)
     if stamps.size == 0:
         raise CliError(f"bag {bag} has no IMU messages")
     if stride_period is not None:

@@ -124,6 +124,8 @@ def _film_bag(args, every: int, size) -> int:
         motion = episode_video.read_bag_motion(args.bag, fixed_base=args.fixed_base)
     except episode_video.BagVideoError as exc:
         raise CliError(str(exc)) from None
+    for line in motion["problems"]:            # a bag cut short: filmed up to its last complete record
+        print(f"nermo video: warning: {line}")
     if args.terrain is None and motion["terrain"] is None and args.fixed_base:
         motion["terrain"] = "flat"              # a bench: the floor under the stand
     if args.terrain is None and motion["terrain"] is None:

@@ -6,10 +6,15 @@ nermo_msgs types registered from their .msg files. No rclpy; needs rosbags insta
     stamps, gyro, accel = read_imu(bag)            # header stamps [s], (N, 3), (N, 3)
     strides = read_strides(bag)                    # (K, 3): stride_index, start, previous_start
     write_imu_bag(path, stamps, gyro, accel, strides=None)
+    with BagReader(bag) as b: b.topics, b.messages(topics), b.problems   # raw CDR, any bag
+
+Every reader here reads a bag as far as it can: one cut short (a killed recorder) up to its
+last complete record, with BagReader.problems saying where it stopped.
 """
 from __future__ import annotations
 
 import os
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -63,44 +68,42 @@ def _time(store, t: float):
 
 
 def topics_in(path) -> dict:
-    """{topic: msgtype} of a bag."""
-    from rosbags.rosbag2 import Reader
-    with Reader(path) as reader:
-        return {c.topic: c.msgtype for c in reader.connections}
+    """{topic: msgtype} of a bag (BagReader: also of one cut short)."""
+    with BagReader(path) as bag:
+        return dict(bag.topics)
 
 
-def read_imu(path, topic: str | None = None, store=None):
+def _read(path, topic: str, store, problems: list | None):
+    """Deserialized messages of `topic` in the bag at `path`, as far as it can be read; its
+    problems (a bag cut short) appended to `problems` when given."""
+    with BagReader(path) as bag:
+        if topic not in bag.topics:
+            return None, sorted(bag.topics)
+        msgs = [store.deserialize_cdr(m.data, m.msgtype) for m in bag.messages({topic})]
+        if problems is not None:
+            problems.extend(bag.problems)
+        return msgs, sorted(bag.topics)
+
+
+def read_imu(path, topic: str | None = None, store=None, problems: list | None = None):
     """(stamps [s] from the message headers, gyro (N, 3), accel (N, 3)), sorted by stamp."""
-    from rosbags.rosbag2 import Reader
     topic = topic or _topics()[0]
-    store = store or nermo_typestore()
-    t, g, a = [], [], []
-    with Reader(path) as reader:
-        conns = [c for c in reader.connections if c.topic == topic]
-        if not conns:
-            raise ValueError(f"bag {path} has no topic {topic}; "
-                             f"it has: {', '.join(sorted(c.topic for c in reader.connections))}")
-        for conn, _, raw in reader.messages(connections=conns):
-            m = store.deserialize_cdr(raw, conn.msgtype)
-            t.append(_sec(m.header.stamp))
-            g.append((m.angular_velocity.x, m.angular_velocity.y, m.angular_velocity.z))
-            a.append((m.linear_acceleration.x, m.linear_acceleration.y, m.linear_acceleration.z))
-    t, g, a = np.array(t, float), np.array(g, float).reshape(-1, 3), np.array(a, float).reshape(-1, 3)
+    msgs, have = _read(path, topic, store or nermo_typestore(), problems)
+    if msgs is None:
+        raise ValueError(f"bag {path} has no topic {topic}; it has: {', '.join(have)}")
+    t = np.array([_sec(m.header.stamp) for m in msgs], float)
+    g = np.array([(m.angular_velocity.x, m.angular_velocity.y, m.angular_velocity.z) for m in msgs], float)
+    a = np.array([(m.linear_acceleration.x, m.linear_acceleration.y, m.linear_acceleration.z) for m in msgs], float)
+    g, a = g.reshape(-1, 3), a.reshape(-1, 3)
     order = np.argsort(t, kind="stable")
     return t[order], g[order], a[order]
 
 
-def read_strides(path, topic: str | None = None, store=None) -> np.ndarray:
+def read_strides(path, topic: str | None = None, store=None, problems: list | None = None) -> np.ndarray:
     """(K, 3) array of [stride_index, start (header.stamp), previous_start]; empty if none."""
-    from rosbags.rosbag2 import Reader
     topic = topic or _topics()[1]
-    store = store or nermo_typestore()
-    rows = []
-    with Reader(path) as reader:
-        conns = [c for c in reader.connections if c.topic == topic]
-        for conn, _, raw in reader.messages(connections=conns):
-            m = store.deserialize_cdr(raw, conn.msgtype)
-            rows.append((m.stride_index, _sec(m.header.stamp), m.previous_start))
+    msgs, _ = _read(path, topic, store or nermo_typestore(), problems)
+    rows = [(m.stride_index, _sec(m.header.stamp), m.previous_start) for m in msgs or []]
     return np.array(rows, float).reshape(-1, 3)
 
 
@@ -161,3 +164,134 @@ def write_synthetic_bag(path, seconds: float = 20.0, *, stride_hz: float = 1.25,
         starts = t0 + period * np.arange(int(seconds * stride_hz) + 1)
         strides = [(k, s, starts[k - 1] if k else 0.0, period) for k, s in enumerate(starts)]
     return write_imu_bag(path, t, g, a, strides=strides)
+
+
+# -- reading: one reader for every bag tool (replay, video, figures) ------------------------
+class BagError(Exception):
+    """A bag that cannot be read at all (the message names the path and the reason)."""
+
+
+@dataclass
+class BagMessage:
+    topic: str
+    msgtype: str
+    timestamp: int          # [ns] the bag's log time
+    data: bytes             # serialized CDR
+
+
+def _mcap_files(d: Path) -> list[Path]:
+    return sorted(d.glob("*.mcap"))
+
+
+class BagReader:
+    """A bag read as far as it can be. A bag that rosbags cannot open as a whole (an mcap cut short
+    mid-write, as by a killed recorder, has no footer and no summary; a missing metadata.yaml) is
+    read record by record with the mcap stream reader up to its last complete record, and
+    `problems` says where and why it stopped. BagError only when nothing at all is readable."""
+
+    def __init__(self, path: "str | Path"):
+        p = Path(path)
+        if p.suffix in (".mcap", ".db3") and not p.exists() and p.with_suffix("").is_dir():
+            p = p.with_suffix("")
+        if not p.exists():
+            raise BagError(f"bag {path}: no such file or directory")
+        self.path = p
+        self.problems: list[str] = []
+        self.mode = None
+        self.topics: dict[str, str] = {}          # topic -> type
+        self.counts: dict[str, int] = {}          # from metadata (may be absent)
+        self._reader = None
+        if p.is_dir():
+            try:
+                from rosbags.rosbag2 import Reader
+                r = Reader(p)
+                r.open()
+                self._reader = r
+                self.mode = "rosbags"
+                for c in r.connections:
+                    self.topics[c.topic] = c.msgtype
+                    self.counts[c.topic] = self.counts.get(c.topic, 0) + c.msgcount
+            except Exception as exc:  # noqa: BLE001 - fall back to the record-by-record reader
+                files = _mcap_files(p)
+                if not files:
+                    raise BagError(f"bag {p}: cannot open it ({type(exc).__name__}: {exc}) and it holds no .mcap file "
+                                   "to read record by record") from None
+                why = ("its metadata.yaml is missing" if not (p / "metadata.yaml").exists()
+                       else f"{type(exc).__name__}: {exc}")
+                self.problems.append(f"bag {p}: not readable as a whole ({why}); reading its mcap file record by record")
+                self.mode = "stream"
+                self._files = files
+        else:
+            if p.suffix != ".mcap":
+                raise BagError(f"bag {p}: not a bag directory or an .mcap file")
+            self.mode = "stream"
+            self._files = [p]
+        if self.mode == "stream":
+            self._scan_stream()
+            if not self.topics:         # e.g. a recording killed before its first chunk was written
+                raise BagError(f"bag {p}: nothing readable in it, not one complete channel or message record "
+                               f"({'; '.join(self.problems)})")
+
+    # -- record-by-record mcap ----------------------------------------------------
+    def _stream(self, f):
+        from mcap.exceptions import McapError
+        from mcap.records import Channel, Message, Schema
+        from mcap.stream_reader import StreamReader
+        schemas, channels = {}, {}
+        n = 0
+        try:
+            for rec in StreamReader(f, skip_magic=False).records:
+                if isinstance(rec, Schema):
+                    schemas[rec.id] = rec.name
+                elif isinstance(rec, Channel):
+                    channels[rec.id] = (rec.topic, schemas.get(rec.schema_id, ""))
+                    yield ("channel", channels[rec.id])
+                elif isinstance(rec, Message):
+                    topic, msgtype = channels.get(rec.channel_id, (None, None))
+                    if topic is None:
+                        continue
+                    n += 1
+                    yield ("message", BagMessage(topic, msgtype, rec.log_time, bytes(rec.data)))
+        except (McapError, EOFError, ValueError, OSError, Exception) as exc:  # noqa: BLE001
+            yield ("error", f"{type(exc).__name__}: {exc}".rstrip(": "), n)
+
+    def _scan_stream(self) -> None:
+        for path in self._files:
+            with open(path, "rb") as f:
+                for kind, *rest in self._stream(f):
+                    if kind == "channel":
+                        self.topics[rest[0][0]] = rest[0][1]
+                    elif kind == "message":
+                        m = rest[0]
+                        self.counts[m.topic] = self.counts.get(m.topic, 0) + 1
+                    else:
+                        err, n = rest
+                        self.problems.append(f"{path}: truncated or damaged after {n} complete messages "
+                                             f"({err}); the rest is unreadable")
+
+    # -- public --------------------------------------------------------------------
+    def messages(self, topics: "set[str] | None" = None):
+        if self.mode == "rosbags":
+            conns = [c for c in self._reader.connections if topics is None or c.topic in topics]
+            try:
+                for c, ts, raw in self._reader.messages(connections=conns):
+                    yield BagMessage(c.topic, c.msgtype, ts, bytes(raw))
+            except Exception as exc:  # noqa: BLE001 - e.g. a damaged sqlite file: stop, say so
+                self.problems.append(f"bag {self.path}: reading stopped: {type(exc).__name__}: {exc}")
+            return
+        for path in self._files:
+            with open(path, "rb") as f:
+                for kind, *rest in self._stream(f):
+                    if kind == "message" and (topics is None or rest[0].topic in topics):
+                        yield rest[0]
+
+    def close(self) -> None:
+        if self._reader is not None:
+            self._reader.close()
+            self._reader = None
+
+    def __enter__(self) -> "BagReader":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()

@@ -259,17 +259,17 @@ def read_bag_motion(path, fixed_base: bool = False) -> dict:
 
     fixed_base: the trunk held still, as on a bench stand, whatever pose the bag has: a bag of the
     real robot (serial_bridge) has joint states but no body pose, and this films what its servos
-    did (the frame times are then the joint states')."""
+    did (the frame times are then the joint states'). "problems": what stopped the reading of a
+    bag cut short (nermo_perception.bagio.BagReader), [] for a whole one."""
     import nermo_topics
-    from nermo_perception.bagio import nermo_typestore
+    from nermo_perception.bagio import BagError, BagReader, nermo_typestore
     from nermo_topics.stamps import to_seconds
-    from rosbags.rosbag2 import Reader, ReaderError
     store = nermo_typestore()
     want = (nermo_topics.ODOM_GROUND_TRUTH, nermo_topics.JOINT_STATES, nermo_topics.STRIDE, nermo_topics.DIAGNOSTICS)
     odom, joints, strides, terrain, names = [], [], [], None, None
     try:
-        with Reader(path) as reader:
-            have = {c.topic for c in reader.connections}
+        with BagReader(path) as bag:        # a bag cut short (a killed recorder) is read up to its last record
+            have = set(bag.topics)
             if nermo_topics.JOINT_STATES not in have:
                 raise BagVideoError(f"bag {path} has no {nermo_topics.JOINT_STATES}: filming needs the joint angles; "
                                     f"it has {', '.join(sorted(have)) or 'no topics'}")
@@ -279,24 +279,24 @@ def read_bag_motion(path, fixed_base: bool = False) -> dict:
                                     f"{', '.join(sorted(have)) or 'no topics'}")
             if fixed_base:
                 want = (None, *want[1:])
-            conns = [c for c in reader.connections if c.topic in want]
-            for conn, _, raw in reader.messages(connections=conns):
-                m = store.deserialize_cdr(raw, conn.msgtype)
-                if conn.topic == want[0]:
+            for msg in bag.messages({t for t in want if t}):
+                m = store.deserialize_cdr(msg.data, msg.msgtype)
+                if msg.topic == want[0]:
                     p, q = m.pose.pose.position, m.pose.pose.orientation
                     odom.append((to_seconds(m.header.stamp), p.x, p.y, p.z, q.w, q.x, q.y, q.z))
-                elif conn.topic == want[1]:
+                elif msg.topic == want[1]:
                     if names is None:
                         names = list(m.name)
                     if list(m.name) == names and len(m.position) == len(names):
                         joints.append((to_seconds(m.header.stamp), *m.position))
-                elif conn.topic == want[2]:
+                elif msg.topic == want[2]:
                     strides.append((to_seconds(m.header.stamp), m.stride_index))
                 elif terrain is None:
                     for s in m.status:
                         if s.name.startswith("nermo_sim"):
                             terrain = next((kv.value for kv in s.values if kv.key == "terrain"), None)
-    except (ReaderError, OSError) as exc:
+            problems = list(bag.problems)
+    except (BagError, OSError) as exc:
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise BagVideoError(f"cannot read bag {path} ({first}); give a rosbag2 bag directory (mcap or sqlite3)") from None
     if not joints or not (odom or fixed_base):
@@ -310,7 +310,7 @@ def read_bag_motion(path, fixed_base: bool = False) -> dict:
     g = np.array(sorted(strides), float).reshape(-1, 2)
     return {"odom_t": o[:, 0], "position": o[:, 1:4], "quat": o[:, 4:8], "joint_t": j[:, 0],
             "joint_names": names, "joint_position": j[:, 1:], "stride_t": g[:, 0], "stride_index": g[:, 1].astype(int),
-            "terrain": terrain, "fixed_base": bool(fixed_base)}
+            "terrain": terrain, "fixed_base": bool(fixed_base), "problems": problems}
 
 
 def record_bag(motion: dict, terrain: str, size=(480, 270), every_s: float = 0.1):
