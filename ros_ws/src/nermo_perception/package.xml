@@ -15,7 +15,7 @@
   <exec_depend>python3-numpy</exec_depend>
 
   <exec_depend>ament_index_python</exec_depend>
-  <!-- pip only: rosbags (bag I/O for ./nermo figures), see requirements/python.txt -->
+  <!-- pip only: rosbags and mcap (bagio: the bag I/O of ./nermo figures, video and replay), see requirements/python.txt -->
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-flake8</test_depend>
