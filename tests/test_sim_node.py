@@ -180,3 +180,48 @@ def test_clock_waits_for_a_named_late_listener_and_it_gets_the_first_sample(ros_
     finally:
         out = _stop(proc)
     assert proc.returncode == 0 and "still waiting for" in out and "node nobody" in out, out
+
+
+@pytest.mark.system
+def test_lockstep_over_dds_is_the_in_process_simulation_bit_for_bit(tmp_path):
+    """`./nermo up --real-time-factor 0` with the decoder: sim_node steps once per servo command
+    (lockstep), so the stack of separate processes is the same modules run in one: every
+    ground-truth pose of the bag equals Simulation + Decoder stepped here (the first tick holds
+    the start targets, as sim_node publishes its first clock after one step)."""
+    import json
+
+    import numpy as np
+
+    from nermo_policy import episode_video
+    from nermo_policy.decoder import Decoder
+    from nermo_policy.decoder_node import resolve_gait
+    from nermo_sim.simulation import Simulation
+    terrain, bag, summary = "ramp:slope_deg=10", tmp_path / "bag", tmp_path / "summary.json"
+    r = subprocess.run([str(ROOT / "nermo"), "up", "--nodes", "sim,decoder", "--terrain", terrain, "--real-time-factor",
+                        "0", "--max-strides", "4", "--record", str(bag), "--summary-json", str(summary),
+                        "--log-dir", str(tmp_path / "logs")], capture_output=True, text=True, timeout=180)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "(lockstep)" in r.stdout
+    timing = json.loads(summary.read_text())["timing"]
+    assert timing["decoder_tick_ratio"] == 1.0 and timing["stride_period_error_max_s"] < 1e-9, timing
+    motion = episode_video.read_bag_motion(bag)
+    t_bag, p_bag = motion["odom_t"], motion["position"]
+    assert len(t_bag) > 300 and np.allclose(np.diff(t_bag), 0.01)
+    sim = Simulation(terrain, seed=0)
+    sim.reset(seed=0)
+    decoder = Decoder(start_mode="open_loop", gait=resolve_gait("", terrain)[0])
+    sim.step(None)
+    here = [sim.base_position().copy()]
+    for k in range(1, len(t_bag)):
+        sim.step(decoder.tick(k * 0.01).targets)
+        here.append(sim.base_position().copy())
+    assert t_bag[0] == pytest.approx(0.01) and np.array_equal(np.array(here), p_bag)
+    assert p_bag[-1][0] - p_bag[0][0] > 0.2                  # it walked
+    diag = {}
+    from nermo_cli.bag_recorder import read_bag
+    for topic, _, _, msg in read_bag(bag):
+        if topic == "/diagnostics":
+            for s in msg.status:
+                if s.name == "nermo_sim: sim_node":
+                    diag = {kv.key: kv.value for kv in s.values}
+    assert diag["lockstep"] == "True" and diag["lockstep_timeouts"] == "0", diag

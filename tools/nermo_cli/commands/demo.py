@@ -1,9 +1,9 @@
 """`nermo demo` (what `make demo` runs): the four nodes over DDS, one evaluation episode.
 
 sim_node, perception_node, policy_node and decoder_node as separate processes
-(`./nermo up`), on ramp:slope_deg=10 by default, at real_time_factor 1 (the fastest rate
-at which the decoder's 100 Hz ticks on the ROS clock keep up on a loaded 2-core machine;
-docs/stack.md has the measurements). The policy is a shipped one (policies/<name>/ whose
+(`./nermo up`), on ramp:slope_deg=10 by default, at real_time_factor 1 (real time, as the
+robot would walk; `--real-time-factor 0` is lockstep, one tick per servo command, exact and
+about 1.5x faster here; docs/stack.md has the measurements). The policy is a shipped one (policies/<name>/ whose
 config.yaml names the same terrain, else the same terrain family) or, when none exists,
 the open-loop baseline, which the output says. Leaves in --out (default out/demo/):
 episode/ (rosbag2, mcap: every topic), demo.png (trajectory x-y and x-z, Env features over
@@ -28,7 +28,7 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", default=str(ROOT / "out" / "demo"), help="output folder (default out/demo)")
     p.add_argument("--policy", help="policy to use instead of the shipped one (run dir, .zip, .npz, or 'open-loop')")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--real-time-factor", type=float, default=1.0, help="default 1 (see docs/stack.md for why not 0)")
+    p.add_argument("--real-time-factor", type=float, default=1.0, help="default 1 (real time); 0 = lockstep, as fast as the stack answers (docs/stack.md)")
     p.add_argument("--start-mode", default="random", choices=("center", "random"),
                    help="random (default): uniformly in the start zone from --seed, as the evaluation protocol does")
     p.add_argument("--via-bridge", action="store_true", help="through robot_emulator + serial_bridge instead of sim_node")

@@ -54,7 +54,8 @@ def register(p: argparse.ArgumentParser) -> None:
                         "needed without the decoder, e.g. --nodes sim or sim,perception)")
     p.add_argument("--seed", type=int, default=0, help="simulation seed (IMU noise, bias)")
     p.add_argument("--real-time-factor", type=float, default=1.0,
-                   help="1 = real time, 2 = twice as fast, 0 = as fast as possible (via the bridge: lockstep)")
+                   help="1 = real time, 2 = twice as fast, 0 = as fast as the stack answers: with the decoder, the "
+                        "clock source steps once per servo command (lockstep), so no tick goes without its command")
     p.add_argument("--start-mode", default="center", choices=("center", "random"),
                    help="start pose: the start zone centre, or drawn uniformly in the zone from --seed")
     p.add_argument("--record", metavar="BAG", help="record every topic to this rosbag2 mcap bag (BAG or BAG.mcap)")
@@ -170,6 +171,8 @@ def build_specs(args, nodes: list[str], policy: "str | None", link: str) -> tupl
                 "start_mode": "fixed" if start is not None else "center", "duration": float(args.duration),
                 **({"start_x": float(start[0]), "start_y": float(start[1]), "start_yaw": float(start[2])} if start else {}),
                 "wait_for_subscribers": bool(args.record) or not only_sim,
+                # 0 with a decoder: one tick per servo command, as the emulator's --lockstep
+                **({"lockstep": True} if args.real_time_factor == 0 and "decoder" in nodes else {}),
                 **({"wait_for_nodes": listeners} if listeners else {})}))
     return consumers, sources
 
@@ -272,14 +275,14 @@ def check_args(args) -> tuple[list[str], "str | None"]:
 def _announce(say, args, nodes, specs, policy, recorder) -> None:
     say(f"nermo up: {', '.join(s.name for s in specs)} on {args.terrain}, seed {args.seed}, "
         f"real_time_factor {args.real_time_factor:g}"
-        + (" (lockstep)" if args.via_bridge and args.real_time_factor == 0 else "")
+        + (" (lockstep)" if args.real_time_factor == 0 and "decoder" in nodes else "")
         + f"; policy: {policy or describe_baseline(nodes)}"
         + (f"; recording to {recorder.dir}" if recorder else ""))
     if ("decoder" in nodes and "sim" in nodes and not args.via_bridge
-            and (args.real_time_factor == 0 or args.real_time_factor > 1.5)):
+            and args.real_time_factor > 1.5):
         say(f"nermo up: warning: at real_time_factor {args.real_time_factor:g} the policy's actions can arrive late "
-            "in sim time (measured: at 0 the robot fell at stride 3; the decoder keeps the strides' length up to 3); "
-            "1 is what the demo runs, and --via-bridge --real-time-factor 0 (lockstep) is exact (docs/stack.md)")
+            "in sim time (the decoder keeps the strides' length up to 3); 1 is what the demo runs, and 0 (lockstep: "
+            "one tick per servo command) runs as fast as the stack answers (docs/stack.md)")
 
 
 def _start_nodes(stack, consumers, sources, monitor, recorder, link: str, gated: bool) -> None:

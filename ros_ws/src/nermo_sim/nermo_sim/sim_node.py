@@ -12,7 +12,11 @@ wait_for_subscribers (start the clock only once every output topic has a subscri
 wait_for_nodes (names of nodes that must be among the subscribers of the outputs, e.g.
 [perception_node]); with either, every subscription the ROS graph shows on the outputs must
 also be matched by this node's publishers (nermo_sim.start_gate); wait_timeout (seconds to
-wait, then start anyway with a warning; default 30), imu_ideal (switch every GY-521 error off).
+wait, then start anyway with a warning; default 30), imu_ideal (switch every GY-521 error off),
+lockstep (false; true: step one control period per accepted /servo_commands message instead of
+pacing by real_time_factor, so the stack runs as fast as its decoder answers and no tick goes by
+without its command, as robot_emulator --lockstep; after lockstep_timeout seconds of wall time
+without one (default 0.1) it steps anyway and counts a lockstep_timeout).
 """
 from __future__ import annotations
 
@@ -86,7 +90,9 @@ class SimNode(Node):
         self.create_service(ResetSimulation, topics.RESET_SIMULATION, self.on_reset)
 
         self.counts = {"commands": 0, "rejected_unknown_name": 0, "rejected_nonfinite": 0,
-                       "rejected_malformed": 0, "clamped": 0, "divergences": 0, "resets": 0, "imu_saturated": 0}
+                       "rejected_malformed": 0, "clamped": 0, "divergences": 0, "resets": 0, "imu_saturated": 0,
+                       "lockstep_timeouts": 0}
+        self._command_arrived = threading.Event()      # lockstep: the answer to the last published tick
         self._log_once = LogOnce(self.get_logger(), " (logged once; see /diagnostics for counts)")
         self._pending_targets: np.ndarray | None = None
         self._pending_reset = None
@@ -98,7 +104,8 @@ class SimNode(Node):
         self._odom.child_frame_id = topics.BASE_FRAME
         self.achieved_rtf = 0.0
         self._R = np.empty(9)
-        self.get_logger().info(f"terrain {self.sim.terrain.spec}, seed {seed}, real_time_factor {self.rtf:g}"
+        pace = "lockstep (one tick per /servo_commands)" if self.lockstep else f"real_time_factor {self.rtf:g}"
+        self.get_logger().info(f"terrain {self.sim.terrain.spec}, seed {seed}, {pace}"
                                + (f", duration {self.duration:g} s" if self.duration > 0 else ""))
 
     def _read_parameters(self) -> None:
@@ -134,6 +141,10 @@ class SimNode(Node):
             raise ValueError(f"parameter wait_timeout must be >= 0 seconds, got {self.wait_timeout}")
         self.wait_enabled = self.wait_all_topics or bool(self.wait_for_nodes)
         self.imu_ideal = param(self, "imu_ideal", False)
+        self.lockstep = param(self, "lockstep", False)
+        self.lockstep_timeout = param(self, "lockstep_timeout", 0.1)
+        if not self.lockstep_timeout > 0:
+            raise ValueError(f"parameter lockstep_timeout must be > 0 s of wall time, got {self.lockstep_timeout}")
 
     # ------------------------------------------------------------------ helpers
     def _fixed_start(self) -> tuple[float, float, float]:
@@ -189,6 +200,7 @@ class SimNode(Node):
                 self.counts["clamped"] += 1
                 self._log_once("clamped", "clamped /servo_commands targets outside the joint limits")
             self._pending_targets = clipped
+        self._command_arrived.set()
 
     def on_reset(self, req, res):
         if req.terrain:
@@ -259,7 +271,8 @@ class SimNode(Node):
         s.level = DiagnosticStatus.WARN if bad else DiagnosticStatus.OK
         s.message = self.sim.last_divergence or ("commands rejected" if bad else "running")
         vals = dict(self.counts, sim_time=f"{self.sim.time:.3f}", steps=self.steps, terrain=str(self.sim.terrain.spec),
-                    real_time_factor_target=self.rtf, real_time_factor_achieved=f"{self.achieved_rtf:.3f}")
+                    real_time_factor_target=self.rtf, real_time_factor_achieved=f"{self.achieved_rtf:.3f}",
+                    lockstep=self.lockstep)
         s.values = [KeyValue(key=k, value=str(v)) for k, v in vals.items()]
         arr = DiagnosticArray(status=[s])
         arr.header.stamp = stamp_of(self.sim.time)
@@ -298,6 +311,7 @@ class SimNode(Node):
         next_diag = self.steps + 1
         rate_wall, rate_sim = time.monotonic(), 0.0
         while not stop.is_set():
+            self._command_arrived.clear()       # (lockstep) only a command after this tick's state answers it
             with self.lock:
                 targets = self._pending_targets
                 self._pending_targets = None
@@ -319,7 +333,12 @@ class SimNode(Node):
                 next_diag = self.steps + DIAG_STEPS
             if self.duration > 0 and elapsed_sim >= self.duration - 1e-9:
                 break
-            if self.rtf > 0:
+            if self.lockstep:
+                if not self._command_arrived.wait(self.lockstep_timeout) and not stop.is_set():
+                    self.counts["lockstep_timeouts"] += 1
+                    self._log_once("lockstep_timeout", f"lockstep: no /servo_commands within {self.lockstep_timeout:g} s "
+                                   "of a tick; stepping anyway (is a decoder running?)")
+            elif self.rtf > 0:
                 target = wall0 + (elapsed_sim - sim0) / self.rtf
                 delay = target - time.monotonic()
                 if delay > 0:

@@ -34,6 +34,8 @@ def _node(ctx, **params):
     ({"wait_for_nodes": 5}, "sim_node: error: parameter wait_for_nodes must be a list of node names"),
     ({"wait_for_subscribers": "maybe"}, "sim_node: error: parameter wait_for_subscribers must be true or false, got 'maybe'"),
     ({"imu_ideal": 5}, "sim_node: error: parameter imu_ideal must be true or false, got 5"),
+    ({"lockstep": "yes"}, "sim_node: error: parameter lockstep must be true or false, got 'yes'"),
+    ({"lockstep_timeout": 0.0}, "sim_node: error: parameter lockstep_timeout must be > 0 s of wall time"),
     ({"start_mode": "fixed", "start_x": 1e300},
      "sim_node: error: parameters start_x, start_y: start (1e+300, 0) lies outside"),
 ])
@@ -134,4 +136,36 @@ def test_a_command_naming_a_joint_twice_is_rejected(ros_context):
         node.on_command(JointState(name=[name], position=[0.1]))
         assert node._pending_targets is not None and node.counts["rejected_malformed"] == 1
     finally:
+        node.destroy_node()
+
+
+def test_lockstep_steps_once_per_command_and_counts_the_ticks_it_waited_in_vain(ros_context):
+    """lockstep: a command after a tick's state lets the next tick go at once; without one the
+    node waits lockstep_timeout (wall), steps anyway and counts it. Here a 'decoder' thread
+    answers the first 5 ticks and then falls silent."""
+    import time
+    node = _node(ros_context, lockstep=True, lockstep_timeout=0.2, duration=0.2)
+    done = threading.Event()
+
+    def answer_five():
+        answered = 0
+        while answered < 5 and not done.is_set():
+            if node.steps > answered:               # tick answered+1's state is out: answer it
+                node.on_command(JointState(name=[node.names[0]], position=[0.1]))
+                answered += 1
+            time.sleep(0.0005)
+    decoder = threading.Thread(target=answer_five)
+    try:
+        decoder.start()
+        start = time.monotonic()
+        node.run(threading.Event())
+        wall = time.monotonic() - start
+        # 20 ticks; the waits after ticks 1-5 are answered, those after 6-19 time out (none after the last)
+        assert node.steps == 20 and node.counts["commands"] == 5
+        assert node.counts["lockstep_timeouts"] == 14
+        assert 14 * 0.2 <= wall < 19 * 0.2                 # it did not wait after the answered ticks
+        assert node.sim.joint_targets()[0] == 0.1         # the answered commands were applied
+    finally:
+        done.set()
+        decoder.join()
         node.destroy_node()
