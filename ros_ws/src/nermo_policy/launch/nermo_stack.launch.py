@@ -4,6 +4,7 @@ The same four nodes with the same parameters as `./nermo up` (tools/nermo_cli/co
 
     ros2 launch nermo_policy nermo_stack.launch.py terrain:=ramp:slope_deg=10 policy:=/path/to/run
     ros2 launch nermo_policy nermo_stack.launch.py via_bridge:=true port:=/dev/ttyUSB0   # the real robot
+    ros2 launch nermo_policy nermo_stack.launch.py real_time_factor:=0 lockstep:=true   # = ./nermo up --real-time-factor 0
 
 policy: a run directory, .zip or .npz, or 'open-loop' (the baseline). Only the path given is
 loaded; SB3 .zip files are pickles: load only files you trust (or export to .npz).
@@ -25,6 +26,9 @@ def generate_launch_description():
         DeclareLaunchArgument("terrain", default_value="ramp:slope_deg=10", description="terrain spec (sim_node)"),
         DeclareLaunchArgument("seed", default_value="0", description="simulation seed"),
         DeclareLaunchArgument("real_time_factor", default_value="1.0", description="1 real time, 0 as fast as possible"),
+        DeclareLaunchArgument("lockstep", default_value="false",
+                              description="true: sim_node steps once per servo command (what ./nermo up "
+                                          "--real-time-factor 0 runs: exact ticks at the stack's own pace)"),
         DeclareLaunchArgument("policy", default_value="open-loop", description="run dir, .zip, .npz or open-loop"),
         DeclareLaunchArgument("gait", default_value="",
                               description="decoder footfall pattern; '' = the one the policy was trained with "
@@ -47,7 +51,7 @@ def generate_launch_description():
         Node(package="nermo_sim", executable="sim_node", name="sim_node", output="screen",
              condition=UnlessCondition(arg("via_bridge")),
              parameters=[{"terrain": arg("terrain"), "seed": arg("seed"), "real_time_factor": arg("real_time_factor"),
-                          "start_mode": "center", "wait_for_subscribers": True,
+                          "lockstep": arg("lockstep"), "start_mode": "center", "wait_for_subscribers": True,
                           "wait_for_nodes": listeners}]),
         Node(package="nermo_sim", executable="serial_bridge", name="serial_bridge", output="screen",
              condition=IfCondition(arg("via_bridge")),
