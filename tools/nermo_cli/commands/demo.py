@@ -28,7 +28,8 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", default=str(ROOT / "out" / "demo"), help="output folder (default out/demo)")
     p.add_argument("--policy", help="policy to use instead of the shipped one (run dir, .zip, .npz, or 'open-loop')")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--real-time-factor", type=float, default=1.0, help="default 1 (real time); 0 = lockstep, as fast as the stack answers (docs/stack.md)")
+    p.add_argument("--real-time-factor", type=float, default=1.0,
+                   help="default 1 (real time); 0 = lockstep, as fast as the stack answers (docs/stack.md)")
     p.add_argument("--start-mode", default="random", choices=("center", "random"),
                    help="random (default): uniformly in the start zone from --seed, as the evaluation protocol does")
     p.add_argument("--via-bridge", action="store_true", help="through robot_emulator + serial_bridge instead of sim_node")

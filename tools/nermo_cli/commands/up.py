@@ -275,7 +275,7 @@ def check_args(args) -> tuple[list[str], "str | None"]:
 def _announce(say, args, nodes, specs, policy, recorder) -> None:
     say(f"nermo up: {', '.join(s.name for s in specs)} on {args.terrain}, seed {args.seed}, "
         f"real_time_factor {args.real_time_factor:g}"
-        + (" (lockstep)" if args.real_time_factor == 0 and "decoder" in nodes else "")
+        + (" (lockstep)" if args.real_time_factor == 0 and (args.via_bridge or "decoder" in nodes) else "")
         + f"; policy: {policy or describe_baseline(nodes)}"
         + (f"; recording to {recorder.dir}" if recorder else ""))
     if ("decoder" in nodes and "sim" in nodes and not args.via_bridge

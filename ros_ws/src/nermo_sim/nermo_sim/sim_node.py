@@ -13,8 +13,9 @@ wait_for_nodes (names of nodes that must be among the subscribers of the outputs
 [perception_node]); with either, every subscription the ROS graph shows on the outputs must
 also be matched by this node's publishers (nermo_sim.start_gate); wait_timeout (seconds to
 wait, then start anyway with a warning; default 30), imu_ideal (switch every GY-521 error off),
-lockstep (false; true: step one control period per accepted /servo_commands message instead of
-pacing by real_time_factor, so the stack runs as fast as its decoder answers and no tick goes by
+lockstep (false; true: step one control period per accepted /servo_commands message stamped
+at or after the tick just published (decoder_node stamps each with its tick) instead of pacing
+by real_time_factor, so the stack runs as fast as its decoder answers and no tick goes by
 without its command, as robot_emulator --lockstep; after lockstep_timeout seconds of wall time
 without one (default 0.1) it steps anyway and counts a lockstep_timeout).
 """
@@ -54,6 +55,7 @@ _ANY = ParameterDescriptor(dynamic_typing=True)   # types are checked by nermo_t
 START_MODES = ("center", "random", "fixed")
 START_POSE = (("start_x", "m"), ("start_y", "m"), ("start_yaw", "rad"))     # the fixed start's parameters
 DIAG_STEPS = int(round(1.0 / Simulation.CONTROL_DT))      # /diagnostics at 1 Hz of sim time
+HALF_TICK_NS = int(Simulation.CONTROL_DT * 1e9) // 2      # lockstep: an answer's stamp may round below the tick's
 
 
 def stamp_of(t: float) -> Time:
@@ -92,7 +94,11 @@ class SimNode(Node):
         self.counts = {"commands": 0, "rejected_unknown_name": 0, "rejected_nonfinite": 0,
                        "rejected_malformed": 0, "clamped": 0, "divergences": 0, "resets": 0, "imu_saturated": 0,
                        "lockstep_timeouts": 0}
-        self._command_arrived = threading.Event()      # lockstep: the answer to the last published tick
+        # lockstep: a command stamped at or after the last published tick answers it (the decoder
+        # stamps each command with its tick's time, so a late answer to an earlier tick does not count)
+        self._command_arrived = threading.Event()
+        self._published_ns = -1
+        self._answered_ns = -1
         self._log_once = LogOnce(self.get_logger(), " (logged once; see /diagnostics for counts)")
         self._pending_targets: np.ndarray | None = None
         self._pending_reset = None
@@ -200,6 +206,7 @@ class SimNode(Node):
                 self.counts["clamped"] += 1
                 self._log_once("clamped", "clamped /servo_commands targets outside the joint limits")
             self._pending_targets = clipped
+        self._answered_ns = max(self._answered_ns, msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec)
         self._command_arrived.set()
 
     def on_reset(self, req, res):
@@ -237,6 +244,7 @@ class SimNode(Node):
     def publish_state(self, imu) -> None:
         sim = self.sim
         st = stamp_of(imu.stamp)
+        self._published_ns = st.sec * 10**9 + st.nanosec
         self.pub_clock.publish(Clock(clock=st))
         m = self._imu_msg
         m.header.stamp = st
@@ -302,6 +310,18 @@ class SimNode(Node):
             ok = pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9))) and ok
         return ok
 
+    def _wait_for_answer(self, stop: threading.Event) -> bool:
+        """lockstep: wait (at most lockstep_timeout of wall time) for a command stamped at or after
+        the tick just published; True if one came. The event only wakes the wait: the stamps decide."""
+        deadline = time.monotonic() + self.lockstep_timeout
+        while self._answered_ns < self._published_ns - HALF_TICK_NS:      # (stamps rounded to the ns)
+            left = deadline - time.monotonic()
+            if left <= 0 or stop.is_set():
+                return False
+            self._command_arrived.wait(left)
+            self._command_arrived.clear()
+        return True
+
     def run(self, stop: threading.Event) -> None:
         dt = Simulation.CONTROL_DT
         wall0, sim0 = time.monotonic(), 0.0
@@ -311,7 +331,6 @@ class SimNode(Node):
         next_diag = self.steps + 1
         rate_wall, rate_sim = time.monotonic(), 0.0
         while not stop.is_set():
-            self._command_arrived.clear()       # (lockstep) only a command after this tick's state answers it
             with self.lock:
                 targets = self._pending_targets
                 self._pending_targets = None
@@ -334,7 +353,7 @@ class SimNode(Node):
             if self.duration > 0 and elapsed_sim >= self.duration - 1e-9:
                 break
             if self.lockstep:
-                if not self._command_arrived.wait(self.lockstep_timeout) and not stop.is_set():
+                if not self._wait_for_answer(stop) and not stop.is_set():
                     self.counts["lockstep_timeouts"] += 1
                     self._log_once("lockstep_timeout", f"lockstep: no /servo_commands within {self.lockstep_timeout:g} s "
                                    "of a tick; stepping anyway (is a decoder running?)")

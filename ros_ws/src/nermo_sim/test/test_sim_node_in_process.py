@@ -11,7 +11,7 @@ from rclpy.parameter import Parameter  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
 from nermo_msgs.srv import ResetSimulation  # noqa: E402
-from nermo_sim.sim_node import SimNode  # noqa: E402
+from nermo_sim.sim_node import SimNode, stamp_of  # noqa: E402
 
 
 def _node(ctx, **params):
@@ -146,12 +146,21 @@ def test_lockstep_steps_once_per_command_and_counts_the_ticks_it_waited_in_vain(
     import time
     node = _node(ros_context, lockstep=True, lockstep_timeout=0.2, duration=0.2)
     done = threading.Event()
+    after_late = []
 
     def answer_five():
         answered = 0
         while answered < 5 and not done.is_set():
             if node.steps > answered:               # tick answered+1's state is out: answer it
-                node.on_command(JointState(name=[node.names[0]], position=[0.1]))
+                msg = JointState(name=[node.names[0]], position=[0.1])
+                msg.header.stamp = stamp_of(node.sim.time)          # as decoder_node stamps its tick
+                if answered == 2:                   # a late answer to an earlier tick does not count
+                    late = JointState(name=[node.names[0]], position=[0.1])
+                    late.header.stamp = stamp_of(node.sim.time - 0.01)
+                    node.on_command(late)
+                    time.sleep(0.05)
+                    after_late.append(node.steps)   # still at tick 3: waiting for its own answer
+                node.on_command(msg)
                 answered += 1
             time.sleep(0.0005)
     decoder = threading.Thread(target=answer_five)
@@ -161,9 +170,9 @@ def test_lockstep_steps_once_per_command_and_counts_the_ticks_it_waited_in_vain(
         node.run(threading.Event())
         wall = time.monotonic() - start
         # 20 ticks; the waits after ticks 1-5 are answered, those after 6-19 time out (none after the last)
-        assert node.steps == 20 and node.counts["commands"] == 5
-        assert node.counts["lockstep_timeouts"] == 14
-        assert 14 * 0.2 <= wall < 19 * 0.2                 # it did not wait after the answered ticks
+        assert node.steps == 20 and node.counts["commands"] == 6
+        assert node.counts["lockstep_timeouts"] == 14 and after_late == [3]
+        assert 14 * 0.2 <= wall < 19 * 0.2                 # it did not wait out the answered ticks
         assert node.sim.joint_targets()[0] == 0.1         # the answered commands were applied
     finally:
         done.set()
