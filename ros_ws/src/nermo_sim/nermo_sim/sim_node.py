@@ -206,7 +206,8 @@ class SimNode(Node):
                 self.counts["clamped"] += 1
                 self._log_once("clamped", "clamped /servo_commands targets outside the joint limits")
             self._pending_targets = clipped
-        self._answered_ns = max(self._answered_ns, msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec)
+        # the latest command's stamp (not the largest: after a reset the clock and the stamps start over)
+        self._answered_ns = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
         self._command_arrived.set()
 
     def on_reset(self, req, res):
@@ -235,6 +236,7 @@ class SimNode(Node):
             self._reset_episode(seed=seed, start=start)
             self._pending_targets = None
             self.counts["resets"] += 1
+            self._answered_ns = -1          # (lockstep) an answer to a tick before the reset answers none after it
             res.success = True
             res.message = (f"reset on {self.sim.terrain.spec} "
                            f"at {tuple(round(float(v), 3) for v in self.sim.base_position()[:2])}")

@@ -178,3 +178,19 @@ def test_lockstep_steps_once_per_command_and_counts_the_ticks_it_waited_in_vain(
         done.set()
         decoder.join()
         node.destroy_node()
+
+
+def test_lockstep_after_a_reset_waits_for_answers_to_the_new_ticks(ros_context):
+    """A reset sets sim time back: a command stamped before it must not answer the ticks after it
+    (with the largest stamp kept, the node would free-run until sim time caught up)."""
+    node = _node(ros_context, lockstep=True, lockstep_timeout=0.05, duration=0.05)
+    try:
+        old = JointState(name=[node.names[0]], position=[0.1])
+        old.header.stamp = stamp_of(100.0)          # the decoder's last command before the reset
+        node.on_command(old)
+        res = node.on_reset(ResetSimulation.Request(seed=3), ResetSimulation.Response())
+        assert res.success
+        node.run(threading.Event())
+        assert node.steps == 5 and node.counts["lockstep_timeouts"] == 4      # every tick waited
+    finally:
+        node.destroy_node()
