@@ -19,11 +19,11 @@ def test_bad_ros_arguments_are_one_error_line(capfd, node, ros_args, says):
     assert len(ours) == 1 and ours[0].startswith(f"{node}: error: ") and says in ours[0], ours
 
 
-CLASSES = {"sim_node": ("nermo_sim.sim_node", "SimNode", "real_time_factr", "real_time_factor"),
-           "serial_bridge": ("nermo_sim.serial.bridge_node", "SerialBridge", "prot", "port"),
-           "perception_node": ("nermo_perception.perception_node", "PerceptionNode", "rate_hzz", "rate_hz"),
-           "decoder_node": ("nermo_policy.decoder_node", "DecoderNode", "start_mod", "start_mode"),
-           "policy_node": ("nermo_policy.policy_node", "PolicyNode", "polciy", "policy")}
+CLASSES = {"sim_node": ("SimNode", "real_time_factr", "real_time_factor"),           # in MAINS[node]
+           "serial_bridge": ("SerialBridge", "prot", "port"),
+           "perception_node": ("PerceptionNode", "rate_hzz", "rate_hz"),
+           "decoder_node": ("DecoderNode", "start_mod", "start_mode"),
+           "policy_node": ("PolicyNode", "polciy", "policy")}
 
 
 @pytest.mark.parametrize("node", CLASSES)
@@ -31,11 +31,11 @@ def test_a_misspelt_parameter_is_named_in_a_warning_not_silently_ignored(capfd, 
     """rclpy drops a `-p NAME:=VALUE` the node never declares: each node names it once, with the
     declared name it is closest to, and runs on (nermo_topics.params.warn_unknown_parameters)."""
     import rclpy
-    module, cls, typo, meant = CLASSES[node]
+    cls, typo, meant = CLASSES[node]
     context = rclpy.Context()
     rclpy.init(args=[node, "--ros-args", "-p", f"{typo}:=1", "-p", "zzz_not_a_parameter:=true"], context=context)
     try:
-        instance = getattr(importlib.import_module(module), cls)(context=context)
+        instance = getattr(importlib.import_module(MAINS[node]), cls)(context=context)
         try:
             assert instance.unknown_parameters == sorted([typo, "zzz_not_a_parameter"])
             assert not instance.has_parameter(typo)

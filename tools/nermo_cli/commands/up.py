@@ -126,6 +126,12 @@ def start_pose(args):
     return None
 
 
+def lockstep(args, nodes: list[str]) -> bool:
+    """Whether the clock source steps once per servo command: at real_time_factor 0 the emulator
+    always does (--lockstep), sim_node when a decoder is there to answer (lockstep:=true)."""
+    return args.real_time_factor == 0 and (args.via_bridge or "decoder" in nodes)
+
+
 def build_specs(args, nodes: list[str], policy: "str | None", link: str) -> tuple[list, list]:
     """(consumers, clock sources) as NodeSpecs, in start order."""
     from nermo_cli.launcher import NodeSpec
@@ -158,7 +164,7 @@ def build_specs(args, nodes: list[str], policy: "str | None", link: str) -> tupl
             emu = ["--link", link, "--terrain", args.terrain, "--seed", args.seed, "--ground-truth"]
             if start is not None:
                 emu += ["--start", *(repr(float(v)) for v in start)]
-            emu += ["--lockstep"] if args.real_time_factor == 0 else ["--real-time-factor", args.real_time_factor]
+            emu += ["--lockstep"] if lockstep(args, nodes) else ["--real-time-factor", args.real_time_factor]
             if args.corrupt_rate:
                 emu += ["--corrupt-rate", args.corrupt_rate, "--fault-seed", args.seed]
             sources.append(NodeSpec("emulator", "nermo_sim", "robot_emulator", args=emu, ros=False))
@@ -171,8 +177,7 @@ def build_specs(args, nodes: list[str], policy: "str | None", link: str) -> tupl
                 "start_mode": "fixed" if start is not None else "center", "duration": float(args.duration),
                 **({"start_x": float(start[0]), "start_y": float(start[1]), "start_yaw": float(start[2])} if start else {}),
                 "wait_for_subscribers": bool(args.record) or not only_sim,
-                # 0 with a decoder: one tick per servo command, as the emulator's --lockstep
-                **({"lockstep": True} if args.real_time_factor == 0 and "decoder" in nodes else {}),
+                **({"lockstep": True} if lockstep(args, nodes) else {}),
                 **({"wait_for_nodes": listeners} if listeners else {})}))
     return consumers, sources
 
@@ -275,7 +280,7 @@ def check_args(args) -> tuple[list[str], "str | None"]:
 def _announce(say, args, nodes, specs, policy, recorder) -> None:
     say(f"nermo up: {', '.join(s.name for s in specs)} on {args.terrain}, seed {args.seed}, "
         f"real_time_factor {args.real_time_factor:g}"
-        + (" (lockstep)" if args.real_time_factor == 0 and (args.via_bridge or "decoder" in nodes) else "")
+        + (" (lockstep)" if lockstep(args, nodes) else "")
         + f"; policy: {policy or describe_baseline(nodes)}"
         + (f"; recording to {recorder.dir}" if recorder else ""))
     if ("decoder" in nodes and "sim" in nodes and not args.via_bridge

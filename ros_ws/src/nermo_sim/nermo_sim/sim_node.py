@@ -207,8 +207,9 @@ class SimNode(Node):
                 self._log_once("clamped", "clamped /servo_commands targets outside the joint limits")
             self._pending_targets = clipped
         # the latest command's stamp (not the largest: after a reset the clock and the stamps start over)
-        self._answered_ns = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
-        self._command_arrived.set()
+        if self.lockstep:               # (not on the paced path's 100 Hz callback otherwise)
+            self._answered_ns = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+            self._command_arrived.set()
 
     def on_reset(self, req, res):
         if req.terrain:
@@ -246,7 +247,8 @@ class SimNode(Node):
     def publish_state(self, imu) -> None:
         sim = self.sim
         st = stamp_of(imu.stamp)
-        self._published_ns = st.sec * 10**9 + st.nanosec
+        if self.lockstep:
+            self._published_ns = st.sec * 10**9 + st.nanosec
         self.pub_clock.publish(Clock(clock=st))
         m = self._imu_msg
         m.header.stamp = st
