@@ -316,3 +316,54 @@ def test_lockstep_robot_waits_for_a_named_late_listener(procs, ros_context, tmp_
     assert abs(first.sec + first.nanosec * 1e-9 - 0.01) < 1e-6, \
         f"first IMU at {first.sec + first.nanosec * 1e-9} s: samples were sent before the listener matched"
     assert "every listener is matched" in (tmp_path / "bridge.out").read_text()
+
+
+@pytest.mark.system
+def test_paced_robot_stream_is_held_until_the_named_listener_matches(procs, ros_context, tmp_path):
+    """A paced robot streams from power-on; with wait_for_nodes the bridge publishes none of it
+    (IMU, joints, /clock) until the named node listens and is matched, so a node that listens
+    early (here on IMU and /clock, as a decoder listens on /clock) gets nothing that the named
+    one (perception, say) could miss. Then both get the same stream, without a gap."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.qos import QoSProfile
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import Imu
+    import nermo_topics
+    emu = procs.emulator("emu", "--seed", "4")              # paced, real time
+    procs.bridge("wait_for_nodes:=[bridge_test_probe]", "publish_clock:=true")
+    early = rclpy.create_node("early_listener", context=ros_context)
+    early_imu, early_clock = [], []
+    early.create_subscription(Imu, nermo_topics.IMU, early_imu.append, QoSProfile(depth=500))
+    early.create_subscription(Clock, nermo_topics.CLOCK, early_clock.append, QoSProfile(depth=500))
+    ex = SingleThreadedExecutor(context=ros_context)
+    ex.add_node(early)
+
+    def spin_early(seconds):
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            ex.spin_once(timeout_sec=0.02)
+
+    spin_early(4.0)                              # the bridge is connected and the robot streams meanwhile
+    held_imu, held_clock = len(early_imu), len(early_clock)
+    probe = Probe(ros_context)
+    probe.ex.add_node(early)                     # one executor spins both from here on
+    try:
+        assert probe.spin(40, lambda: len(probe.imu) >= 100 and probe.diag("serial_bridge: link") is not None), \
+            "no IMU through the bridge: " + (tmp_path / "bridge.out").read_text()
+        procs.stop(emu)
+    finally:
+        probe.close()
+        early.destroy_node()
+        ex.shutdown(timeout_sec=1.0)
+    log = (tmp_path / "bridge.out").read_text()
+    assert (held_imu, held_clock) == (0, 0), \
+        f"the bridge published {held_imu} IMU and {held_clock} /clock messages before the named listener matched"
+    assert "every listener is matched" in log, log
+    _, _, vals = probe.diag("serial_bridge: link")
+    assert int(vals["frames_held_before_start"]) > 100, vals       # ~4 s of a 100 Hz IMU + joint stream
+    stamps = [m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for _, m in probe.imu]
+    steps = [round((b - a) / 0.01) for a, b in zip(stamps, stamps[1:])]
+    assert stamps[0] > 2.0 and set(steps) == {1}, (stamps[0], sorted(set(steps)))
+    assert len(early_imu) > 0 and early_imu[0].header.stamp == probe.imu[0][1].header.stamp, \
+        "the early listener and the named one must start on the same sample"

@@ -12,7 +12,8 @@ robot_emulator's link), baud (460800), reconnect_min_s / reconnect_max_s (0.1 / 
 back-off between tries to open the port), imu_stale_s (0.1: no IMU frame for this long is a
 WARN on /diagnostics), standing_repeat_hz (20: the standing pose's rate after a reconnect,
 until commands come), publish_clock (false; true: /clock from the robot's frame stamps),
-wait_for_nodes (send nothing until these nodes listen; default none), wait_timeout (30 s).
+wait_for_nodes (publish nothing and send no standing pose until these nodes listen and every
+listed subscription is matched; default none), wait_timeout (30 s).
 
 Threads: a reader thread owns the port (open, read, decode, publish, reconnect with
 exponential back-off); the executor runs the command subscription, a 20 Hz link timer
@@ -61,10 +62,12 @@ class SerialBridge(Node):
         # publish_clock: the robot's sensor clock is the stack's clock (/clock from the frame
         # timestamps, stamps = sensor time); how `./nermo up --via-bridge` drives time
         self.publish_clock = bool(self.declare_parameter("publish_clock", False).value)
-        # wait_for_nodes: send no standing pose until these nodes subscribe to our outputs and every
-        # listed subscription is matched. A lockstep robot (robot_emulator --lockstep) steps only on
-        # command frames, so this holds the stack's clock until everyone listens (as sim_node does);
-        # a real robot just stands a moment longer.
+        # wait_for_nodes: publish nothing (IMU, joints, /clock) and send no standing pose until these
+        # nodes subscribe to our outputs and every listed subscription is matched. A lockstep robot
+        # (robot_emulator --lockstep) steps only on command frames, so this holds the stack's clock
+        # until everyone listens (as sim_node does); a paced or real robot streams from power-on, so
+        # its frames are dropped (counted) until then: published, a decoder matched on /clock before
+        # perception on the IMU would start a stride whose first samples perception never got.
         self.wait_for_nodes = parse_node_names(self.declare_parameter("wait_for_nodes", [""]).value)
         try:
             self.wait_timeout = param(self, "wait_timeout", 30.0)
@@ -120,6 +123,7 @@ class SerialBridge(Node):
         self.imu_published = 0
         self.joints_published = 0
         self.joint_count_mismatch = 0
+        self.frames_held = 0                   # IMU / joint frames dropped while the start gate was closed
         self._imu_count_at_diag = 0
         self._diag_t = time.monotonic()
         self._last_hello_tx = 0.0
@@ -238,6 +242,11 @@ class SerialBridge(Node):
 
     # ---------------------------------------------------------------- robot -> host
     def _handle_frame(self, f: P.Frame, now: float) -> None:
+        if f.type in (P.IMU, P.JOINT_POSITIONS) and not self.streaming:
+            if f.type == P.IMU:
+                self.last_imu_rx = time.monotonic()     # the link is alive; nobody is listening yet
+            self.frames_held += 1
+            return
         if f.type == P.IMU:
             self.last_imu_rx = time.monotonic()
             stamp = self._stamp(f.payload.timestamp_us, now)
@@ -307,6 +316,11 @@ class SerialBridge(Node):
         if self._write(self.writer.frame(P.SERVO_COMMAND, self.commands.frame_payload())):
             self.commands_sent += 1
 
+    @property
+    def streaming(self) -> bool:
+        """Whether the robot's frames are published: no start gate, or it has opened."""
+        return self.gate is None or self.gate.is_open
+
     def _listeners_ready(self) -> bool:
         if self.gate is None or self.gate.is_open:
             return True
@@ -315,18 +329,20 @@ class SerialBridge(Node):
                 self.get_logger().warning(f"wait_for_nodes: after {self.wait_timeout:g} s still waiting for "
                                           f"{', '.join(self.gate.missing)}; starting anyway")
             else:
-                self.get_logger().info("every listener is matched; sending the standing pose")
+                self.get_logger().info("every listener is matched; publishing the robot's stream and sending the "
+                                       f"standing pose ({self.frames_held} frames dropped before)")
         return self.gate.is_open
 
     def _link_timer(self) -> None:
         now = time.monotonic()
+        self._listeners_ready()                 # polls the start gate until it opens
         if self.connected:
             if not self.handshake_ok and now - self._last_hello_tx > 0.5:
                 self._send_hello()
             elif self.handshake_ok and now - self._last_hello_tx >= 0.2:
                 self._send_hello()                  # 5 Hz heartbeat: the robot stands after 0.5 s without one
             if self.handshake_ok and self.awaiting_fresh and now - self._last_standing_tx >= 1.0 / self.standing_hz \
-                    and self._listeners_ready():
+                    and self.streaming:
                 # after (re)connecting the robot stands until fresh commands arrive
                 self._last_standing_tx = now
                 self.commands.reset_to_standing()
@@ -358,6 +374,9 @@ class SerialBridge(Node):
         elif self.commands.rejected:           # as sim_node: WARN once a command was rejected
             link.level, link.message = DiagnosticStatus.WARN, (f"connected; {self.commands.rejected} servo commands "
                                                                "rejected (commands_rejected_*)")
+        elif not self.streaming:
+            link.level, link.message = DiagnosticStatus.OK, ("connected; publishing nothing until every listener "
+                                                             "is matched (wait_for_nodes)")
         elif self.awaiting_fresh:
             link.level, link.message = DiagnosticStatus.OK, "connected; robot standing until servo commands arrive"
         else:
@@ -369,7 +388,7 @@ class SerialBridge(Node):
                 "commands_sent": self.commands_sent, "commands_not_sent": self.commands_not_sent,
                 "standing_frames_sent": self.standing_sent,
                 **{f"commands_{k}": v for k, v in self.commands.counts.items()},
-                "joint_count_mismatch": self.joint_count_mismatch}
+                "joint_count_mismatch": self.joint_count_mismatch, "frames_held_before_start": self.frames_held}
         link.values = [KeyValue(key=k, value=str(v)) for k, v in vals.items()]
 
         imu = DiagnosticStatus(name="serial_bridge: imu", hardware_id=self.port_name)
