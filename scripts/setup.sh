@@ -98,6 +98,16 @@ do_build() {
   # shellcheck disable=SC1091
   source scripts/env.sh
   set -u
+  case ":${AMENT_PREFIX_PATH:-}:" in *":$VIRTUAL_ENV:"*)
+    # The wheels' prefix (the venv) is on AMENT_PREFIX_PATH. Without local_setup.* files colcon
+    # warns about it on every build; with them install/setup.* chain-sources them. env.sh sets
+    # this prefix's paths, so they are no-ops.
+    for sh in sh bash zsh; do
+      [ -e "$VIRTUAL_ENV/local_setup.$sh" ] || \
+        echo "# ROS 2 from PyPI wheels: scripts/env.sh sets this prefix's paths; nothing to source" \
+          > "$VIRTUAL_ENV/local_setup.$sh"
+    done ;;
+  esac
   echo "[setup] colcon build of ros_ws"
   (cd ros_ws && colcon --log-base log build --symlink-install --event-handlers console_stderr- console_cohesion- summary- \
       --cmake-args -DBUILD_TESTING=OFF -DPython3_EXECUTABLE="$VIRTUAL_ENV/bin/python" >/dev/null) || {
