@@ -122,6 +122,19 @@ def test_train_checks_before_it_says_it_is_training(capsys, no_work, args, text)
     assert rc == 2 and text in cap.err and "training PPO" not in cap.out, (rc, cap)
 
 
+def test_a_saved_config_run_from_another_directory_says_where_its_parent_is(capsys, no_work, tmp_path, monkeypatch):
+    """Shipped configs name their parents from the repository root (init_from:
+    results/unshipped/stairs10_250k); run from elsewhere, the error says where the parent is."""
+    monkeypatch.chdir(tmp_path)
+    out = tmp_path / "again"
+    one_error_line(capsys, ["train", "--config", str(ROOT / "policies/stairs10/config.yaml"), "--out", str(out)],
+                   f"the repository has {ROOT / 'results/unshipped/stairs10_250k'}: run from {ROOT}")
+    assert not out.exists()
+    monkeypatch.chdir(ROOT)              # from the root the parent is found: no error line before the work
+    with pytest.raises(AssertionError, match="the work started"):
+        main(["train", "--config", "policies/stairs10/config.yaml", "--out", str(out)])
+
+
 def test_a_parent_whose_config_is_broken_is_refused_before_the_run_directory_exists(capsys, no_work, tmp_path):
     parent = policy_with_config(tmp_path, lambda t: t.replace("gait: walk\n", "gait: wlak\n"))
     out = tmp_path / "child"

@@ -34,6 +34,17 @@ def _slug(spec: str) -> str:
     return "".join(c if c.isalnum() or c in "._-" else "_" for c in spec)
 
 
+def _init_from_hint(source) -> str:
+    """A relative init_from is read from the working directory (saved configs name their parents
+    from the repository root): where it is not there but is in the repository, say so."""
+    from nermo_cli.launcher import ROOT
+    path = Path(str(source))
+    if path.is_absolute() or path.exists() or not (ROOT / path).exists() or Path.cwd().resolve() == ROOT:
+        return ""
+    return (f" (a relative init_from is read from the working directory, {Path.cwd()}; the repository has "
+            f"{ROOT / path}: run from {ROOT}, or give --init-from {ROOT / path})")
+
+
 def run(args: argparse.Namespace) -> int:
     from nermo_sim.terrain import TerrainSpecError
     from nermo_policy.train import ConfigError, check_out, init_state, resolve, train
@@ -54,7 +65,7 @@ def run(args: argparse.Namespace) -> int:
     try:            # the parent, its state and its config.yaml, before any directory
         start = init_state(cfg["init_from"], cfg) if cfg["init_from"] else None
     except ConfigError as exc:
-        raise CliError(str(exc)) from None
+        raise CliError(str(exc) + _init_from_hint(cfg["init_from"])) from None
     command = "./nermo " + shlex.join(sys.argv[1:])
     per_update = cfg["ppo"]["n_steps"] * cfg["n_envs"]
     steps = -(-cfg["total_timesteps"] // per_update) * per_update      # SB3 trains whole updates
