@@ -4,10 +4,11 @@
 # results/run_baselines.sh. Usage: results/make_results.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
+# --workers 2: both cores, the same JSON as one process (docs/training.md, "Evaluate")
 ev() {  # ev POLICY_DIR TERRAIN
   local name; name=$(echo "$2" | tr ':=' '__')
   [ -f "$1/policy.npz" ] || { echo "skip $1 (not shipped)"; return 0; }
-  ./nermo eval --policy "$1" --terrain "$2" --episodes 100 --no-progress --json "results/learned_$(basename "$1")_on_${name}.json"
+  ./nermo eval --policy "$1" --terrain "$2" --episodes 100 --workers 2 --no-progress --json "results/learned_$(basename "$1")_on_${name}.json"
 }
 ev policies/ramp10 ramp:slope_deg=10
 ev policies/ramp5 ramp:slope_deg=5

@@ -1,5 +1,5 @@
-"""`nermo eval --policy PATH --terrain SPEC [--episodes N] [--seed S] [--max-strides N] [--json OUT] [--plot PNG]`: the paper's
-evaluation protocol (nermo_policy.evaluate); `--policy open-loop` is the baseline.
+"""`nermo eval --policy PATH --terrain SPEC [--episodes N] [--seed S] [--max-strides N] [--workers N] [--json OUT]
+[--plot PNG]`: the paper's evaluation protocol (nermo_policy.evaluate); `--policy open-loop` is the baseline.
 `nermo eval --summary A.json B.json ... [--plot PNG] [--markdown MD] [--readme README.md]`: the results table and Fig. 8."""
 from __future__ import annotations
 
@@ -26,6 +26,9 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--max-strides", type=int, default=None, metavar="N",
                    help="end an episode after N strides instead of the task file's (a diagnostic, not the "
                         "protocol: such a result is marked and kept out of --summary tables)")
+    p.add_argument("--workers", type=int, default=1, metavar="N",
+                   help="processes sharing the episodes (default 1); the result is the same for any N, "
+                        "`--workers 2` about halves the time on 2 cores")
     p.add_argument("--json", default=None, help="write the result JSON here")
     p.add_argument("--plot", default=None, help="write a Fig. 8-style PNG (success rate bars, time-cost boxes)")
     p.add_argument("--summary", nargs="+", default=None, metavar="JSON", help="gather result JSON files instead")
@@ -82,6 +85,9 @@ def run(args: argparse.Namespace) -> int:
     if args.episodes < 1:
         raise CliError(f"--episodes must be >= 1, got {args.episodes}")
     check_seed("--seed", args.seed)
+    check_number("--workers", args.workers, 1)
+    if args.workers > 64:
+        raise CliError(f"--workers must be <= 64 (one process each), got {args.workers}")
     if args.json:           # checked before the episodes, so that their result is not lost at the end
         check_output("--json", args.json, suffixes=(".json",))
     if args.plot:
@@ -95,7 +101,7 @@ def run(args: argparse.Namespace) -> int:
     except PolicyFileError as exc:
         raise CliError(str(exc)) from None
     res = ev.evaluate(policy, args.terrain, args.episodes, args.seed, progress=not args.no_progress, gait=args.gait,
-                      max_strides=args.max_strides)
+                      max_strides=args.max_strides, workers=args.workers)
     res["command"] = "./nermo " + shlex.join(sys.argv[1:])
     print(ev.format_table(res))
     if args.json:

@@ -88,20 +88,53 @@ def evaluation_env(policy, terrain: str, seed: int = 0, max_strides: int | None 
                            action_bounds=config_action_bounds(cfg), **env_kwargs)
 
 
+# one env per worker process (evaluate(workers=N)), made once by _start_worker
+_worker: dict = {}
+
+
+def _start_worker(policy, terrain, seed, max_strides, gait, cfg) -> None:
+    _worker["policy"] = policy
+    _worker["env"] = evaluation_env(policy, terrain, seed=seed, max_strides=max_strides, gait=gait, cfg=cfg)
+
+
+def _worker_episode(seed: int) -> dict:
+    return run_episode(_worker["env"], _worker["policy"], seed)
+
+
 def evaluate(policy, terrain: str, episodes: int = 100, seed: int = 0, progress: bool = True,
-             max_strides: int | None = None, gait: str | None = None) -> dict:
+             max_strides: int | None = None, gait: str | None = None, workers: int = 1) -> dict:
     """Run the protocol; returns the JSON-able result dict. gait: None = the one the policy was
-    trained with (its config.yaml), else the task's footfall pattern."""
+    trained with (its config.yaml), else the task's footfall pattern. workers: processes that
+    share the episodes (each its own env; an episode depends only on its seed, so the result is
+    the same, bit for bit, for any number of them)."""
     if episodes < 1:
         raise ValueError(f"episodes must be >= 1, got {episodes}")
+    if workers < 1:
+        raise ValueError(f"workers must be >= 1, got {workers}")
     from nermo_policy.train import git_commit
     cfg = _policy_config(policy)                # read once: the gait and the terrain it was trained on
     env = evaluation_env(policy, terrain, seed=seed, max_strides=max_strides, gait=gait, cfg=cfg)
-    it = range(episodes)
+    seeds = [seed + k for k in range(episodes)]
+    workers = min(workers, episodes)
+    pool = None
+    if workers == 1:
+        it = (run_episode(env, policy, s) for s in seeds)
+    else:
+        import multiprocessing
+        # spawn: a fresh interpreter per worker (no forked torch or MuJoCo state); the policy
+        # travels pickled (an SB3 one as its file paths, policy_io.Sb3Policy)
+        pool = multiprocessing.get_context("spawn").Pool(
+            workers, initializer=_start_worker, initargs=(policy, terrain, seed, max_strides, gait, cfg))
+        it = pool.imap(_worker_episode, seeds)          # in seed order, whichever worker ran it
     if progress:
         from tqdm import tqdm
-        it = tqdm(it, desc=f"eval {terrain}", unit="ep", leave=False)
-    eps = [run_episode(env, policy, seed + k) for k in it]
+        it = tqdm(it, total=episodes, desc=f"eval {terrain}", unit="ep", leave=False)
+    try:
+        eps = list(it)
+    finally:
+        if pool is not None:
+            pool.terminate()
+            pool.join()
     ok = [e for e in eps if e["success"]]
     fails = {r: sum(e["reason"] == r for e in eps) for r in FAILURE_REASONS}
     return {

@@ -46,7 +46,13 @@ NPZ_FORMAT = "nermo-policy-mlp-v1"
 TRAIN_STATE_FILE = "train_state.npz"
 TRAIN_STATE_FORMAT = "nermo-train-state-v1"
 _PARAM = "param/"                             # prefix of the network's arrays in a train_state.npz
-ACTIVATIONS = {"tanh": np.tanh, "relu": lambda x: np.maximum(x, 0.0)}
+
+
+def _relu(x):
+    return np.maximum(x, 0.0)
+
+
+ACTIVATIONS = {"tanh": np.tanh, "relu": _relu}   # module-level functions: a policy pickles (eval --workers)
 
 
 class PolicyFileError(ValueError):
@@ -130,13 +136,21 @@ class NumpyMlpPolicy(Policy):
 
 
 class Sb3Policy(Policy):
-    """An SB3 PPO model + its VecNormalize observation statistics, deterministic actions."""
+    """An SB3 PPO model + its VecNormalize observation statistics, deterministic actions.
+    Pickled (eval --workers) by reference: the files it was loaded from (`source`, `stats`),
+    loaded again in the other process: the same weights, the same actions."""
     kind = "sb3"
 
-    def __init__(self, model, obs_norm: ObsNorm | None, source: str = ""):
+    def __init__(self, model, obs_norm: ObsNorm | None, source: str = "", stats: "str | None" = None):
         self.model = model
         self.obs_norm = obs_norm
         self.source = source
+        self.stats = stats
+
+    def __reduce__(self):
+        if not Path(self.source).is_file() or (self.obs_norm is not None and self.stats is None):
+            raise TypeError(f"{self.source!r}: an SB3 policy not loaded from its files cannot be sent to another process")
+        return load_sb3_zip, (self.source, self.stats)
 
     def _act_one(self, obs) -> np.ndarray:
         x = np.asarray(obs, dtype=np.float32).reshape(-1)
@@ -301,7 +315,7 @@ def load_sb3_zip(path, stats: Path | None | str = "auto") -> Sb3Policy:
                 raise PolicyFileError(f"{path}: missing normalisation statistics ({VECNORM_FILE} next to it)")
             return Sb3Policy(model, None, str(path))
     obs_norm = load_obs_norm(stats) if stats is not None else None
-    return Sb3Policy(model, obs_norm, str(path))
+    return Sb3Policy(model, obs_norm, str(path), None if stats is None else str(stats))
 
 
 def load_npz(path) -> NumpyMlpPolicy:

@@ -3,6 +3,7 @@ table and Fig. 8; bad input is one line and a non-zero exit."""
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -95,6 +96,8 @@ def test_stats_quartiles():
     (["--policy", "open-loop"], "need --policy"),
     (["--summary", "/nonexistent.json"], "no result file"),
     (["--policy", "open-loop", "--terrain", "flat", "--max-strides", "0"], "--max-strides must be >= 1"),
+    (["--policy", "open-loop", "--terrain", "flat", "--workers", "0"], "--workers must be >= 1"),
+    (["--policy", "open-loop", "--terrain", "flat", "--workers", "65"], "--workers must be <= 64"),
 ])
 def test_bad_input_one_line_nonzero(args, needle, capsys):
     from nermo_cli.__main__ import main
@@ -260,3 +263,18 @@ def test_readme_tables_are_filled_between_their_markers_and_the_prose_kept(tmp_p
     assert readme.read_text() == "# no markers\n" and not md.exists()
     assert main(["eval", "--policy", "open-loop", "--terrain", "flat", "--readme", str(readme)]) == 2
     assert "--readme need --summary" in capsys.readouterr().err
+
+
+def test_workers_share_the_episodes_and_give_the_same_result_bit_for_bit():
+    """An episode depends only on its seed, so the episodes shared by two processes are those of
+    one process, in seed order: every number of the result is the same."""
+    from nermo_policy.policy_io import load_policy
+    policy = load_policy(str(Path(__file__).resolve().parents[4] / "policies" / "stairs10"))
+    args = dict(terrain="stairs:step_height=0.01", episodes=3, seed=1000, progress=False, max_strides=6)
+    one = ev.evaluate(policy, **args)
+    two = ev.evaluate(policy, workers=2, **args)
+    assert [e["seed"] for e in two["episodes"]] == [1000, 1001, 1002]
+    assert len({e["progress_m"] for e in one["episodes"]}) == 3      # three different episodes
+    assert two == one
+    with pytest.raises(ValueError, match="workers must be >= 1"):
+        ev.evaluate(policy, workers=0, **args)

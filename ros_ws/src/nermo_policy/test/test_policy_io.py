@@ -253,3 +253,22 @@ def test_a_batch_of_observations_gives_each_row_its_own_action():
         assert batch.shape == (5, 12)
         for row, a in zip(obs, batch):
             assert np.array_equal(policy.act(row), a)
+
+
+def test_every_kind_of_policy_pickles_to_the_same_actions(run_dir, tmp_path):
+    """eval --workers sends the policy to other processes: an SB3 one as its file paths (loaded
+    again there), a numpy or open-loop one as it is; each acts bit for bit as the original."""
+    import pickle
+    sb3 = io.load_policy(run_dir)
+    npz = io.load_policy(io.export_npz(sb3, tmp_path / "p.npz"))
+    relu = io.NumpyMlpPolicy(npz.weights, npz.biases, "relu", npz.obs_norm)
+    obs = np.random.default_rng(3).normal(scale=3.0, size=(50, 40)).astype(np.float32)
+    for policy in (sb3, npz, relu, io.load_policy("open-loop")):
+        again = pickle.loads(pickle.dumps(policy))
+        assert type(again) is type(policy)
+        assert np.array_equal(again.act(obs), policy.act(obs)), policy.describe()
+    assert pickle.loads(pickle.dumps(sb3)).obs_norm is not None          # the statistics came along
+    # an SB3 policy whose statistics are not in a file cannot be rebuilt elsewhere: an error, not other actions
+    detached = io.Sb3Policy(sb3.model, sb3.obs_norm, sb3.source)
+    with pytest.raises(TypeError, match="cannot be sent to another process"):
+        pickle.dumps(detached)
