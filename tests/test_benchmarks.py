@@ -38,3 +38,16 @@ def test_the_workers_benchmark_keeps_the_strides_per_update_and_counts_the_worke
     assert [(x["workers"], x["n_steps"], x["strides"]) for x in r["runs"]] == [(1, 32, 32), (2, 16, 32)]
     assert all(x["worker_cores"] > 0 and x["strides_per_s"] > 0 for x in r["runs"]), r
     assert "2 workers: median" in out.getvalue()
+
+
+def test_the_eval_workers_benchmark_says_whether_the_results_agree(capsys, monkeypatch):
+    from nermo_cli.benchmarks import eval_workers
+    eval_workers.compare("open-loop", "flat", 2, [2], 1)
+    out = capsys.readouterr().out
+    assert out.count("result the same as one process's: yes") == 2, out
+    # a worker count whose result differed would say so
+    from nermo_policy import evaluate
+    real = evaluate.evaluate
+    monkeypatch.setattr(evaluate, "evaluate", lambda *a, workers=1, **k: {**real(*a, **k), "n": workers})
+    eval_workers.compare("open-loop", "flat", 1, [2], 1)
+    assert "result the same as one process's: NO" in capsys.readouterr().out
