@@ -18,7 +18,7 @@ fewer than half the episodes of a typical one: the run's final partial update). 
   stays at or above S + 0.9 (F - S) - 2 sigma (`level`): 90 % of the run's rise, kept to its end
   (a last bin below it: "rising").
 
-A curriculum stage's strides count after its parents' (curves.lineage), so `chain_strides`
+A curriculum stage's strides count after its parents' (curves.lineage), so the chain figure
 is the whole chain's strides up to the last stage's plateau: the figure to hold against the
 paper's 0.25M. The same is done for the training success rate (the Monitor's success flag).
 
@@ -110,10 +110,6 @@ class StageReport:
     reward: "Plateau | None"       # None: too short a run (reason in `problem`)
     success: "Plateau | None"
     problem: str = ""
-
-    def chain_strides(self, which: str = "reward") -> "int | None":
-        p = getattr(self, which)
-        return None if p is None or p.at is None else self.before + p.at
 
 
 def stages(policy_dir, pool=(), bin_strides: int = 10_000) -> list[StageReport]:

@@ -17,7 +17,7 @@ listed subscription is matched; default none), wait_timeout (30 s).
 
 Threads: a reader thread owns the port (open, read, decode, publish, reconnect with
 exponential back-off); the executor runs the command subscription, a 20 Hz link timer
-(handshake, standing pose after a reconnect, heartbeat, stale-IMU watchdog) and the
+(start gate, handshake, standing pose after a reconnect, heartbeat, stale-IMU watchdog) and the
 1 Hz diagnostics. Port writes are serialised by a lock.
 """
 from __future__ import annotations
@@ -321,9 +321,10 @@ class SerialBridge(Node):
         """Whether the robot's frames are published: no start gate, or it has opened."""
         return self.gate is None or self.gate.is_open
 
-    def _listeners_ready(self) -> bool:
-        if self.gate is None or self.gate.is_open:
-            return True
+    def _poll_start_gate(self) -> None:
+        """Until the start gate opens: has every listener matched? (then say so, once)"""
+        if self.streaming:
+            return
         if self.gate.poll():
             if self.gate.timed_out:
                 self.get_logger().warning(f"wait_for_nodes: after {self.wait_timeout:g} s still waiting for "
@@ -331,11 +332,10 @@ class SerialBridge(Node):
             else:
                 self.get_logger().info("every listener is matched; publishing the robot's stream and sending the "
                                        f"standing pose ({self.frames_held} frames dropped before)")
-        return self.gate.is_open
 
     def _link_timer(self) -> None:
         now = time.monotonic()
-        self._listeners_ready()                 # polls the start gate until it opens
+        self._poll_start_gate()
         if self.connected:
             if not self.handshake_ok and now - self._last_hello_tx > 0.5:
                 self._send_hello()
