@@ -28,6 +28,19 @@ def _stats(values) -> dict:
             "max": float(v.max()), "mean": float(v.mean())}
 
 
+def outcome(info: dict) -> str:
+    """How an episode ended, from its last step's info: success or one of FAILURE_REASONS."""
+    if info.get("success"):
+        return "success"
+    if info.get("diverged"):
+        return "diverged"
+    if info.get("fell"):
+        return "fell"
+    if info.get("off_line"):
+        return "deviated"
+    return "timeout"
+
+
 def run_episode(env, policy, seed: int) -> dict:
     obs, info = env.reset(seed=seed)
     start = info.get("start")
@@ -39,16 +52,7 @@ def run_episode(env, policy, seed: int) -> dict:
         if term or trunc:
             break
     success = bool(info.get("success", False))
-    if success:
-        reason = "success"
-    elif info.get("diverged"):
-        reason = "diverged"
-    elif info.get("fell"):
-        reason = "fell"
-    elif info.get("off_line"):
-        reason = "deviated"
-    else:
-        reason = "timeout"
+    reason = outcome(info)
     prog = info.get("progress", float("nan"))
     return {"seed": int(seed), "start": [float(x) for x in start] if start is not None else None,
             "success": success, "reason": reason, "strides": strides,

@@ -33,6 +33,7 @@ class WalkedLine:
     successful_strides: tuple  # [m] the same, in the episodes that reached the goal
     approach_progress: tuple = ()  # [m] progress (along the centre line) of every stride wholly before the first riser
     climb_progress: tuple = ()     # [m] progress of every stride that ended on the climb
+    outcomes: tuple = ()           # how each episode ended (evaluate.outcome: success, fell, timeout, ...)
 
 
 @dataclass(frozen=True)
@@ -45,7 +46,7 @@ class LineDemand:
 
 def walked_line(policy, terrain: str, seeds) -> WalkedLine:
     """The policy's evaluation episodes on `seeds`: where it walked on the climb."""
-    from nermo_policy.evaluate import evaluation_env
+    from nermo_policy.evaluate import evaluation_env, outcome
     seeds = list(seeds)
     env = evaluation_env(policy, terrain, seed=seeds[0] if seeds else 0)
     t = env.terrain
@@ -53,7 +54,7 @@ def walked_line(policy, terrain: str, seeds) -> WalkedLine:
     if flight is None:
         raise ValueError(f"terrain {terrain!r} has no steps up; walked_line reads stairs and spirals")
     first, tread, steps = flight
-    offsets, travel, successful, approach, climb = [], [], [], [], []
+    offsets, travel, successful, approach, climb, outcomes = [], [], [], [], [], []
     for seed in seeds:
         obs, _ = env.reset(seed=seed)
         before = env.sim.base_position()[:2].copy()
@@ -72,9 +73,11 @@ def walked_line(policy, terrain: str, seeds) -> WalkedLine:
             if terminated or truncated:
                 break
         travel += episode
+        outcomes.append(outcome(info))
         if info.get("success"):
             successful += episode
-    return WalkedLine(len(seeds), tuple(offsets), tuple(travel), tuple(successful), tuple(approach), tuple(climb))
+    return WalkedLine(len(seeds), tuple(offsets), tuple(travel), tuple(successful), tuple(approach), tuple(climb),
+                      tuple(outcomes))
 
 
 def line_demand(terrain, task, lateral: float) -> LineDemand:
@@ -86,9 +89,17 @@ def line_demand(terrain, task, lateral: float) -> LineDemand:
     return LineDemand(float(lateral), float(tread), float(path), float(path / task.max_strides))
 
 
+def outcome_line(line: WalkedLine) -> str:
+    """'episodes: 3 reached the goal, 12 fell, 5 timed out' (the kinds that occurred)."""
+    words = {"success": "reached the goal", "fell": "fell", "deviated": "deviated", "timeout": "timed out",
+             "diverged": "diverged"}
+    counts = [(line.outcomes.count(k), w) for k, w in words.items() if k in line.outcomes]
+    return "episodes: " + ", ".join(f"{n} {w}" for n, w in counts) if counts else ""
+
+
 def report(line: WalkedLine, terrain, task) -> str:
     if not line.offsets:
-        return f"{line.seeds} episodes: no stride ended on the climb"
+        return "\n".join(filter(None, [f"{line.seeds} episodes: no stride ended on the climb", outcome_line(line)]))
     qs = np.percentile(line.offsets, QUANTILES)
     rows = [f"{line.seeds} episodes, {len(line.offsets)} stride boundaries on the climb; "
             f"{'goal: the top platform' if task.goal == 'platform' else f'goal: {task.success_progress:g} m'} "
@@ -104,6 +115,8 @@ def report(line: WalkedLine, terrain, task) -> str:
             rows.append(f"speed on the climb, {label}: {1000 * np.mean(travel):.1f} mm/stride on average over "
                         f"{len(travel)} strides (median {1000 * np.median(travel):.1f})")
     rows += pace_budget(line, terrain, task)
+    if line.outcomes:
+        rows.append(outcome_line(line))
     return "\n".join(rows)
 
 

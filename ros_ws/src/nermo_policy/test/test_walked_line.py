@@ -31,6 +31,12 @@ def test_a_policy_on_its_stairs_is_measured_only_on_the_climb():
     assert set(line.successful_strides) <= set(line.strides)
     text = report(line, Terrain("stairs:step_height=0.01"), RewardTask.for_terrain("stairs"))
     assert "| 50 % |" in text and "speed on the climb, all episodes" in text
+    # how each episode ended, as ./nermo eval counts it (the same seeds, the same policy)
+    from nermo_policy.evaluate import evaluate
+    res = evaluate(load_policy(ROOT / "policies/stairs10"), "stairs:step_height=0.01", 2, seed=2000, progress=False)
+    assert list(line.outcomes) == [e["reason"] for e in res["episodes"]]
+    n_ok = line.outcomes.count("success")
+    assert (f"{n_ok} reached the goal" in text) == (n_ok > 0) and text.splitlines()[-1].startswith("episodes: ")
 
 
 def test_cli_rejects_a_terrain_without_steps(capsys):
@@ -50,6 +56,9 @@ def test_the_pace_budget_counts_the_strides_the_path_takes_at_the_measured_paces
     assert rows[1].startswith("at these paces the goal takes 111 strides") and "in 96" in rows[1] and "in 15" in rows[1]
     assert rows[1].endswith("approach pace: 63")
     assert pace_budget(WalkedLine(1, (), (), ()), spiral, task) == []    # nothing measured: no budget
+    from nermo_policy.walked_line import outcome_line
+    assert outcome_line(WalkedLine(4, (), (), (), outcomes=("fell", "timeout", "fell", "success"))) == \
+        "episodes: 1 reached the goal, 2 fell, 1 timed out"
     measured = walked_line(load_policy(ROOT / "policies/stairs10"), "stairs:step_height=0.01", range(2000, 2001))
     assert measured.approach_progress and measured.climb_progress
     assert 0.02 < sum(measured.approach_progress) / len(measured.approach_progress) < 0.09
