@@ -168,12 +168,12 @@ def test_plateau_table_is_what_the_tool_makes_of_the_shipped_monitors(monkeypatc
     for the shipped chains (results/make_results.sh writes it): a newly shipped stage, or an edit
     by hand, without the table re-made fails here."""
     from nermo_policy import plateau
+    from nermo_policy.curves import run_pool
     script = (ROOT / "results" / "make_results.sh").read_text()
     policies = re.search(r"python -m nermo_policy\.plateau ((?:policies/\w+ ?|\\\s*)+)--markdown", script)
     assert policies, "make_results.sh no longer makes results/plateau.md"
     names = policies.group(1).replace("\\", " ").split()
-    pool = [d for s in ("policies", "results/unshipped") for d in sorted((ROOT / s).iterdir())
-            if (d / "config.yaml").is_file()]
     monkeypatch.chdir(ROOT)                        # the chains' init_from are relative to the repository
-    reports = {Path(n).name: plateau.stages(n, pool=[p.relative_to(ROOT) for p in pool]) for n in names}
+    pool = run_pool(names)                         # what the tool searches by default
+    reports = {Path(n).name: plateau.stages(n, pool=pool) for n in names}
     assert plateau.table(reports, markdown=True) in (ROOT / "results" / "plateau.md").read_text()

@@ -46,8 +46,10 @@ def windows_of(bag, stride_period):
         check_number("--stride-period", stride_period, above=True, note=" s")
     problems = []
     try:
-        stamps, gyro, accel = bagio.read_imu(bag, problems=problems)
-        events = bagio.read_strides(bag) if stride_period is None else None
+        if stride_period is None:
+            (stamps, gyro, accel), events = bagio.read_imu_and_strides(bag, problems=problems)
+        else:
+            stamps, gyro, accel = bagio.read_imu(bag, problems=problems)
     except ValueError as exc:               # the bag lacks the IMU topic
         raise CliError(str(exc)) from None
     except (bagio.BagError, OSError) as exc:
@@ -71,7 +73,7 @@ def windows_of(bag, stride_period):
 
 
 def run_curves(args: argparse.Namespace) -> int:
-    from nermo_policy.curves import RunDirError, plot_policies, plot_runs
+    from nermo_policy.curves import RunDirError, plot_policies, plot_runs, run_pool
     if sum(bool(x) for x in (args.bag, args.runs, args.policies)) > 1:
         raise CliError("give one of --bag, --runs and --policies")
     if args.search and not args.policies:
@@ -88,9 +90,7 @@ def run_curves(args: argparse.Namespace) -> int:
             for d in args.policies:
                 if not Path(d).is_dir():
                     raise CliError(f"--policies: no directory {d}")
-            search = args.search or sorted({str(Path(d).parent) for d in args.policies} | {"results/unshipped"})
-            pool = [d for s in search if Path(s).is_dir() for d in sorted(Path(s).iterdir())
-                    if (d / "config.yaml").is_file()]
+            pool = run_pool(args.policies, args.search)
             out = plot_policies(args.policies, args.out, pool=pool, window=args.window)
     except RunDirError as exc:
         raise CliError(str(exc)) from None

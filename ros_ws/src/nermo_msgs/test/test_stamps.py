@@ -3,7 +3,7 @@ import math
 
 import pytest
 
-from nermo_topics.stamps import to_msg_parts, to_seconds
+from nermo_topics.stamps import to_msg_parts, to_nanoseconds, to_seconds
 
 
 @pytest.mark.parametrize("t, parts", [
@@ -30,3 +30,10 @@ def test_round_trip_within_half_a_nanosecond():
 def test_non_finite_is_refused(bad):
     with pytest.raises(ValueError, match="finite"):
         to_msg_parts(bad)
+
+
+def test_nanoseconds_are_exact_where_a_float_would_round():
+    from types import SimpleNamespace
+    big = SimpleNamespace(sec=4_000_000_000, nanosec=1)      # 4e18 + 1 ns: beyond a float's 53 bits
+    assert to_nanoseconds(big) == 4_000_000_000_000_000_001
+    assert to_nanoseconds(SimpleNamespace(sec=2, nanosec=999_999_999)) == 2_999_999_999

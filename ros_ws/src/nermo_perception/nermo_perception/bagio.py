@@ -5,6 +5,7 @@ nermo_msgs types registered from their .msg files. No rclpy; needs rosbags insta
     store = nermo_typestore()                      # Jazzy types + nermo_msgs/msg/*
     stamps, gyro, accel = read_imu(bag)            # header stamps [s], (N, 3), (N, 3)
     strides = read_strides(bag)                    # (K, 3): stride_index, start, previous_start
+    (stamps, gyro, accel), strides = read_imu_and_strides(bag)    # both in one pass over the bag
     write_imu_bag(path, stamps, gyro, accel, strides=None)
     with BagReader(bag) as b: b.topics, b.messages(topics), b.problems   # raw CDR, any bag
 
@@ -73,38 +74,55 @@ def topics_in(path) -> dict:
         return dict(bag.topics)
 
 
-def _read(path, topic: str, store, problems: list | None):
-    """Deserialized messages of `topic` in the bag at `path`, as far as it can be read; its
-    problems (a bag cut short) appended to `problems` when given."""
+def _read(path, topics, store, problems: list | None):
+    """({topic: its deserialized messages} for those of `topics` the bag has, the bag's topics
+    sorted), in one pass over the bag, as far as it can be read; its problems (a bag cut short)
+    appended to `problems` when given."""
     with BagReader(path) as bag:
-        if topic not in bag.topics:
-            return None, sorted(bag.topics)
-        msgs = [store.deserialize_cdr(m.data, m.msgtype) for m in bag.messages({topic})]
+        msgs = {t: [] for t in topics if t in bag.topics}
+        for m in bag.messages(set(msgs)):
+            msgs[m.topic].append(store.deserialize_cdr(m.data, m.msgtype))
         if problems is not None:
             problems.extend(bag.problems)
         return msgs, sorted(bag.topics)
 
 
-def read_imu(path, topic: str | None = None, store=None, problems: list | None = None):
-    """(stamps [s] from the message headers, gyro (N, 3), accel (N, 3)), sorted by stamp."""
-    topic = topic or _topics()[0]
-    msgs, have = _read(path, topic, store or nermo_typestore(), problems)
-    if msgs is None:
+def _imu_arrays(path, topic: str, msgs: dict, have: list):
+    if topic not in msgs:
         raise ValueError(f"bag {path} has no topic {topic}; it has: {', '.join(have)}")
-    t = np.array([_sec(m.header.stamp) for m in msgs], float)
-    g = np.array([(m.angular_velocity.x, m.angular_velocity.y, m.angular_velocity.z) for m in msgs], float)
-    a = np.array([(m.linear_acceleration.x, m.linear_acceleration.y, m.linear_acceleration.z) for m in msgs], float)
+    imu = msgs[topic]
+    t = np.array([_sec(m.header.stamp) for m in imu], float)
+    g = np.array([(m.angular_velocity.x, m.angular_velocity.y, m.angular_velocity.z) for m in imu], float)
+    a = np.array([(m.linear_acceleration.x, m.linear_acceleration.y, m.linear_acceleration.z) for m in imu], float)
     g, a = g.reshape(-1, 3), a.reshape(-1, 3)
     order = np.argsort(t, kind="stable")
     return t[order], g[order], a[order]
 
 
+def _stride_rows(events) -> np.ndarray:
+    rows = [(m.stride_index, _sec(m.header.stamp), m.previous_start) for m in events or []]
+    return np.array(rows, float).reshape(-1, 3)
+
+
+def read_imu(path, topic: str | None = None, store=None, problems: list | None = None):
+    """(stamps [s] from the message headers, gyro (N, 3), accel (N, 3)), sorted by stamp."""
+    topic = topic or _topics()[0]
+    msgs, have = _read(path, (topic,), store or nermo_typestore(), problems)
+    return _imu_arrays(path, topic, msgs, have)
+
+
 def read_strides(path, topic: str | None = None, store=None, problems: list | None = None) -> np.ndarray:
     """(K, 3) array of [stride_index, start (header.stamp), previous_start]; empty if none."""
     topic = topic or _topics()[1]
-    msgs, _ = _read(path, topic, store or nermo_typestore(), problems)
-    rows = [(m.stride_index, _sec(m.header.stamp), m.previous_start) for m in msgs or []]
-    return np.array(rows, float).reshape(-1, 3)
+    msgs, _ = _read(path, (topic,), store or nermo_typestore(), problems)
+    return _stride_rows(msgs.get(topic))
+
+
+def read_imu_and_strides(path, store=None, problems: list | None = None):
+    """(read_imu's result, read_strides' result) of the default topics, from one pass over the bag."""
+    imu_topic, stride_topic = _topics()[:2]
+    msgs, have = _read(path, (imu_topic, stride_topic), store or nermo_typestore(), problems)
+    return _imu_arrays(path, imu_topic, msgs, have), _stride_rows(msgs.get(stride_topic))
 
 
 def write_imu_bag(path, stamps, gyro, accel, *, strides=None, store=None, frame_id: str | None = None) -> Path:

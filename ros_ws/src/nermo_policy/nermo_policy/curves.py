@@ -89,6 +89,14 @@ def _trained_as(cfg: dict) -> str | None:
     return None
 
 
+def run_pool(policies, search=None) -> list[Path]:
+    """The run directories (those with a config.yaml) in the folders `search` (default: the
+    policies' own folders and results/unshipped): where the policies' chains' stages are looked
+    for (`lineage`, `out_index`)."""
+    folders = search or sorted({str(Path(d).parent) for d in policies} | {"results/unshipped"})
+    return [d for f in folders if Path(f).is_dir() for d in sorted(Path(f).iterdir()) if (d / "config.yaml").is_file()]
+
+
 def out_index(run_dirs, configs: dict | None = None) -> dict[str, Path]:
     """{recorded --out (normalised): run directory}: how a stage names a parent that was moved
     after training (into results/unshipped/) or shipped under another name (runs/X as policies/Y).

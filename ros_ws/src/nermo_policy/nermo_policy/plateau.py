@@ -37,7 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
-from nermo_policy.curves import RunDirError, lineage, out_index, read_episodes
+from nermo_policy.curves import RunDirError, lineage, out_index, read_episodes, run_pool
 
 
 @dataclass(frozen=True)
@@ -176,8 +176,7 @@ def main(argv=None) -> int:
     args = p.parse_args(argv)
     if args.bin < 1:
         p.error(f"--bin must be at least 1 stride, got {args.bin}")
-    search = args.search or sorted({str(Path(d).parent) for d in args.policies} | {"results/unshipped"})
-    pool = [d for s in search if Path(s).is_dir() for d in sorted(Path(s).iterdir()) if (d / "config.yaml").is_file()]
+    pool = run_pool(args.policies, args.search)
     reports = {}
     for d in args.policies:
         if not Path(d).is_dir():

@@ -42,7 +42,7 @@ from sensor_msgs.msg import Imu, JointState
 import nermo_topics as topics
 from nermo_topics.log_once import LogOnce
 from nermo_topics.params import checked, checked_names, param, warn_unknown_parameters
-from nermo_topics.stamps import to_msg_parts
+from nermo_topics.stamps import to_msg_parts, to_nanoseconds
 from nermo_topics.startup import help_asked, init_rclpy
 from nermo_msgs.srv import ResetSimulation
 from nermo_sim.commands import command_problem
@@ -208,7 +208,7 @@ class SimNode(Node):
             self._pending_targets = clipped
         # the latest command's stamp (not the largest: after a reset the clock and the stamps start over)
         if self.lockstep:               # (not on the paced path's 100 Hz callback otherwise)
-            self._answered_ns = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+            self._answered_ns = to_nanoseconds(msg.header.stamp)
             self._command_arrived.set()
 
     def on_reset(self, req, res):
@@ -248,7 +248,7 @@ class SimNode(Node):
         sim = self.sim
         st = stamp_of(imu.stamp)
         if self.lockstep:
-            self._published_ns = st.sec * 10**9 + st.nanosec
+            self._published_ns = to_nanoseconds(st)
         self.pub_clock.publish(Clock(clock=st))
         m = self._imu_msg
         m.header.stamp = st

@@ -26,3 +26,8 @@ def to_msg_parts(t: float) -> tuple[int, int]:
 def to_seconds(stamp) -> float:
     """Seconds of anything with .sec and .nanosec (a Time message, a rosbags Time)."""
     return stamp.sec + stamp.nanosec * 1e-9
+
+
+def to_nanoseconds(stamp) -> int:
+    """Nanoseconds of anything with .sec and .nanosec, exactly (no float in between)."""
+    return stamp.sec * NS_PER_S + stamp.nanosec
