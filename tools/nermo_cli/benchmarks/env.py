@@ -3,7 +3,8 @@ and its ratio to a bare Python loop of mujoco.mj_step doing the same physics: ev
 env walked is replayed from its recorded MuJoCo state with the same controls, tick by tick, and
 the replay is checked to end in the same state bit for bit. (The env steps a stride's physics
 in one mujoco.rollout call, Simulation.step_block, so it can come close to that loop or beat it;
-a second table times it against the same env stepping tick by tick.) Each stride is replayed right after
+a second table times it against the same env stepping tick by tick, a third against the same env
+with MuJoCo's constraint islands on, its default.) Each stride is replayed right after
 the env walked it, so both timings see the same machine (this VM's speed moves by 2x within an hour; the ratio does not);
 the env's resets are timed but not replayed, so the ratio is conservative. Also splits one
 stride's cost into physics+IMU (Simulation.step, and Simulation.step_block as the env steps it),
@@ -91,20 +92,16 @@ def bench(terrain: str, strides: int, policy: str) -> dict:
             "realtime_factor": sim_time / wall}
 
 
-def block_speedup(terrain: str, strides: int) -> dict:
-    """The env as it runs (a stride's ticks in one Simulation.step_block) against the same env
-    stepping tick by tick (env.tick_by_tick, the path a hook on sim.step needs): two envs with
-    the same seed and the same random actions, strides interleaved so that both see the same
-    machine, and their observations and rewards compared exactly."""
-    from nermo_policy.env import NermoTerrainEnv
-
-    envs = {mode: NermoTerrainEnv(terrain=terrain, seed=0, max_strides=60) for mode in ("block", "tick")}
-    envs["tick"].tick_by_tick = True
+def _interleaved(envs: dict, strides: int) -> tuple[dict, bool]:
+    """Step the envs (same seed) with the same random actions, stride by stride in turn so that
+    each sees the same machine: their wall times, and whether observations and rewards agreed
+    exactly (the first env against each other one)."""
     wall = dict.fromkeys(envs, 0.0)
     for env in envs.values():
         env.reset(seed=1)
     rng = np.random.default_rng(0)
     same = True
+    first = next(iter(envs))
     for _ in range(strides):
         a = rng.uniform(-1, 1, 12).astype(np.float32)
         out = {}
@@ -114,9 +111,36 @@ def block_speedup(terrain: str, strides: int) -> dict:
             if out[mode][2] or out[mode][3]:
                 env.reset()
             wall[mode] += time.perf_counter() - t0
-        same = same and bool(np.array_equal(out["block"][0], out["tick"][0])) and out["block"][1] == out["tick"][1]
+        same = same and all(bool(np.array_equal(out[first][0], o[0])) and out[first][1] == o[1] for o in out.values())
+    return wall, same
+
+
+def block_speedup(terrain: str, strides: int) -> dict:
+    """The env as it runs (a stride's ticks in one Simulation.step_block) against the same env
+    stepping tick by tick (env.tick_by_tick, the path a hook on sim.step needs)."""
+    from nermo_policy.env import NermoTerrainEnv
+
+    envs = {mode: NermoTerrainEnv(terrain=terrain, seed=0, max_strides=60) for mode in ("block", "tick")}
+    envs["tick"].tick_by_tick = True
+    wall, same = _interleaved(envs, strides)
     return {"terrain": terrain, "strides": strides, "block_strides_per_s": strides / wall["block"],
             "tick_strides_per_s": strides / wall["tick"], "speedup": wall["tick"] / wall["block"], "same": same}
+
+
+def island_speedup(terrain: str, strides: int) -> dict:
+    """The env as it runs (nermo_sim.model turns MuJoCo's constraint islands off) against the same
+    env with MuJoCo's default, islands found at every physics step."""
+    import mujoco
+    from nermo_policy.env import NermoTerrainEnv
+
+    envs = {mode: NermoTerrainEnv(terrain=terrain, seed=0, max_strides=60) for mode in ("off", "default")}
+    island = int(mujoco.mjtDisableBit.mjDSBL_ISLAND)
+    assert envs["off"].sim.model.opt.disableflags & island, "the model no longer turns islands off"
+    envs["default"].sim.model.opt.disableflags &= ~island
+    wall, same = _interleaved(envs, strides)
+    return {"terrain": terrain, "strides": strides, "off_strides_per_s": strides / wall["off"],
+            "default_strides_per_s": strides / wall["default"], "speedup": wall["default"] / wall["off"],
+            "same": same}
 
 
 def breakdown(terrain: str = "flat", strides: int = 40) -> dict:
@@ -187,6 +211,12 @@ def run(quick: bool = False) -> int:
     for terrain in ("stairs:step_height=0.01", "spiral:step_height=0.015"):
         r = block_speedup(terrain, n // 2)
         print(f"{terrain:26s} tick by tick {r['tick_strides_per_s']:6.1f} strides/s, blocks {r['block_strides_per_s']:6.1f}: "
+              f"{r['speedup']:.2f}x, same observations and rewards: {'yes' if r['same'] else 'NO'}")
+    print(f"\nthe same env with MuJoCo's constraint islands found at every physics step (MuJoCo's default) "
+          f"against off (nermo_sim.model), random actions, {n // 2} strides each, interleaved")
+    for terrain in ("stairs:step_height=0.01", "spiral:step_height=0.015"):
+        r = island_speedup(terrain, n // 2)
+        print(f"{terrain:26s} islands on {r['default_strides_per_s']:6.1f} strides/s, off {r['off_strides_per_s']:6.1f}: "
               f"{r['speedup']:.2f}x, same observations and rewards: {'yes' if r['same'] else 'NO'}")
     b = breakdown(strides=20 if quick else 60)
     total = b["block_ms"] + b["decoder_ahead_ms"] + b["perception_ms"]

@@ -89,3 +89,23 @@ def test_a_bad_target_raises_after_the_periods_before_it_as_step_does():
         b.step_block(targets)
     _assert_same_state(a, b)                      # four periods run, the bad one not
     assert b.step_block(np.zeros((0, 13))).stamps.size == 0
+
+
+@pytest.mark.parametrize("terrain", ["stairs:step_height=0.015", "spiral:step_height=0.015"])
+def test_the_model_skips_island_discovery_and_that_changes_no_state(terrain):
+    # nermo_sim.model disables MuJoCo's constraint islands for speed (one robot: one island);
+    # MuJoCo's default (islands on) must give the same states bit for bit, or every result moved
+    ours, default = _pair(terrain)
+    island = int(mujoco.mjtDisableBit.mjDSBL_ISLAND)
+    assert ours.model.opt.disableflags & island
+    default.model.opt.disableflags &= ~island
+    rng = np.random.default_rng(11)
+    contacts = []
+    for k in (80, 80, 120):                   # the robot flails, falls and lies on the steps
+        targets = ours.standing_targets + rng.normal(0.0, 0.6, (k, ours.standing_targets.size))
+        a, b = ours.step_block(targets), default.step_block(targets)
+        np.testing.assert_array_equal(a.imu, b.imu)
+        np.testing.assert_array_equal(a.roll_rate, b.roll_rate)
+        _assert_same_state(ours, default)
+        contacts.append(ours.data.ncon)
+    assert min(contacts) > 0                  # the constraint solver had contacts to solve
