@@ -1,7 +1,8 @@
 """Damaged bags: a real recorded mcap truncated at several offsets, a topic of a message type
 that is not installed, a missing bag. The reader must say what is wrong in one line and
 yield everything readable; `./nermo replay` must replay that and exit 3, and the other bag
-tools (video, figures; nermo_perception.bagio) read it as far as it goes."""
+tools (video, figures; nermo_perception.bagio) read it as far as it goes (the two commands also
+exit 3 then, their warnings on stderr)."""
 import shutil
 import subprocess
 from pathlib import Path
@@ -97,8 +98,20 @@ def test_video_cli_films_a_killed_recording_and_says_it_was_cut(recorded_bag, tm
     gif = tmp_path / "cut.gif"
     r = subprocess.run([str(ROOT / "nermo"), "video", "--bag", str(cut), "--out", str(gif), "--size", "64x48",
                         "--fps", "2"], capture_output=True, text=True, timeout=120)
-    assert r.returncode == 0, r.stdout + r.stderr
-    assert "warning:" in r.stdout and "truncated" in r.stdout and gif.stat().st_size > 0, r.stdout
+    assert r.returncode == 3, r.stdout + r.stderr          # as replay's: made from what a damaged bag holds
+    assert "warning:" in r.stderr and "truncated" in r.stderr and gif.stat().st_size > 0, r.stdout + r.stderr
+    assert "wrote" in r.stdout, r.stdout
+
+
+def test_figures_cli_draws_a_killed_recording_and_exits_3(recorded_bag, tmp_path):
+    cut = _killed_recording(recorded_bag, tmp_path)
+    for bag, code in ((recorded_bag, 0), (cut, 3)):
+        out = tmp_path / f"fig_{code}"
+        r = subprocess.run([str(ROOT / "nermo"), "figures", "--bag", str(bag), "--stride-period", "0.8",
+                            "--out", str(out)], capture_output=True, text=True, timeout=120)
+        assert r.returncode == code, r.stdout + r.stderr
+        assert ("truncated" in r.stderr) == (code == 3), r.stderr
+        assert len(list(out.glob("*.png"))) == 2, r.stdout
 
 
 def test_a_bag_without_its_metadata_is_read_whole_and_says_what_is_missing(recorded_bag, tmp_path):

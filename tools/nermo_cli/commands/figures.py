@@ -4,7 +4,9 @@ and a Fig. 4-style plot of the Env parameters over the strides of a recorded bag
 Fig. 6 from `./nermo train` run directories (nermo_policy.curves), one line per run.
 `nermo figures --policies DIR [DIR ...] --out PNG`: Fig. 6 laid out as the paper's, one column
 per terrain family, each policy with its whole curriculum chain (its stages' run directories
-found through their `init_from` in --search)."""
+found through their `init_from` in --search).
+A bag cut short is drawn from what it holds, with a warning on stderr and exit code 3, as
+`nermo replay` does."""
 from __future__ import annotations
 
 import argparse
@@ -40,7 +42,8 @@ def register(p: argparse.ArgumentParser) -> None:
 
 
 def windows_of(bag, stride_period):
-    """[(stride index, t_start, t_end)] from the bag's StrideEvents, else by a fixed period."""
+    """The bag's IMU arrays, [(stride index, t_start, t_end)] from its StrideEvents (else by a fixed
+    period), and its problems (a bag cut short: one line each, already printed as warnings)."""
     from nermo_perception import bagio
     if stride_period is not None:
         check_number("--stride-period", stride_period, above=True, note=" s")
@@ -69,7 +72,7 @@ def windows_of(bag, stride_period):
         wins = [(int(r[0]) - 1, float(r[2]), float(r[1])) for r in events if r[0] >= 1]
         if not wins:
             raise CliError(f"bag {bag} has no /gait/stride events: give --stride-period SECONDS")
-    return stamps, gyro, accel, wins
+    return stamps, gyro, accel, wins, problems
 
 
 def run_curves(args: argparse.Namespace) -> int:
@@ -124,7 +127,7 @@ def run(args: argparse.Namespace) -> int:
         raise CliError(f"no bag at {bag}")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    stamps, gyro, accel, wins = windows_of(bag, args.stride_period)
+    stamps, gyro, accel, wins, problems = windows_of(bag, args.stride_period)
     cfg = FeatureConfig(refine=args.refine)
     ch = CHANNEL_NAMES.index(args.channel)
     units = "m/s²" if args.channel.startswith("accel") else "rad/s"
@@ -231,4 +234,4 @@ def run(args: argparse.Namespace) -> int:
     fig.savefig(p4, dpi=90)
     plt.close(fig)
     print(f"wrote {p3}\nwrote {p4}")
-    return 0
+    return 3 if problems else 0          # drawn from what a damaged bag holds: as `nermo replay`

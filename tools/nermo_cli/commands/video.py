@@ -1,11 +1,13 @@
 """`nermo video --policy PATH|open-loop --terrain SPEC [--seed S] [--out F.gif] [--fps F] [--size WxH]`:
 one evaluation episode as an animated GIF (nermo_policy.episode_video).
 `nermo video --bag BAG [--terrain SPEC] ...`: the episode a bag of the stack recorded (its
-/odom/ground_truth and /joint_states), e.g. out/demo/episode."""
+/odom/ground_truth and /joint_states), e.g. out/demo/episode. A bag cut short is filmed up to its
+last complete record, with a warning on stderr and exit code 3, as `nermo replay` does."""
 from __future__ import annotations
 
 import argparse
 import shlex
+import sys
 from pathlib import Path
 
 from nermo_cli import CliError, check_number, check_output, check_seed, check_terrain
@@ -125,7 +127,7 @@ def _film_bag(args, every: int, size) -> int:
     except episode_video.BagVideoError as exc:
         raise CliError(str(exc)) from None
     for line in motion["problems"]:            # a bag cut short: filmed up to its last complete record
-        print(f"nermo video: warning: {line}")
+        print(f"nermo video: warning: {line}", file=sys.stderr)
     if args.terrain is None and motion["terrain"] is None and args.fixed_base:
         motion["terrain"] = "flat"              # a bench: the floor under the stand
     if args.terrain is None and motion["terrain"] is None:
@@ -135,7 +137,8 @@ def _film_bag(args, every: int, size) -> int:
     else:
         terrain = str(check_terrain(args.terrain))
         if motion["terrain"] is not None and terrain != str(check_terrain(motion["terrain"], "the bag's terrain")):
-            print(f"nermo video: warning: the bag was recorded on {motion['terrain']}; drawing it on --terrain {terrain}")
+            print(f"nermo video: warning: the bag was recorded on {motion['terrain']}; drawing it on --terrain {terrain}",
+                  file=sys.stderr)
     t = motion["odom_t"]
     try:
         episode_video.check_memory(int((t[-1] - t[0]) * 100 / every) + 1, size)
@@ -151,4 +154,4 @@ def _film_bag(args, every: int, size) -> int:
     print(f"bag {args.bag}: {t[-1] - t[0]:.1f} s of {what}, {len(motion['stride_t'])} "
           f"/gait/stride messages, on {terrain}")
     print(f"wrote {path} ({n_frames} frames at {100.0 / every:.3g} fps, {path.stat().st_size / 1e6:.1f} MB)")
-    return 0
+    return 3 if motion["problems"] else 0     # filmed from what a damaged bag holds: as `nermo replay`
