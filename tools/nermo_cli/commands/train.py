@@ -47,7 +47,7 @@ def _init_from_hint(source) -> str:
 
 def run(args: argparse.Namespace) -> int:
     from nermo_sim.terrain import TerrainSpecError
-    from nermo_policy.train import ConfigError, check_out, init_state, resolve, train
+    from nermo_policy.train import ConfigError, check_out, init_state, resolve, strides_trained, train
     if args.terrain == "":
         raise CliError("empty terrain spec: give e.g. --terrain stairs:step_height=0.01")
     try:
@@ -68,7 +68,7 @@ def run(args: argparse.Namespace) -> int:
         raise CliError(str(exc) + _init_from_hint(cfg["init_from"])) from None
     command = "./nermo " + shlex.join(sys.argv[1:])
     per_update = cfg["ppo"]["n_steps"] * cfg["n_envs"]
-    steps = -(-cfg["total_timesteps"] // per_update) * per_update      # SB3 trains whole updates
+    steps = strides_trained(cfg)
     rounded = "" if steps == cfg["total_timesteps"] else f" (SB3 trains whole updates of {per_update}: {steps})"
     print(f"training PPO on {cfg['terrain']}: {cfg['total_timesteps']} timesteps{rounded}, {cfg['n_envs']} envs, "
           f"seed {cfg['seed']} -> {out}")

@@ -494,6 +494,13 @@ def check_out(out) -> Path:
     return out
 
 
+def strides_trained(cfg: dict) -> int:
+    """The strides a run takes: SB3 collects whole updates (n_steps x n_envs strides) until
+    total_timesteps is reached, so it is total_timesteps rounded up to a whole update."""
+    per_update = cfg["ppo"]["n_steps"] * cfg["n_envs"]
+    return -(-cfg["total_timesteps"] // per_update) * per_update
+
+
 def train(cfg: dict, out, *, command: str | None = None, progress_bar: bool = True, start=None) -> Path:
     """Train PPO with a resolved config into the run directory `out`; returns it. start: the
     init_from TrainState if the caller has read it already (init_state), else it is read here."""
@@ -512,7 +519,9 @@ def train(cfg: dict, out, *, command: str | None = None, progress_bar: bool = Tr
         model.set_logger(configure(str(out / "logs"), ["csv", "tensorboard"]))
         ckpt = CheckpointCallback(save_freq=max(cfg["checkpoint_every"] // cfg["n_envs"], 1),
                                   save_path=str(out / "checkpoints"), name_prefix="model", save_vecnormalize=True)
-        model.learn(total_timesteps=cfg["total_timesteps"], callback=ckpt, progress_bar=progress_bar)
+        # the strides it will take, so that the progress bar ends at its total: the same training
+        # as with total_timesteps (SB3 stops after the same update; every schedule is constant)
+        model.learn(total_timesteps=strides_trained(cfg), callback=ckpt, progress_bar=progress_bar)
         save_run(model, venv, out, cfg["normalize"]["obs"])
     finally:
         venv.close()

@@ -47,6 +47,17 @@ def test_tiny_run_writes_every_artefact(run_dir):
     assert all(1 <= int(r["l"]) <= 60 for r in rows)
 
 
+def test_a_run_takes_whole_updates_and_its_log_ends_there(run_dir):
+    # what the progress bar counts to: total_timesteps rounded up to n_steps x n_envs
+    cfg = {"total_timesteps": 600, "n_envs": 2, "ppo": {"n_steps": 256}}
+    assert T.strides_trained(cfg) == 1024
+    assert T.strides_trained({**cfg, "total_timesteps": 512}) == 512
+    assert T.strides_trained({**cfg, "total_timesteps": 513, "n_envs": 8, "ppo": {"n_steps": 64}}) == 1024
+    saved = yaml.safe_load((run_dir / "config.yaml").read_text())
+    rows = list(csv.DictReader(open(run_dir / "logs/progress.csv")))
+    assert int(rows[-1]["time/total_timesteps"]) == T.strides_trained(saved) == 512
+
+
 def test_saved_config_reproduces_the_resolved_config(run_dir):
     saved = yaml.safe_load((run_dir / "config.yaml").read_text())
     again = T.resolve(config=str(run_dir / "config.yaml"))
