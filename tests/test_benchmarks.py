@@ -21,6 +21,7 @@ def test_the_island_benchmark_compares_the_same_episodes_with_islands_on_and_off
     from nermo_cli.benchmarks.env import island_speedup
     r = island_speedup("spiral:step_height=0.015", 5)
     assert r["same"] and r["strides"] == 5 and r["speedup"] > 0, r
+    assert r["islands_off"] == {"off": True, "default": False}, r
 
 
 def test_the_breakdown_times_the_block_path_on_the_same_stream():

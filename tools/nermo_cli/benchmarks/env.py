@@ -138,9 +138,10 @@ def island_speedup(terrain: str, strides: int) -> dict:
     assert envs["off"].sim.model.opt.disableflags & island, "the model no longer turns islands off"
     envs["default"].sim.model.opt.disableflags &= ~island
     wall, same = _interleaved(envs, strides)
+    flags = {mode: bool(env.sim.model.opt.disableflags & island) for mode, env in envs.items()}
     return {"terrain": terrain, "strides": strides, "off_strides_per_s": strides / wall["off"],
             "default_strides_per_s": strides / wall["default"], "speedup": wall["default"] / wall["off"],
-            "same": same}
+            "same": same, "islands_off": flags}   # after the run: each env still stepped as it was set
 
 
 def breakdown(terrain: str = "flat", strides: int = 40) -> dict:
