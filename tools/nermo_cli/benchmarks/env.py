@@ -207,18 +207,18 @@ def run(quick: bool = False) -> int:
         rows.append(r)
         print(f"{terrain:26s} {policy:7s} {r['strides_per_s']:10.1f} {r['realtime_factor']:13.1f} {r['ratio']:16.2f}x "
               f"{'yes' if r['same_physics'] else 'NO':>13s}")
-    print(f"\nthe same env stepping tick by tick (env.tick_by_tick) against one block per stride, random actions, "
-          f"{n // 2} strides each, interleaved")
-    for terrain in ("stairs:step_height=0.01", "spiral:step_height=0.015"):
-        r = block_speedup(terrain, n // 2)
-        print(f"{terrain:26s} tick by tick {r['tick_strides_per_s']:6.1f} strides/s, blocks {r['block_strides_per_s']:6.1f}: "
-              f"{r['speedup']:.2f}x, same observations and rewards: {'yes' if r['same'] else 'NO'}")
-    print(f"\nthe same env with MuJoCo's constraint islands found at every physics step (MuJoCo's default) "
-          f"against off (nermo_sim.model), random actions, {n // 2} strides each, interleaved")
-    for terrain in ("stairs:step_height=0.01", "spiral:step_height=0.015"):
-        r = island_speedup(terrain, n // 2)
-        print(f"{terrain:26s} islands on {r['default_strides_per_s']:6.1f} strides/s, off {r['off_strides_per_s']:6.1f}: "
-              f"{r['speedup']:.2f}x, same observations and rewards: {'yes' if r['same'] else 'NO'}")
+    comparisons = (
+        ("the same env stepping tick by tick (env.tick_by_tick) against one block per stride", block_speedup,
+         ("tick by tick", "tick_strides_per_s"), ("blocks", "block_strides_per_s")),
+        ("the same env with MuJoCo's constraint islands found at every physics step (MuJoCo's default) "
+         "against off (nermo_sim.model)", island_speedup,
+         ("islands on", "default_strides_per_s"), ("off", "off_strides_per_s")))
+    for title, compare, (slow, slow_key), (fast, fast_key) in comparisons:
+        print(f"\n{title}, random actions, {n // 2} strides each, interleaved")
+        for terrain in ("stairs:step_height=0.01", "spiral:step_height=0.015"):
+            r = compare(terrain, n // 2)
+            print(f"{terrain:26s} {slow} {r[slow_key]:6.1f} strides/s, {fast} {r[fast_key]:6.1f}: "
+                  f"{r['speedup']:.2f}x, same observations and rewards: {'yes' if r['same'] else 'NO'}")
     b = breakdown(strides=20 if quick else 60)
     total = b["block_ms"] + b["decoder_ahead_ms"] + b["perception_ms"]
     print(f"per stride (0.8 s, 80 ticks): physics + IMU {b['sim_ms']:.2f} ms tick by tick (Simulation.step), "
