@@ -86,8 +86,9 @@ def run(args: argparse.Namespace) -> int:
         raise CliError(f"--episodes must be >= 1, got {args.episodes}")
     check_seed("--seed", args.seed)
     check_number("--workers", args.workers, 1)
-    if args.workers > 64:
-        raise CliError(f"--workers must be <= 64 (one process each), got {args.workers}")
+    from nermo_policy.train import MAX_ENVS     # the same bound as training's env workers: one process each
+    if args.workers > MAX_ENVS:
+        raise CliError(f"--workers must be <= {MAX_ENVS} (one process each), got {args.workers}")
     if args.json:           # checked before the episodes, so that their result is not lost at the end
         check_output("--json", args.json, suffixes=(".json",))
     if args.plot:

@@ -62,7 +62,7 @@ POSITIVE = {"n_envs", "total_timesteps", "checkpoint_every", "ppo.n_steps", "ppo
             "ppo.max_grad_norm", "ppo.target_kl"}
 NON_NEGATIVE = {"ppo.ent_coef", "ppo.vf_coef",      # a negative coefficient would reward entropy loss / value error
                 "seed"}                             # numpy seeds are non-negative
-MAX_ENVS = 64          # env worker processes; 8 already share 2 cores well (docs/training.md)
+MAX_ENVS = 64          # env worker processes (n_envs, eval --workers); 8 already share 2 cores well (docs/training.md)
 UNIT = {"ppo.gamma", "ppo.gae_lambda"}
 ACTIVATIONS = ("tanh", "relu")
 
