@@ -95,3 +95,48 @@ def test_numbers_may_be_integers_and_bad_ones_are_one_line_errors(ros_context, r
     assert main(["serial_bridge", "--ros-args", "-p", f"port:={port}", "-p", "publish_clock:=3"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("serial_bridge: error: "), err
+
+
+def test_a_port_whose_flush_fails_is_closed_and_retried_and_a_new_link_forgets_the_old_handshake(
+        ros_context, robot_pty, monkeypatch):
+    """A port that vanishes between open and flush raises termios.error (not an OSError): the
+    bridge closes it and retries (before: the error ended its reader thread, and the bridge never
+    connected again). After a reconnect the last robot's handshake error is gone until this
+    robot's HELLO says otherwise (before: /diagnostics kept the old ERROR)."""
+    import termios
+    master, port = robot_pty
+    names = load_description().joint_names
+    node = SerialBridge(context=ros_context, parameter_overrides=[Parameter("port", value=port)])
+    w = P.FrameWriter()
+
+    def hello(joint_count):
+        os.write(master, w.frame(P.HELLO, P.Hello(role=P.ROLE_ROBOT, joint_count=joint_count,
+                                                  names_crc=P.joint_names_crc(names), imu_rate_hz=100)))
+    flushes, closes = [], []
+    real_flush, real_close = serial.Serial.reset_input_buffer, serial.Serial.close
+
+    def flaky_flush(self):
+        flushes.append(1)
+        if len(flushes) == 1:
+            raise termios.error(5, "Input/output error")
+        return real_flush(self)
+
+    def counted_close(self):
+        closes.append(1)
+        return real_close(self)
+    try:
+        assert _wait(lambda: node.connected)
+        hello(NJ - 1)                                         # a robot with another joint count
+        assert _wait(lambda: bool(node.handshake_error)) and not node.handshake_ok
+        monkeypatch.setattr(serial.Serial, "reset_input_buffer", flaky_flush)
+        monkeypatch.setattr(serial.Serial, "close", counted_close)
+        failures = node.open_failures
+        node._drop_link("test: the cable is pulled")
+        assert _wait(lambda: node.connected, timeout=15.0), "the bridge never reconnected"
+        assert node.open_failures == failures + 1 and len(flushes) == 2
+        assert len(closes) >= 2                               # the dropped link's port and the failed one
+        assert node.handshake_error == "" and node.robot_hello is None and not node.handshake_ok
+        hello(NJ)
+        assert _wait(lambda: node.handshake_ok) and node.handshake_error == ""
+    finally:
+        node.destroy_node()

@@ -69,6 +69,24 @@ def test_sensor_clock_removes_jitter_and_follows_drift():
     assert max(abs(e) for e in errs[100:]) < 0.005
 
 
+def test_the_frames_of_one_tick_share_one_stamp_and_the_window_counts_ticks():
+    """The JOINT_POSITIONS frame after its tick's IMU frame (same timestamp) gets the IMU's
+    stamp (before: 1 us later, so exact-time pairing of /imu/data_raw and /joint_states never
+    matched), and it is not a second sample of the offset window: the window is 100 ticks = 1 s
+    (before: 50 ticks, every tick counted twice)."""
+    c = SensorClock()
+    imu, joints = [], []
+    for k in range(300):
+        ts = 10_000 * (k + 1)
+        delay = 0.001 if k == 0 else 0.005          # the first tick came through least delayed
+        imu.append(c.stamp(ts, 100.0 + ts * 1e-6 + delay))
+        joints.append(c.stamp(ts, 100.0 + ts * 1e-6 + delay + 0.0002))
+    assert joints == imu
+    # the least delayed tick (k = 0) sets the offset for the next 99 ticks and leaves the window at k = 100
+    assert all(s - (100.0 + 10_000 * (k + 1) * 1e-6) == pytest.approx(0.001, abs=1e-9) for k, s in enumerate(imu[:100]))
+    assert imu[100] - (100.0 + 1.01) == pytest.approx(0.005, abs=1e-9)
+
+
 def test_sensor_clock_wrap_and_restart():
     c = SensorClock()
     t0 = 2 ** 32 - 20000
@@ -195,19 +213,44 @@ def test_lockstep_emulation_is_deterministic():
     assert a == b and a != c
 
 
+def _lockstep(emu, chunks):
+    """What the emulator's --lockstep loop does with each chunk read from the port."""
+    out = bytearray()
+    for chunk in chunks:
+        for targets in emu.receive(chunk, 0.0):
+            out += emu.tick(targets)
+    return bytes(out)
+
+
+def test_lockstep_steps_each_command_of_a_chunk_with_its_own_targets():
+    """Commands that pile up in the pty while a step runs are read in one chunk: each still
+    steps once with its own targets (before: every step of the chunk used the last one's)."""
+    w = P.FrameWriter()
+    frames = [w.frame(P.SERVO_COMMAND, P.ServoCommand(tuple([v] * len(NAMES)))) for v in (0, 1000, -500)]
+    one_by_one = _lockstep(RobotEmulator(StaticBackend()), frames)
+    in_one_chunk = _lockstep(RobotEmulator(StaticBackend()), [b"".join(frames)])
+    split_mid_frame = _lockstep(RobotEmulator(StaticBackend()), [frames[0] + frames[1][:5], frames[1][5:] + frames[2]])
+    assert in_one_chunk == one_by_one and split_mid_frame == one_by_one
+    joints = [f.payload.positions[0] for f in P.StreamDecoder().feed(one_by_one) if f.type == P.JOINT_POSITIONS]
+    assert len(joints) == 3 and joints[0] < joints[1] and joints[2] < joints[1]   # it followed each in turn
+
+
 def test_emulator_process_speaks_on_its_pty(tmp_path):
-    """The emulator executable, in lockstep, answers a command frame with IMU + joints."""
+    """The emulator executable, in lockstep, answers each command frame with IMU + joints, the
+    commands of one write stepped one by one with their own targets."""
     import serial
     link = tmp_path / "robot"
+    # --lockstep-timeout: no step of its own while this test reads (a loaded machine is slow)
     p = subprocess.Popen([sys.executable, "-m", "nermo_sim.serial.emulator", "--backend", "static", "--lockstep",
-                          "--link", str(link)], stdout=subprocess.PIPE, text=True)
+                          "--lockstep-timeout", "60", "--link", str(link)], stdout=subprocess.PIPE, text=True)
     try:
         line = p.stdout.readline()
         assert "serial port /dev/pts/" in line and link.is_symlink()
         s = serial.Serial(str(link), 460800, timeout=0.1)
         w = P.FrameWriter()
         dec = P.StreamDecoder()
-        s.write(w.frame(P.SERVO_COMMAND, P.ServoCommand(tuple([0] * len(NAMES)))) * 3)
+        commands = [w.frame(P.SERVO_COMMAND, P.ServoCommand(tuple([v] * len(NAMES)))) for v in (0, 1000, -500)]
+        s.write(b"".join(commands))
         got = []
         end = time.monotonic() + 10
         while len([f for f in got if f.type == P.IMU]) < 3 and time.monotonic() < end:
@@ -215,6 +258,9 @@ def test_emulator_process_speaks_on_its_pty(tmp_path):
         s.close()
         assert [f.type for f in got].count(P.IMU) == 3 and [f.type for f in got].count(P.JOINT_POSITIONS) == 3
         assert dec.stats.dropped() == 0
+        expected = [f.payload for f in P.StreamDecoder().feed(_lockstep(RobotEmulator(StaticBackend()), commands))
+                    if f.type == P.JOINT_POSITIONS]
+        assert [f.payload for f in got if f.type == P.JOINT_POSITIONS] == expected
     finally:
         p.terminate()
         p.wait(10)

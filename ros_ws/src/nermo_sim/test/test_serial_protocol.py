@@ -202,6 +202,61 @@ def test_truncated_frames_counted():
     assert dec.stats.bad_crc == 0
 
 
+def test_a_frame_after_a_cut_one_is_neither_held_back_nor_lost_at_the_end():
+    """A cut frame whose claimed length runs past the bytes received so far must not hold back a
+    complete frame that already arrived inside that length (before: it waited up to 73 bytes for
+    the claimed end, and finish() dropped the frame when the stream ended there)."""
+    w = P.FrameWriter()
+    good = w.frame(P.IMU, P.ImuSample(5, (1, 2, 3), (4, 5, 6)))
+    cut = bytes.fromhex("aa551010000040")        # a header claiming 64 bytes of payload, then nothing
+    dec = P.StreamDecoder()
+    assert [f.payload for f in dec.feed(cut + good)] == [P.ImuSample(5, (1, 2, 3), (4, 5, 6))]
+    assert dec.stats.truncated == 1 and dec.stats.garbage_bytes == 0
+    dec.finish()
+    assert dec.stats.truncated == 1 and dec.stats.frames == 1
+
+
+def test_every_frame_comes_out_when_its_last_byte_arrives_whatever_the_chunking():
+    """Cut frames, bit flips and garbage with sync bytes in it, fed whole, byte by byte and in
+    random chunks: the same frames and counters, and each frame is yielded by the feed that
+    brings its last byte."""
+    rng = random.Random(11)
+    frames = sample_frames(rng, 400)
+    w = P.FrameWriter()
+    data, ends = bytearray(), []
+    for t, p in frames:
+        if rng.random() < 0.2:
+            data += bytes(rng.choice([0xAA, 0x55, 0x00, 0x40, 0x10]) for _ in range(rng.randint(1, 8)))
+        f = bytearray(w.frame(t, p))
+        r = rng.random()
+        if r < 0.1:
+            f = f[:rng.randint(2, len(f) - 1)]
+        elif r < 0.15:
+            f[rng.randrange(2, len(f))] ^= 1 << rng.randrange(8)
+        data += f
+        ends.append(len(data))
+    whole = P.StreamDecoder()
+    expected = [(f.type, f.seq, f.payload) for f in whole.feed(bytes(data))]
+    whole.finish()
+    assert len(expected) > 300
+    bytewise, arrival = P.StreamDecoder(), []
+    got = []
+    for i in range(len(data)):
+        new = bytewise.feed(data[i:i + 1])
+        got += [(f.type, f.seq, f.payload) for f in new]
+        arrival += [i + 1] * len(new)
+    bytewise.finish()
+    assert got == expected and bytewise.stats.as_dict() == whole.stats.as_dict()
+    assert set(arrival) <= set(ends)                 # each frame the moment its last byte came
+    chunked, got, i = P.StreamDecoder(), [], 0
+    while i < len(data):
+        k = rng.randint(1, 60)
+        got += [(f.type, f.seq, f.payload) for f in chunked.feed(data[i:i + k])]
+        i += k
+    chunked.finish()
+    assert got == expected and chunked.stats.as_dict() == whole.stats.as_dict()
+
+
 def test_truncated_at_end_of_stream():
     w = P.FrameWriter()
     dec = P.StreamDecoder()

@@ -86,6 +86,10 @@ class SensorClock:
     robot's crystal and the host. Stamps never go backwards. A sensor time that jumps back
     by more than `restart_s` and is not a wrap (WRAP_MARGIN_US: a robot reboot, whatever
     its uptime) or a reset() (reconnect) starts afresh.
+
+    A sample with the timestamp of the one stamped just before (the JOINT_POSITIONS frame
+    after its tick's IMU frame) gets that one's stamp and is not a new sample of the window:
+    the frames of one tick share one stamp, and the window is `window` ticks.
     """
 
     def __init__(self, window: int = 100, restart_s: float = 1.0):
@@ -100,6 +104,7 @@ class SensorClock:
         self._offsets: deque = deque()      # monotonic deque of (index, offset) for the sliding minimum
         self._k = 0
         self._last_stamp = -math.inf
+        self._last_stamped_raw = None       # the u32 timestamp _last_stamp was made for
         self._latest = -math.inf            # the latest sensor time since the last (re)start
 
     def sensor_time(self, ts_us: int) -> float:
@@ -125,6 +130,8 @@ class SensorClock:
         return t, False
 
     def stamp(self, ts_us: int, host_time: float) -> float:
+        if ts_us == self._last_stamped_raw:
+            return self._last_stamp
         t = self.sensor_time(ts_us)
         off = host_time - t
         q = self._offsets
@@ -138,6 +145,7 @@ class SensorClock:
         if s <= self._last_stamp:
             s = self._last_stamp + 1e-6
         self._last_stamp = s
+        self._last_stamped_raw = ts_us
         return s
 
 

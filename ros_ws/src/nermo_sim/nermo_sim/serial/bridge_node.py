@@ -149,10 +149,18 @@ class SerialBridge(Node):
 
     # ---------------------------------------------------------------- port
     def _open(self) -> bool:
+        ser = None
         try:
             ser = serial.Serial(self.port_name, self.baud, timeout=0.02, write_timeout=0.05)
             ser.reset_input_buffer()           # bytes from before we were listening are stale
-        except (serial.SerialException, OSError, ValueError) as exc:
+        except Exception as exc:  # noqa: BLE001 - SerialException, OSError, ValueError, or termios.error from the
+            # flush of a port that vanished just after opening (not an OSError): each is retried, never the end of
+            # the reader thread, and a port that opened is closed again (no fd leaks per retry)
+            if ser is not None:
+                try:
+                    ser.close()
+                except Exception:  # noqa: BLE001 - it is gone either way
+                    pass
             self.open_failures += 1
             self.last_open_error = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
             return False
@@ -160,6 +168,8 @@ class SerialBridge(Node):
             self._ser = ser
             self.connected = True
             self.handshake_ok = False
+            self.handshake_error = ""          # the last link's; this one's comes with its robot's HELLO
+            self.robot_hello = None
             self.awaiting_fresh = True
             self.decoder.reset()
             self.clock_est.reset()
@@ -188,13 +198,15 @@ class SerialBridge(Node):
             self.disconnects += 1
             self.get_logger().warning(f"lost {self.port_name}: {why}; reconnecting with back-off")
 
-    def _write(self, data: bytes) -> bool:
+    def _write(self, ftype: int, payload) -> bool:
+        """Frame and send under the lock: the reader thread (HELLO on connect) and the executor
+        (commands, heartbeat) share the sequence number."""
         with self._lock:
             ser = self._ser
             if ser is None:
                 return False
             try:
-                ser.write(data)
+                ser.write(self.writer.frame(ftype, payload))
                 self.tx_frames += 1
                 return True
             except (serial.SerialException, OSError) as exc:
@@ -205,8 +217,7 @@ class SerialBridge(Node):
 
     def _send_hello(self) -> None:
         self._last_hello_tx = time.monotonic()
-        self._write(self.writer.frame(P.HELLO, P.Hello(role=P.ROLE_HOST, joint_count=len(self.names),
-                                                       names_crc=self.names_crc)))
+        self._write(P.HELLO, P.Hello(role=P.ROLE_HOST, joint_count=len(self.names), names_crc=self.names_crc))
 
     def _reader_loop(self) -> None:
         backoff = self.backoff_min
@@ -313,7 +324,7 @@ class SerialBridge(Node):
             self.commands_not_sent += 1
             return
         self.awaiting_fresh = False
-        if self._write(self.writer.frame(P.SERVO_COMMAND, self.commands.frame_payload())):
+        if self._write(P.SERVO_COMMAND, self.commands.frame_payload()):
             self.commands_sent += 1
 
     @property
@@ -346,7 +357,7 @@ class SerialBridge(Node):
                 # after (re)connecting the robot stands until fresh commands arrive
                 self._last_standing_tx = now
                 self.commands.reset_to_standing()
-                if self._write(self.writer.frame(P.SERVO_COMMAND, self.commands.frame_payload())):
+                if self._write(P.SERVO_COMMAND, self.commands.frame_payload()):
                     self.standing_sent += 1
         stale = self.last_imu_rx is None or now - self.last_imu_rx > self.stale_s
         if stale and not self.stale:

@@ -162,9 +162,12 @@ class RobotEmulator:
         self.pending = []                # frames (bytes) to send
 
     # --- host -> robot
-    def receive(self, data: bytes, now: float) -> int:
-        """Feed bytes from the host; returns how many servo command frames they held."""
-        ncmd = 0
+    def receive(self, data: bytes, now: float) -> list[list[float]]:
+        """Feed bytes from the host; returns the targets of each servo command frame they held,
+        in order. self.targets becomes the last one (paced: the newest command wins, as on the
+        board); in lockstep each one is stepped with tick(targets), so that two commands read in
+        one chunk step as they would have one by one."""
+        commands = []
         for f in self.decoder.feed(data):
             self.last_host_frame = now
             if f.type == P.HELLO:
@@ -176,11 +179,11 @@ class RobotEmulator:
                     self.bad_commands += 1
                     continue
                 self.targets = [min(max(P.centideg_to_rad(v), lo), hi) for v, (lo, hi) in zip(t, self.limits)]
+                commands.append(self.targets)
                 self.commands += 1
-                ncmd += 1
                 if self.log:
                     self.log.write(json.dumps({"t": "cmd", "step": self.steps, "seq": f.seq, "targets_cdeg": list(t)}) + "\n")
-        return ncmd
+        return commands
 
     def hello(self) -> P.Hello:
         return P.Hello(role=P.ROLE_ROBOT, joint_count=len(self.names), names_crc=self.names_crc,
@@ -196,8 +199,11 @@ class RobotEmulator:
     def _frame(self, ftype, payload) -> bytes:
         return self.faults.apply(self.writer.frame(ftype, payload))
 
-    def tick(self) -> bytes:
-        """One control period: step the robot, queue an IMU and a joint-positions frame."""
+    def tick(self, targets: list[float] | None = None) -> bytes:
+        """One control period: step the robot (towards `targets`, which become self.targets, or
+        the current ones), queue an IMU and a joint-positions frame."""
+        if targets is not None:
+            self.targets = targets
         gyro, accel, saturated, q = self.backend.step(self.targets)
         self.steps += 1
         ts = int(round(self.steps * CONTROL_DT * 1e6)) & 0xFFFFFFFF
@@ -405,14 +411,14 @@ def main(argv=None) -> int:
                     if exc.errno not in (errno.EAGAIN, errno.EIO):
                         raise
                     data = b""
-                ncmd = emu.receive(data, time.monotonic())
+                commands = emu.receive(data, time.monotonic())
                 send(emu.flush())
                 if args.lockstep:
-                    for _ in range(ncmd):
-                        send(emu.tick())
+                    for targets in commands:
+                        send(emu.tick(targets))
                         if truth is not None:
                             truth.publish(backend.sim, emu.steps * CONTROL_DT)
-                    if ncmd:
+                    if commands:
                         last_step = time.monotonic()
             if args.lockstep and emu.commands and time.monotonic() - last_step > args.lockstep_timeout:
                 lockstep_timeouts += 1               # the host went quiet (a frame lost?): keep the clock going

@@ -251,7 +251,13 @@ class StreamDecoder:
 
     Rules (docs/serial-protocol.md, "Decoding"):
     - hunt for SYNC; bytes skipped on the way are garbage;
-    - a candidate whose len exceeds MAX_PAYLOAD is a false sync: skip one byte;
+    - a candidate whose len exceeds MAX_PAYLOAD is not a frame: if a SYNC starts within the
+      length it claims, it was a frame cut short and decoding resumes there; otherwise it is a
+      false sync: skip one byte (decided once that length has arrived: no frame can start
+      before it, so nothing waits on the verdict);
+    - an incomplete candidate waits for the rest, unless a complete CRC-valid frame already
+      starts inside it: then it was a truncated frame (or a false sync), decided as below
+      without waiting, so that frame is neither held back nor lost when the stream ends;
     - a complete candidate with a bad CRC: if another SYNC starts inside it, the candidate
       was a truncated frame and decoding resumes at that SYNC; otherwise it is a bad-CRC
       frame and decoding resumes one byte after its start (so a real frame hiding inside a
@@ -320,12 +326,19 @@ class StreamDecoder:
                         st.truncated += 1
                         self._bad_extent = 0
                         pos = j
+                    elif end > n:                   # no frame can start before n (no sync there):
+                        return                      # wait, the verdict must not depend on the chunking
                     else:                           # false sync
                         self._discard(1)
                         pos += 1
                     continue
                 if end > n:
-                    return
+                    if not _complete_frame_after(buf, pos + 2, n):
+                        return
+                    st.truncated += 1               # cut short: resume at the first sync inside it
+                    self._bad_extent = 0
+                    pos = buf.find(SYNC, pos + 2, n)
+                    continue
                 (crc,) = struct.unpack_from("<H", buf, end - CRC_SIZE)
                 if crc16(memoryview(buf)[pos + 2:end - CRC_SIZE]) != crc:
                     # a frame cut one byte short ends with the next frame's first sync byte
@@ -370,6 +383,20 @@ class StreamDecoder:
             if gap < 0x8000:          # a large "gap" is a sender restart, not loss
                 self.stats.seq_gaps += gap
         self._last_seq = seq
+
+
+def _complete_frame_after(buf: bytearray, start: int, n: int) -> bool:
+    """Whether a complete, CRC-valid frame starts at a sync in buf[start:n]."""
+    j = buf.find(SYNC, start, n)
+    while j >= 0:
+        if n - j >= HEADER_SIZE:
+            length = buf[j + HEADER_SIZE - 1]
+            end = j + HEADER_SIZE + length + CRC_SIZE
+            if length <= MAX_PAYLOAD and end <= n and \
+                    crc16(memoryview(buf)[j + 2:end - CRC_SIZE]) == struct.unpack_from("<H", buf, end - CRC_SIZE)[0]:
+                return True
+        j = buf.find(SYNC, j + 1, n)
+    return False
 
 
 class FrameWriter:
