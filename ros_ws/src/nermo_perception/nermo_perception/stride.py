@@ -170,14 +170,25 @@ def stride_features(stamps, gyro, accel, t_start: float, t_end: float, rate_hz: 
     count = i1 - i0
     if count <= 0:
         return _invalid("no_samples", 0, t_start, t_end, m)
-    # one neighbour on each side (if close) helps the interpolation at the edges
-    j0 = i0 - 1 if i0 > 0 and stamps[i0 - 1] >= t_start - cfg.max_gap_s else i0
-    j1 = i1 + 1 if i1 < n and stamps[i1] <= last_grid + cfg.max_gap_s else i1
-    ts = stamps[j0:j1]
-    gaps = np.diff(ts)
-    longest = max(gaps.max() if gaps.size else 0.0, ts[0] - t_start, last_grid - ts[-1])
+    # The window's own samples [i0, i1) decide whether it is valid: the env passes exactly those,
+    # the node's buffer holds more, and both must agree. A neighbour on each side, if close and
+    # clean, only helps the interpolation at the edges.
+    own = stamps[i0:i1]
+    own_gaps = np.diff(own)
+    longest = max(own_gaps.max() if own_gaps.size else 0.0, own[0] - t_start, last_grid - own[-1])
     if longest > cfg.max_gap_s + 1e-9:
         return _invalid("gap", count, t_start, t_end, m)
+
+    def usable(k: int) -> bool:
+        if not (np.isfinite(gyro[k]).all() and math.isfinite(accel[k, 0])):
+            return False
+        if saturated is not None:
+            return not bool(saturated[k])
+        return not (np.any(np.abs(gyro[k]) >= cfg.gyro_threshold) or abs(accel[k, 0]) >= cfg.accel_threshold)
+    j0 = i0 - 1 if i0 > 0 and stamps[i0 - 1] >= t_start - cfg.max_gap_s and usable(i0 - 1) else i0
+    j1 = i1 + 1 if i1 < n and stamps[i1] <= last_grid + cfg.max_gap_s and usable(i1) else i1
+    ts = stamps[j0:j1]
+    gaps = np.diff(ts)
     if np.any(gaps <= 0):   # duplicate stamps: keep the last sample of each stamp
         keep = np.append(gaps > 0, True)
         idx = np.arange(j0, j1)[keep]
@@ -187,6 +198,7 @@ def stride_features(stamps, gyro, accel, t_start: float, t_end: float, rate_hz: 
     raw = np.empty((4, ts.size))
     raw[0:3] = gyro[idx].T
     raw[3] = accel[idx][:, 0]
+    # the neighbours are usable (checked above), so these checks see the window's own samples
     if not np.isfinite(raw).all():
         return _invalid("non_finite", count, t_start, t_end, m)
     if saturated is not None:

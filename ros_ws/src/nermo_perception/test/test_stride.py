@@ -150,3 +150,45 @@ def test_windower_is_bounded_handles_duplicates_and_resets():
     assert w.arrays()[3][-1]                        # flagged saturated on push
     with pytest.raises(ValueError, match="finite"):
         w.push(math.nan, g[0], a[0])
+
+
+def test_samples_outside_the_window_do_not_decide_it_so_the_env_and_the_node_agree():
+    """The env passes a stride's own samples [t_start, t_end); the node's windower holds its
+    neighbours too. A clipped or NaN sample just outside the window, or drops just before it,
+    must not make the node's window invalid where the env's is valid (before: 'saturated',
+    'non_finite' and 'gap' from samples that are not the window's)."""
+    t, g, a = imu_stream(noise=0.01)
+    t0, t1 = 102.0, 103.0
+
+    def own(t, g, a):
+        k = (t >= t0 - 0.0025) & (t < t1 - 0.0025)
+        return stride_features(t[k], g[k], a[k], t0, t1)
+
+    def windower(t, g, a):
+        w = StrideWindower(capacity=800)
+        for i in range(t.size):
+            w.push(t[i], g[i], a[i])
+        return w.window(t0, t1)
+    clean = own(t, g, a)
+    assert clean.valid and windower(t, g, a).valid
+    assert np.allclose(windower(t, g, a).vector, clean.vector, rtol=0, atol=1e-9)
+    before, after = int(round((t0 - t[0]) * RATE)) - 1, int(round((t1 - t[0]) * RATE))   # 101.99 and 103.00
+    for k, value, reason in ((before, np.nan, "non_finite"), (before, 5.0, "saturated"),
+                             (after, np.inf, "non_finite"), (after, -5.0, "saturated")):
+        g2 = g.copy()
+        g2[k, 0] = value
+        assert own(t, g2, a).valid
+        for f in (stride_features(t, g2, a, t0, t1), windower(t, g2, a)):
+            assert f.valid, (k, value, f.reason)
+            assert np.allclose(f.vector, clean.vector, rtol=0, atol=1e-9)   # the bad neighbour is not interpolated
+        g2[k + (1 if k == before else -1), 0] = value                      # the same in the window's own edge sample
+        assert stride_features(t, g2, a, t0, t1).reason == reason == own(t, g2, a).reason
+    keep = np.ones(t.size, bool)
+    keep[[before - 1, before, before + 1]] = False                           # 101.98, 101.99, 102.00 dropped
+    ref = own(t[keep], g[keep], a[keep])
+    assert ref.valid                                                         # 10 ms from t_start to 102.01
+    assert stride_features(t[keep], g[keep], a[keep], t0, t1).valid and windower(t[keep], g[keep], a[keep]).valid
+    keep[before + 2] = False                                                 # and 102.01: 20 ms, still filled
+    keep[before + 3] = False                                                 # and 102.02: 30 ms
+    keep[before + 4] = False                                                 # and 102.03: 40 ms > max_gap_s
+    assert own(t[keep], g[keep], a[keep]).reason == "gap" == stride_features(t[keep], g[keep], a[keep], t0, t1).reason
