@@ -47,6 +47,7 @@ def _init_from_hint(source) -> str:
 
 def run(args: argparse.Namespace) -> int:
     from nermo_sim.terrain import TerrainSpecError
+    from nermo_policy import policy_io
     from nermo_policy.train import ConfigError, check_out, init_state, resolve, strides_trained, train
     if args.terrain == "":
         raise CliError("empty terrain spec: give e.g. --terrain stairs:step_height=0.01")
@@ -78,7 +79,7 @@ def run(args: argparse.Namespace) -> int:
     except ConfigError as exc:
         raise CliError(str(exc)) from None
     dt = time.monotonic() - t0
-    checkpoints = ", checkpoints/" if any((out / "checkpoints").glob("*.zip")) else ""
+    checkpoints = ", checkpoints/" if any((out / policy_io.CHECKPOINTS_DIR).glob("*.zip")) else ""
     print(f"done in {dt:.0f} s ({steps / dt:.0f} timesteps/s); wrote {out}/model.zip, "
           f"vecnormalize.pkl, policy.npz, train_state.npz, config.yaml, monitor/, logs/{checkpoints}")
     print(f"evaluate: ./nermo eval --policy {out}/policy.npz --terrain {cfg['terrain']} --episodes 100 "

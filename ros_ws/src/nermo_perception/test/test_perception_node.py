@@ -102,6 +102,7 @@ def test_stride_event_cuts_previous_window(ros_context):
         assert np.allclose(features_from_msg(f0), expected, atol=1e-6)
         assert np.allclose(features_from_msg(f1), stride_features(t, g, a, t[100], t[200]).vector, atol=1e-6)
         assert h.node.counts["strides_first"] == 1
+
         def latest():         # the node's 1 Hz timer may have published one before the second stride
             return {kv.key: kv.value for kv in h.diags[-1].status[0].values} if h.diags else {}
         h.node.publish_diagnostics()

@@ -42,6 +42,7 @@ MODEL_FILE = "model.zip"
 VECNORM_FILE = "vecnormalize.pkl"
 NPZ_FILE = "policy.npz"
 CONFIG_FILE = "config.yaml"
+CHECKPOINTS_DIR = "checkpoints"           # RUN/checkpoints/model_<N>_steps.zip: the run's config.yaml is in RUN
 NPZ_FORMAT = "nermo-policy-mlp-v1"
 TRAIN_STATE_FILE = "train_state.npz"
 TRAIN_STATE_FORMAT = "nermo-train-state-v1"
@@ -231,12 +232,21 @@ def run_config(run_dir: Path) -> dict | None:
     return cfg
 
 
+def _run_dir(source) -> Path:
+    """The run directory a policy file or run directory belongs to: a checkpoint's is the one
+    above its checkpoints/ folder (where ./nermo train writes the run's config.yaml)."""
+    p = Path(source)
+    d = p if p.is_dir() else p.parent
+    if d.name == CHECKPOINTS_DIR and not (d / CONFIG_FILE).is_file() and (d.parent / CONFIG_FILE).is_file():
+        return d.parent
+    return d
+
+
 def training_config(source) -> dict:
     """The config.yaml of the run a policy file or run directory comes from ({} if there is none)."""
     if not source or str(source) == "open-loop":
         return {}
-    p = Path(source)
-    return run_config(p if p.is_dir() else p.parent) or {}
+    return run_config(_run_dir(source)) or {}
 
 
 def config_gait(cfg: dict) -> str | None:
@@ -264,8 +274,7 @@ def trained_action_bounds(source) -> ActionBounds:
     cfg = training_config(source)
     if not cfg:
         return ActionBounds.load()
-    p = Path(source)
-    return config_action_bounds(cfg, str((p if p.is_dir() else p.parent) / CONFIG_FILE))
+    return config_action_bounds(cfg, str(_run_dir(source) / CONFIG_FILE))
 
 
 def _normalises_obs(run_dir: Path) -> bool:

@@ -181,7 +181,7 @@ class OnlineTrainer:
         from stable_baselines3.common.logger import configure
         from stable_baselines3.common.monitor import Monitor
         from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
-        from nermo_policy import train as T
+        from nermo_policy import policy_io, train as T
         torch.set_num_threads(1)
         cfg, out, env = self.cfg, self.out, self.env
         (out / "monitor").mkdir(parents=True, exist_ok=True)
@@ -226,7 +226,7 @@ class OnlineTrainer:
                             f"mean episode reward {np.mean(rs) if rs else float('nan'):.3f}, timeouts {c['timeouts']}, "
                             f"late steps {c['late_steps']}, invalid features {c['invalid_features']}")
 
-        ckpt = CheckpointCallback(save_freq=max(cfg["checkpoint_every"], 1), save_path=str(out / "checkpoints"),
+        ckpt = CheckpointCallback(save_freq=max(cfg["checkpoint_every"], 1), save_path=str(out / policy_io.CHECKPOINTS_DIR),
                                   name_prefix="model", save_vecnormalize=True)
         try:
             model.learn(total_timesteps=total, callback=CallbackList([ckpt, Progress()]),

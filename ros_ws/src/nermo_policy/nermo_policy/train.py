@@ -507,6 +507,8 @@ def train(cfg: dict, out, *, command: str | None = None, progress_bar: bool = Tr
     import torch
     from stable_baselines3.common.callbacks import CheckpointCallback
     from stable_baselines3.common.logger import configure
+
+    from nermo_policy import policy_io
     torch.set_num_threads(1)
     out = check_out(out)
     if start is None and cfg.get("init_from"):
@@ -518,7 +520,7 @@ def train(cfg: dict, out, *, command: str | None = None, progress_bar: bool = Tr
         model = start_model(cfg, venv, start)
         model.set_logger(configure(str(out / "logs"), ["csv", "tensorboard"]))
         ckpt = CheckpointCallback(save_freq=max(cfg["checkpoint_every"] // cfg["n_envs"], 1),
-                                  save_path=str(out / "checkpoints"), name_prefix="model", save_vecnormalize=True)
+                                  save_path=str(out / policy_io.CHECKPOINTS_DIR), name_prefix="model", save_vecnormalize=True)
         # the strides it will take, so that the progress bar ends at its total: the same training
         # as with total_timesteps (SB3 stops after the same update; every schedule is constant)
         model.learn(total_timesteps=strides_trained(cfg), callback=ckpt, progress_bar=progress_bar)

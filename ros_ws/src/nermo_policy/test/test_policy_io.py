@@ -272,3 +272,33 @@ def test_every_kind_of_policy_pickles_to_the_same_actions(run_dir, tmp_path):
     detached = io.Sb3Policy(sb3.model, sb3.obs_norm, sb3.source)
     with pytest.raises(TypeError, match="cannot be sent to another process"):
         pickle.dumps(detached)
+
+
+def test_a_checkpoint_is_run_with_its_runs_gait_and_action_range(run_dir, tmp_path):
+    """RUN/checkpoints/model_<N>_steps.zip belongs to RUN: its config.yaml (gait, action range)
+    is RUN's (before: none was found, so a 15 mm checkpoint was evaluated in the task file's walk
+    with the table's range, and counted as trained on nothing)."""
+    import shutil
+    from pathlib import Path
+
+    import yaml
+    from nermo_policy.evaluate import evaluation_env
+    root = Path(__file__).resolve().parents[4]
+    run = tmp_path / "run"
+    (run / io.CHECKPOINTS_DIR).mkdir(parents=True)
+    cfg = yaml.safe_load((root / "policies" / "stairs15" / "config.yaml").read_text())
+    cfg["action_bounds"] = {"theta": {"low": 0.0, "high": 0.8}}
+    (run / io.CONFIG_FILE).write_text(yaml.safe_dump(cfg))
+    ckpt = run / io.CHECKPOINTS_DIR / "model_256_steps.zip"
+    shutil.copy(run_dir / io.MODEL_FILE, ckpt)
+    shutil.copy(run_dir / io.VECNORM_FILE, run / io.CHECKPOINTS_DIR / "model_vecnormalize_256_steps.pkl")
+    assert io.trained_gait(ckpt) == io.trained_gait(run) == "walk_step_surge"
+    assert io.trained_action_bounds(ckpt).high[4] == pytest.approx(0.8)
+    assert io.training_config(ckpt)["terrain"] == "stairs:step_height=0.015"
+    env = evaluation_env(io.load_policy(ckpt), "flat", seed=0)
+    assert env.gait == "walk_step_surge" and env.bounds.high[4] == pytest.approx(0.8)
+    # a folder that only happens to be called checkpoints, with no run above it, has no config
+    loose = tmp_path / "loose" / io.CHECKPOINTS_DIR
+    loose.mkdir(parents=True)
+    shutil.copy(run_dir / io.MODEL_FILE, loose / "model.zip")
+    assert io.training_config(loose / "model.zip") == {} and io.trained_gait(loose / "model.zip") is None
