@@ -284,16 +284,29 @@ class PolicyNode(Node):
         timeout = p["features_timeout"]
         if not timeout > 0:
             raise ValueError(f"parameter features_timeout must be > 0 s, got {timeout!r}")
+        policy = self.policy_path
+        continue_from = None if policy in ("", "open-loop") else policy
+        gait = None                  # None: the config's, else the task file's (train.resolve)
+        if continue_from:            # the run goes on in the gait its policy was trained with
+            gait = trained_gait(continue_from)
+            theirs = (T.read_yaml(p["config"]) if p["config"] else {}).get("gait")
+            if gait is not None and theirs is not None and theirs != gait:
+                raise ValueError(f"policy {continue_from} was trained with gait {gait}; the config's is {theirs}: "
+                                 "set the config's 'gait' to the policy's (or leave it out)")
         try:
-            cfg = T.resolve(str(p["terrain"]), p["config"] or None, seed=int(p["seed"]),
+            cfg = T.resolve(str(p["terrain"]), p["config"] or None, seed=int(p["seed"]), gait=gait,
                             total_timesteps=p["steps"] or None, max_strides=p["max_strides"] or None, n_envs=1)
         except TerrainSpecError as exc:
             raise ValueError(f"parameter terrain: {exc}") from None
         if cfg["terrain_mix"] is not None:
             raise ValueError("the config's terrain_mix is for ./nermo train (in-process envs); online training "
                              "learns on the one terrain the sim node runs: set terrain_mix: null")
-        policy = self.policy_path
-        continue_from = None if policy in ("", "open-loop") else policy
+        if cfg["init_from"] or cfg["policy"]["reset_log_std"] is not None:
+            # the online trainer builds its model or continues policy:= as it is; a curriculum
+            # stage's copy of a parent (init_from, its noise restart) is ./nermo train's
+            raise ValueError("the config's init_from / policy.reset_log_std are for ./nermo train; online training "
+                             "starts from scratch or continues a run as it is with policy:=RUN_DIR: set init_from: "
+                             "null and reset_log_std: null")
         slug = "".join(c if c.isalnum() or c in "._-" else "_" for c in cfg["terrain"])
         out = Path(p["out"]) if p["out"] else Path("runs") / f"online_{slug}_s{cfg['seed']}_{time.strftime('%Y%m%d-%H%M%S')}"
         bounds = config_action_bounds(cfg)
@@ -315,7 +328,8 @@ class PolicyNode(Node):
             f"policy_node mode:=train: PPO on {cfg['terrain']} through {nermo_topics.ACTION} / "
             f"{nermo_topics.ENV_FEATURES} / {nermo_topics.ODOM_GROUND_TRUTH} / {nermo_topics.RESET_SIMULATION}, "
             f"{cfg['total_timesteps']} steps, n_steps {cfg['ppo']['n_steps']}, seed {cfg['seed']}, "
-            f"max_strides {env.max_strides}, -> {out}" + (f" (continuing {continue_from})" if continue_from else ""))
+            f"max_strides {env.max_strides}, -> {out}" + (f" (continuing {continue_from})" if continue_from else "")
+            + (f"; gait {cfg['gait']}: decoder_node must run it" if cfg["gait"] else ""))
 
     def _on_features(self, msg: EnvFeatures) -> None:
         t0 = time.perf_counter()

@@ -255,6 +255,33 @@ def test_online_training_refuses_to_continue_a_policy_in_another_range(ros_conte
             Parameter("mode", value="train"), Parameter("terrain", value="flat"), Parameter("policy", value=str(run)),
             Parameter("config", value=str(cfg)), Parameter("out", value=str(tmp_path / "online"))])
     assert not (tmp_path / "online").exists()
+    # the gait: a continued run keeps its policy's (before: the task file's was recorded, so the
+    # new run's policy was later evaluated in another gait than it was trained in)
+    import yaml
+    run_cfg = yaml.safe_load((run / "config.yaml").read_text())
+    run_cfg["gait"] = "walk_step"
+    (run / "config.yaml").write_text(yaml.safe_dump(run_cfg))
+    node = PolicyNode(context=ros_context, parameter_overrides=[
+        Parameter("mode", value="train"), Parameter("terrain", value="flat"), Parameter("policy", value=str(run)),
+        Parameter("out", value=str(tmp_path / "online"))])
+    try:
+        assert node.trainer.cfg["gait"] == "walk_step"
+        assert yaml.safe_load((tmp_path / "online" / "config.yaml").read_text())["gait"] == "walk_step"
+    finally:
+        node.destroy_node()
+    cfg.write_text("gait: walk\n")
+    with pytest.raises(ValueError, match="was trained with gait walk_step; the config's is walk"):
+        PolicyNode(context=ros_context, parameter_overrides=[
+            Parameter("mode", value="train"), Parameter("terrain", value="flat"), Parameter("policy", value=str(run)),
+            Parameter("config", value=str(cfg)), Parameter("out", value=str(tmp_path / "online2"))])
+    # a curriculum stage's keys: the online trainer would record them and not apply them
+    for text in (f"init_from: {run}\n", f"init_from: {run}\npolicy: {{reset_log_std: -1.0}}\n"):
+        cfg.write_text(text)
+        with pytest.raises(ValueError, match="init_from / policy.reset_log_std are for ./nermo train"):
+            PolicyNode(context=ros_context, parameter_overrides=[
+                Parameter("mode", value="train"), Parameter("terrain", value="flat"),
+                Parameter("config", value=str(cfg)), Parameter("out", value=str(tmp_path / "online2"))])
+    assert not (tmp_path / "online2").exists()
 
 
 def test_online_training_continues_a_model_with_the_nodes_own_seed(tmp_path):
