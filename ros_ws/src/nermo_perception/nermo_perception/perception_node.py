@@ -97,6 +97,7 @@ class PerceptionNode(Node):
         if not self.fixed_period >= 0:
             raise ValueError(f"fixed_stride_period must be >= 0 s (0 = use {nermo_topics.STRIDE}); got {self.fixed_period}")
         self.pending_timeout = float(p["pending_timeout"])
+        self.buffer_seconds = float(p["buffer_seconds"])
         capacity = max(64, int(p["buffer_seconds"] * self.config.rate_hz))
         self.windower = StrideWindower(capacity=capacity, config=self.config)
         self.frame_id = nermo_topics.IMU_FRAME
@@ -190,6 +191,17 @@ class PerceptionNode(Node):
             t1 = t0 + self.fixed_period
             if not self.windower.ready(t0, t1):
                 return
+            nxt = self.windower.first_stamp_from(t0)
+            if math.isfinite(nxt) and nxt - t0 > self.buffer_seconds:
+                # a stamp far ahead (a sender on another clock): every window up to it is empty, and
+                # cutting each would block the executor (one stray stamp in 2026 -> ~10^9 windows)
+                k = int((nxt - self._fixed_anchor) // self.fixed_period)
+                self.counts["fixed_windows_skipped"] += k - self._fixed_k
+                self._log_once("fixed_skip", f"IMU stamp {nxt:.3f} s lies {nxt - t0:.1f} s after the window at "
+                               f"{t0:.3f} s: skipped {k - self._fixed_k} empty windows (fixed_windows_skipped on "
+                               "/diagnostics)")
+                self._fixed_k = k
+                continue
             self._publish(self._fixed_k, t0, t1, time.perf_counter())
             self._fixed_k += 1
 
@@ -211,7 +223,7 @@ class PerceptionNode(Node):
     def diagnostics_values(self) -> dict:
         values = {k: self.counts.get(k, 0) for k in ("samples", "strides_published", "strides_valid",
                                                      "non_finite_samples", "windows_timed_out", "strides_first",
-                                                     "strides_ignored_fixed_period")}
+                                                     "strides_ignored_fixed_period", "fixed_windows_skipped")}
         for reason in INVALID_REASONS:
             values[f"invalid_{reason}"] = self.counts.get(f"invalid_{reason}", 0)
         values["rejected_messages"] = sum(v for k, v in self.counts.items() if k.startswith("rejected_"))

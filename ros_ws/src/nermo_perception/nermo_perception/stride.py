@@ -318,6 +318,12 @@ class StrideWindower:
         sl = slice(self._lo, self._hi)
         return self._t[sl], self._g[sl], self._a[sl], self._s[sl]
 
+    def first_stamp_from(self, t: float) -> float:
+        """The first buffered stamp >= t (inf if there is none)."""
+        seg = self._t[self._lo:self._hi]
+        i = int(np.searchsorted(seg, float(t), side="left"))
+        return float(seg[i]) if i < seg.size else math.inf
+
     def ready(self, t_start: float, t_end: float) -> bool:
         """True once a sample near (or after) the last grid point of [t_start, t_end) has arrived."""
         period = 1.0 / self.config.rate_hz

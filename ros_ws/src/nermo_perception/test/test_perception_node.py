@@ -175,6 +175,29 @@ def test_fixed_stride_period_without_decoder(ros_context):
         h.close()
 
 
+def test_fixed_stride_period_skips_the_empty_windows_up_to_a_stamp_far_ahead(ros_context):
+    """One IMU stamp 2000 s ahead (a sender on another clock) in fixed-period mode: the empty
+    windows up to it are skipped and counted, not cut one by one in the IMU callback (before:
+    4000 windows published here; for a wall-clock stamp among sim-time ones, ~10^9, the
+    executor blocked for a day)."""
+    h = Harness(ros_context, overrides=[("fixed_stride_period", 0.5)])
+    try:
+        t, g, a = signals(160)
+        for i in range(110):
+            h.imu(t[i], g[i], a[i])
+        assert h.spin_until(lambda: len(h.features) >= 2)
+        h.imu(t[0] + 2000.0, g[110], a[110])
+        h.spin_until(lambda: False, 0.5)
+        skipped = h.node.counts["fixed_windows_skipped"]
+        assert skipped == pytest.approx(4000, abs=3) and len(h.features) < 10, (skipped, len(h.features))
+        assert h.node.diagnostics_values()["fixed_windows_skipped"] == skipped
+        for i in range(110, 160):        # the sender's own clock again: a reset, then windows as before
+            h.imu(t[i], g[i], a[i])
+        assert h.node.windower.counts["resets"] == 1
+    finally:
+        h.close()
+
+
 def test_parameters_accept_integers_and_refuse_bad_values(ros_context):
     # `-p rate_hz:=100` arrives as an integer; it must work like 100.0
     h = Harness(ros_context, overrides=[("rate_hz", 100), ("fixed_stride_period", 1), ("min_samples", 20.0)])
