@@ -162,36 +162,25 @@ def test_non_finite_stride_times_do_not_block_later_windows(ros_context):
 
 
 def test_fixed_stride_period_without_decoder(ros_context):
+    """Windows of the fixed length from the first stamp; one IMU stamp 2000 s ahead (a sender on
+    another clock) skips the empty windows up to it, counted, instead of cutting them one by one
+    in the IMU callback (before: 4000 windows published here; for a wall-clock stamp among
+    sim-time ones, ~10^9, the executor blocked for a day)."""
     h = Harness(ros_context, overrides=[("fixed_stride_period", 0.5)])
     try:
-        t, g, a = signals(160)
+        t, g, a = signals(210)
         for i in range(160):
             h.imu(t[i], g[i], a[i])
         assert h.spin_until(lambda: len(h.features) >= 3)
         assert [m.stride_index for m in h.features[:3]] == [0, 1, 2]
         assert all(m.valid and m.sample_count == 50 for m in h.features[:3])
         assert h.features[1].header.stamp.sec + h.features[1].header.stamp.nanosec * 1e-9 == pytest.approx(t[0] + 1.0)
-    finally:
-        h.close()
-
-
-def test_fixed_stride_period_skips_the_empty_windows_up_to_a_stamp_far_ahead(ros_context):
-    """One IMU stamp 2000 s ahead (a sender on another clock) in fixed-period mode: the empty
-    windows up to it are skipped and counted, not cut one by one in the IMU callback (before:
-    4000 windows published here; for a wall-clock stamp among sim-time ones, ~10^9, the
-    executor blocked for a day)."""
-    h = Harness(ros_context, overrides=[("fixed_stride_period", 0.5)])
-    try:
-        t, g, a = signals(160)
-        for i in range(110):
-            h.imu(t[i], g[i], a[i])
-        assert h.spin_until(lambda: len(h.features) >= 2)
-        h.imu(t[0] + 2000.0, g[110], a[110])
+        h.imu(t[0] + 2000.0, g[160], a[160])
         h.spin_until(lambda: False, 0.5)
         skipped = h.node.counts["fixed_windows_skipped"]
-        assert skipped == pytest.approx(4000, abs=3) and len(h.features) < 10, (skipped, len(h.features))
+        assert 3990 <= skipped <= 4000 and len(h.features) < 10, (skipped, len(h.features))   # 2000 s of 0.5 s windows
         assert h.node.diagnostics_values()["fixed_windows_skipped"] == skipped
-        for i in range(110, 160):        # the sender's own clock again: a reset, then windows as before
+        for i in range(161, 210):        # the sender's own clock again: a reset, and the node goes on
             h.imu(t[i], g[i], a[i])
         assert h.node.windower.counts["resets"] == 1
     finally:
