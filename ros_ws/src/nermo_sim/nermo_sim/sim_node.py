@@ -63,6 +63,22 @@ def stamp_of(t: float) -> Time:
     return Time(sec=sec, nanosec=nanosec)
 
 
+TICK_NS = int(round(Simulation.CONTROL_DT * 1e9))
+
+
+def tick_stamp(t: float) -> Time:
+    """The stamp of a sample time on the control grid, exactly: MuJoCo's time is a sum of 2 ms
+    steps whose float error reaches 1 ns ~21 s into an episode (21.159999999 s), and
+    decoder_node's sim-time timer is due at exact multiples of the tick, so a stamp 1 ns early
+    went unanswered in lockstep (a 0.1 s timeout, a tick on old targets). A time more than
+    1 us off the grid (not a tick's sample) is stamped as it is."""
+    k = round(t * 1e9 / TICK_NS)
+    ns = k * TICK_NS
+    if abs(ns - t * 1e9) > 1000:
+        return stamp_of(t)
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
 class SimNode(Node):
     def __init__(self, **kw):
         super().__init__("sim_node", **kw)
@@ -93,7 +109,7 @@ class SimNode(Node):
 
         self.counts = {"commands": 0, "rejected_unknown_name": 0, "rejected_nonfinite": 0,
                        "rejected_malformed": 0, "clamped": 0, "divergences": 0, "resets": 0, "imu_saturated": 0,
-                       "lockstep_timeouts": 0}
+                       "lockstep_timeouts": 0, "commands_stale": 0}
         # lockstep: a command stamped at or after the last published tick answers it (the decoder
         # stamps each command with its tick's time, so a late answer to an earlier tick does not count)
         self._command_arrived = threading.Event()
@@ -197,6 +213,15 @@ class SimNode(Node):
             self.counts[self.REJECTED_COUNT[kind]] += 1
             self._log_once(kind, f"rejected {words}")
             return
+        stamp = to_nanoseconds(msg.header.stamp)
+        if self.lockstep and stamp > self._published_ns + HALF_TICK_NS:
+            # later than the last tick out: the answer to a tick before a reset (or a divergence),
+            # arriving after it. Applied, its targets would drive the new episode's first tick, and
+            # its stamp would answer every tick until the new sim time caught up with it.
+            self.counts["commands_stale"] += 1
+            self._log_once("stale", "lockstep: dropped a /servo_commands message stamped after the last tick "
+                           "(an answer to a tick before a reset, or a decoder not on use_sim_time); counted as commands_stale")
+            return
         with self.lock:
             target = self._pending_targets if self._pending_targets is not None else self.sim.joint_targets()
             for n, v in zip(names, pos):
@@ -208,7 +233,7 @@ class SimNode(Node):
             self._pending_targets = clipped
         # the latest command's stamp (not the largest: after a reset the clock and the stamps start over)
         if self.lockstep:               # (not on the paced path's 100 Hz callback otherwise)
-            self._answered_ns = to_nanoseconds(msg.header.stamp)
+            self._answered_ns = stamp
             self._command_arrived.set()
 
     def on_reset(self, req, res):
@@ -238,6 +263,7 @@ class SimNode(Node):
             self._pending_targets = None
             self.counts["resets"] += 1
             self._answered_ns = -1          # (lockstep) an answer to a tick before the reset answers none after it
+            self._published_ns = -1         # ... and one still on its way is dropped (on_command)
             res.success = True
             res.message = (f"reset on {self.sim.terrain.spec} "
                            f"at {tuple(round(float(v), 3) for v in self.sim.base_position()[:2])}")
@@ -246,7 +272,7 @@ class SimNode(Node):
     # ------------------------------------------------------------------ publishing
     def publish_state(self, imu) -> None:
         sim = self.sim
-        st = stamp_of(imu.stamp)
+        st = tick_stamp(imu.stamp)
         if self.lockstep:
             self._published_ns = to_nanoseconds(st)
         self.pub_clock.publish(Clock(clock=st))
@@ -342,6 +368,7 @@ class SimNode(Node):
                 if res.diverged:
                     self.counts["divergences"] += 1
                     self._log_once("diverged", self.sim.last_divergence)
+                    self._answered_ns = -1      # the simulation started over: as after a reset
                 if res.imu.saturated:
                     self.counts["imu_saturated"] += 1
                 self.steps += 1

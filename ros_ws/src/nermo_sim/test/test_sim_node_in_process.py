@@ -194,3 +194,40 @@ def test_lockstep_after_a_reset_waits_for_answers_to_the_new_ticks(ros_context):
         assert node.steps == 5 and node.counts["lockstep_timeouts"] == 4      # every tick waited
     finally:
         node.destroy_node()
+
+
+def test_lockstep_drops_an_answer_to_a_tick_before_a_reset_that_arrives_after_it(ros_context):
+    """The decoder's answer to the last tick before a reset usually arrives after the reset: it
+    must neither drive the new episode's first tick nor answer the ticks after it (before: its
+    targets were applied and all 5 ticks ran unpaced, 0 timeouts)."""
+    node = _node(ros_context, lockstep=True, lockstep_timeout=0.05, duration=0.05)
+    try:
+        res = node.on_reset(ResetSimulation.Request(seed=3), ResetSimulation.Response())
+        assert res.success
+        before = node.sim.joint_targets().copy()
+        old = JointState(name=[node.names[0]], position=[0.1])
+        old.header.stamp = stamp_of(100.0)          # the answer to the tick at 100 s, after the reset
+        node.on_command(old)
+        assert node.counts["commands_stale"] == 1
+        node.run(threading.Event())
+        assert node.steps == 5 and node.counts["lockstep_timeouts"] == 4      # every tick waited
+        assert np.array_equal(node.sim.joint_targets(), before)              # its targets were not applied
+    finally:
+        node.destroy_node()
+
+
+def test_tick_stamps_are_exact_multiples_of_the_tick():
+    """MuJoCo's time, a sum of 2 ms steps from 1000 s, is 1 ns short of the grid 21.16 s into an
+    episode; the node's stamps (and /clock) are exact, so decoder_node's sim-time timer, due at
+    exact multiples, answers every tick (before: tick 2116 went unanswered in lockstep)."""
+    from nermo_topics.stamps import to_nanoseconds
+    from nermo_sim.sim_node import TICK_NS, tick_stamp
+    t, off = 1000.0, []
+    for k in range(1, 2200):
+        for _ in range(5):
+            t += 0.002
+        stamp = t + 0.01 - 1000.0                  # Simulation's IMU stamp after tick k
+        off.append(to_nanoseconds(stamp_of(stamp)) - (k + 1) * TICK_NS)
+        assert to_nanoseconds(tick_stamp(stamp)) == (k + 1) * TICK_NS
+    assert min(off) == -1                          # the float sum does drift off the grid
+    assert to_nanoseconds(tick_stamp(0.0123)) == 12_300_000   # off the grid: as it is
