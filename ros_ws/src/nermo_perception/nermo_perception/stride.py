@@ -182,9 +182,7 @@ def stride_features(stamps, gyro, accel, t_start: float, t_end: float, rate_hz: 
     def usable(k: int) -> bool:
         if not (np.isfinite(gyro[k]).all() and math.isfinite(accel[k, 0])):
             return False
-        if saturated is not None:
-            return not bool(saturated[k])
-        return not (np.any(np.abs(gyro[k]) >= cfg.gyro_threshold) or abs(accel[k, 0]) >= cfg.accel_threshold)
+        return not bool(saturated[k] if saturated is not None else saturation_mask(gyro[k], accel[k], cfg)[0])
     j0 = i0 - 1 if i0 > 0 and stamps[i0 - 1] >= t_start - cfg.max_gap_s and usable(i0 - 1) else i0
     j1 = i1 + 1 if i1 < n and stamps[i1] <= last_grid + cfg.max_gap_s and usable(i1) else i1
     ts = stamps[j0:j1]

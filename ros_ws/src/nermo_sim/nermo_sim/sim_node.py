@@ -55,15 +55,13 @@ _ANY = ParameterDescriptor(dynamic_typing=True)   # types are checked by nermo_t
 START_MODES = ("center", "random", "fixed")
 START_POSE = (("start_x", "m"), ("start_y", "m"), ("start_yaw", "rad"))     # the fixed start's parameters
 DIAG_STEPS = int(round(1.0 / Simulation.CONTROL_DT))      # /diagnostics at 1 Hz of sim time
-HALF_TICK_NS = int(Simulation.CONTROL_DT * 1e9) // 2      # lockstep: an answer's stamp may round below the tick's
+TICK_NS = int(round(Simulation.CONTROL_DT * 1e9))
+HALF_TICK_NS = TICK_NS // 2                               # lockstep: an answer's stamp may round below the tick's
 
 
 def stamp_of(t: float) -> Time:
     sec, nanosec = to_msg_parts(t)
     return Time(sec=sec, nanosec=nanosec)
-
-
-TICK_NS = int(round(Simulation.CONTROL_DT * 1e9))
 
 
 def tick_stamp(t: float) -> Time:
@@ -213,8 +211,8 @@ class SimNode(Node):
             self.counts[self.REJECTED_COUNT[kind]] += 1
             self._log_once(kind, f"rejected {words}")
             return
-        stamp = to_nanoseconds(msg.header.stamp)
-        if self.lockstep and stamp > self._published_ns + HALF_TICK_NS:
+        stamp = to_nanoseconds(msg.header.stamp) if self.lockstep else None   # (paced: not on its 100 Hz path)
+        if stamp is not None and stamp > self._published_ns + HALF_TICK_NS:
             # later than the last tick out: the answer to a tick before a reset (or a divergence),
             # arriving after it. Applied, its targets would drive the new episode's first tick, and
             # its stamp would answer every tick until the new sim time caught up with it.
@@ -232,7 +230,7 @@ class SimNode(Node):
                 self._log_once("clamped", "clamped /servo_commands targets outside the joint limits")
             self._pending_targets = clipped
         # the latest command's stamp (not the largest: after a reset the clock and the stamps start over)
-        if self.lockstep:               # (not on the paced path's 100 Hz callback otherwise)
+        if stamp is not None:
             self._answered_ns = stamp
             self._command_arrived.set()
 
